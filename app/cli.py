@@ -1,0 +1,212 @@
+"""`mm-lab run | figures | serve`: the command line (argparse, so flags are exactly the documented ones)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from app.errors import MMLabError
+
+SCENARIO_FLAGS: dict[str, str] = {
+    "controller": "controller",
+    "trajectory": "trajectory",
+    "force": "force",
+    "force_x": "force_x",
+    "force_y": "force_y",
+    "force_period": "force_period",
+    "duration": "duration",
+    "dt": "dt",
+    "log_dt": "log_dt",
+    "lam": "lam",
+    "k": "K",
+    "kf": "Kf",
+    "ku": "Ku",
+    "payload": "payload",
+    "param_scale": "param_scale",
+    "sensor_noise": "sensor_noise",
+    "sensor_bias": "sensor_bias",
+    "torque_limit": "torque_limit",
+    "seed": "seed",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """One-line errors and exit code 2 (argparse's default prints the whole usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    """The scenario flags shared by run and serve; None means 'scenario default'."""
+    from app.control.controllers import CONTROLLERS
+    from app.control.references import TRAJECTORIES
+    from app.sim.forces import FORCE_TYPES
+
+    g = p.add_argument_group("scenario (defaults: the paper's section 5)")
+    g.add_argument("--controller", choices=list(CONTROLLERS), help="default: adaptive (Theorem 3)")
+    g.add_argument("--trajectory", choices=list(TRAJECTORIES), help="default: paper")
+    g.add_argument("--force", choices=list(FORCE_TYPES), help="default: constant")
+    g.add_argument("--force-x", type=float, metavar="N", help="F_0 x [N], default 50")
+    g.add_argument("--force-y", type=float, metavar="N", help="F_0 y [N], default 20")
+    g.add_argument("--force-period", type=float, metavar="S", help="sine/square period [s], default 10")
+    g.add_argument("--duration", type=float, metavar="S", help="simulated time [s], default 30")
+    g.add_argument("--dt", type=float, metavar="S", help="RK4 step [s], default 0.001")
+    g.add_argument("--log-dt", type=float, metavar="S", help="CSV row period [s], default 0.01")
+    g.add_argument("--lambda", dest="lam", type=float, nargs="+", metavar="L", help="Lambda: 1 or 4 values, default 2")
+    g.add_argument("--k", type=float, nargs="+", metavar="K", help="K: 1 or 4 values, default 100")
+    g.add_argument("--kf", type=float, nargs="+", metavar="KF", help="K_f: 1 or 2 values, default 5e-3")
+    g.add_argument("--ku", type=float, nargs="+", metavar="KU", help="K_u: 1 or 8 values, default 2")
+    g.add_argument("--payload", type=float, metavar="KG", help="unknown end-effector payload [kg], default 0")
+    g.add_argument("--param-scale", type=float, metavar="X", help="plant masses/inertias x X, default 1")
+    g.add_argument("--sensor-noise", type=float, metavar="N", help="force sensor noise sigma [N] (measured)")
+    g.add_argument("--sensor-bias", type=float, nargs=2, metavar=("FX", "FY"), help="force sensor bias [N]")
+    g.add_argument("--torque-limit", type=float, metavar="NM", help="per-motor torque limit [N m], default none")
+    g.add_argument("--seed", type=int, help="sensor-noise seed, default 0")
+    g.add_argument("--from", dest="from_file", metavar="FILE", help="start from the scenario of a CSV or JSON output")
+
+
+def scenario_from_args(args: argparse.Namespace) -> Any:
+    """The Scenario the flags describe (a --from file first, explicit flags over it)."""
+    from app.sim.scenario import Scenario
+
+    base: dict[str, Any] = {}
+    if getattr(args, "from_file", None):
+        base = load_scenario_dict(Path(args.from_file))
+    for flag, field in SCENARIO_FLAGS.items():
+        value = getattr(args, flag, None)
+        if value is None:
+            continue
+        if field in ("lam", "K", "Kf", "Ku", "sensor_bias"):
+            value = tuple(value)
+        base[field] = value
+    return Scenario.from_dict(base)
+
+
+def load_scenario_dict(path: Path) -> dict[str, Any]:
+    """The scenario stored in an mm-lab CSV ('# scenario:' line) or summary JSON."""
+    if not path.is_file():
+        raise MMLabError(f"--from: no such file {path}")
+    text = path.read_text()
+    if path.suffix == ".json":
+        data = json.loads(text)
+        return dict(data.get("scenario", data))
+    for line in text.splitlines():
+        if line.startswith("# scenario: "):
+            return dict(json.loads(line[len("# scenario: ") :]))
+        if not line.startswith("#"):
+            break
+    raise MMLabError(f"--from: {path} holds no '# scenario:' line (not an mm-lab CSV?)")
+
+
+def _progress_bar(fraction: float) -> None:
+    width = 30
+    filled = round(width * fraction)
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%")
+    if fraction >= 1.0:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _print_summary(summary: dict[str, Any], criteria: Sequence[Any]) -> None:
+    print(f"status: {summary['status']} ({summary['message']})")
+    print(f"end-effector error: final {summary['final_e_ee']:.3e} m, RMS {summary['rms_e_ee']:.3e} m")
+    print(f"platform error:     final {summary['final_e_p']:.3e} m, RMS {summary['rms_e_p']:.3e} m")
+    fx, fy = summary["final_f_hat"]
+    print(f"force used F_hat:   [{fx:.3f}, {fy:.3f}] N, final |F - F_hat| {summary['final_force_error']:.3e} N")
+    psi = ", ".join(f"{k}={v:.4g}" for k, v in summary["final_psi_hat"].items())
+    print(f"model Psi:          {psi}")
+    for c in criteria:
+        print(f"claim: {c.describe()}")
+
+
+def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab run."""
+    from app.sim.runner import Tolerances, convergence, run_scenario, summarize
+
+    try:
+        scenario = scenario_from_args(args)
+        tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
+        if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
+            raise MMLabError("tolerances must be > 0")
+    except MMLabError as exc:
+        parser.error(str(exc))
+    show = sys.stderr.isatty() and not args.quiet
+    rec = run_scenario(scenario, progress=_progress_bar if show else None)
+    summary = summarize(rec)
+    criteria = convergence(rec, tol)
+    summary["claims"] = [c.__dict__ for c in criteria]
+    summary["scenario"] = rec.scenario
+    if args.out:
+        rec.write_csv(args.out)
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(summary, indent=2, sort_keys=True, default=_json_default))
+    if not args.quiet:
+        _print_summary(summary, criteria)
+    if args.assert_converged:
+        failed = [c for c in criteria if not c.passed]
+        if failed:
+            for c in failed:
+                print(f"not converged: {c.describe()}", file=sys.stderr)
+            return 1
+    return 0
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, float) and math.isinf(value):
+        return None
+    return str(value)
+
+
+def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab figures."""
+    from app.figures import write_paper_figures
+
+    report = write_paper_figures(Path(args.out), duration=args.duration)
+    print(f"wrote {len(report.figures)} figures and {report.markdown} to {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The mm-lab parser with its subcommands."""
+    parser = _Parser(prog="mm-lab", description="Adaptive motion/force control of a mobile manipulator")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="run one scenario headless; CSV, summary, convergence check")
+    _add_scenario_options(run)
+    out = run.add_argument_group("output")
+    out.add_argument("--out", metavar="FILE.csv", help="write every signal, one row per log_dt")
+    out.add_argument("--summary", metavar="FILE.json", help="write the summary and scenario as JSON")
+    out.add_argument("--assert-converged", action="store_true", help="exit 1 if the controller's claim fails")
+    out.add_argument("--tol-position", type=float, default=5e-3, metavar="M", help="position tolerance [m]")
+    out.add_argument("--tol-force", type=float, default=1.0, metavar="N", help="force-estimate tolerance [N]")
+    out.add_argument("--tol-psi-rate", type=float, default=0.05, metavar="R", help="max |dPsi_hat/dt|")
+    out.add_argument("--tol-window", type=float, default=2.0, metavar="S", help="final window judged [s]")
+    out.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    run.set_defaults(func=cmd_run)
+    fig = sub.add_parser("figures", help="regenerate the paper's Figs. 3-9 as PNG plus a markdown report")
+    fig.add_argument("--out", default="figures", metavar="DIR", help="output folder (default: figures)")
+    fig.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated time per run [s]")
+    fig.set_defaults(func=cmd_figures)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the mm-lab console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args, parser))
+    except KeyboardInterrupt:
+        return 130
+    except MMLabError as exc:
+        print(f"mm-lab: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""The closed loop as one ODE and its fixed-step RK4 integrator, compiled (numba).
+
+State y (21,) = [q (7), eta_dot (4), F_hat (2), Psi_hat (8)]. The controller and both adaptation
+laws are evaluated in every RK4 stage, so the adaptation states are integrated with the same
+accuracy as the robot. Inputs per step are sampled in Python beforehand: the stage times of step i
+are (t_i, t_i + h_i/2, t_i + h_i), and refs[i, k] = (X_d, X_d_dot, X_d_ddot) at stage k.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from app.control.laws import control_law, lyapunov
+from app.model import planar
+
+N_STATE = 21
+Q, ETA, F_HAT, PSI_HAT = slice(0, 7), slice(7, 11), slice(11, 13), slice(13, 21)
+
+STATUS_OK, STATUS_NONFINITE, STATUS_SINGULAR, STATUS_JOINT_LIMIT = 0, 1, 2, 3
+#: A joint rate above this [rad/s] (wheels: 50 m/s) can only be numerical divergence.
+MAX_RATE = 1e3
+STATUS_NAMES = {
+    STATUS_OK: "ok",
+    STATUS_NONFINITE: "diverged",
+    STATUS_SINGULAR: "singular",
+    STATUS_JOINT_LIMIT: "joint_limit",
+}
+
+#: Columns the output kernel fills, in order (see app.sim.recorder for the CSV schema).
+OUTPUT_COLUMNS: tuple[str, ...] = (
+    *("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2"),
+    *("x_ee", "y_ee", "x_p", "y_p", "x_ee_d", "y_ee_d", "x_p_d", "y_p_d"),
+    *("f_x", "f_y", "f_x_hat", "f_y_hat"),
+    *("m_c_hat", "m_w_hat", "m_1_hat", "m_2_hat", "I_c_hat", "I_w_hat", "I_1_hat", "I_2_hat"),
+    *("tau_r", "tau_l", "tau_1", "tau_2", "V"),
+    *("theta_r_dot", "theta_l_dot", "theta_1_dot", "theta_2_dot"),
+    *("e_x_ee", "e_y_ee", "e_x_p", "e_y_p", "edot_x_ee", "edot_y_ee", "edot_x_p", "edot_y_p"),
+    *("s_x_ee", "s_y_ee", "s_x_p", "s_y_p"),
+    *("f_x_est", "f_y_est", "det_J_e", "kinetic_energy"),
+)
+
+
+class PlantParams(NamedTuple):
+    """The real robot: what only the simulator knows."""
+
+    geo: np.ndarray  #: [r, b, d, L_a, L_1, L_2]
+    beta: np.ndarray  #: (10,) planar inertial parameters, payload and scale included
+    psi: np.ndarray  #: (8,) Psi of the plant (for Psi_tilde in V; scale included, payload not)
+
+
+class Limits(NamedTuple):
+    """When a run must stop."""
+
+    arm: np.ndarray  #: (2, 2) rows theta_1, theta_2; columns lower, upper [rad]
+    singular_sin: float  #: stop when |sin(theta_2)| falls below this
+
+
+@njit(cache=True)
+def closed_loop_derivative(y, ref, F, F_sensor, law, plant):  # type: ignore[no-untyped-def]
+    """y_dot of the closed loop and the torques applied, for references ref (3, 4) and forces F."""
+    q, eta_dot = y[0:7], y[7:11]
+    kin = planar.body_kinematics(q, eta_dot, plant.geo)
+    tau, F_hat_dot, psi_hat_dot, _, _, _, _ = control_law(
+        kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law
+    )
+    _, P, P_dot, u, rates = kin
+    eta_ddot = planar.forward_dynamics(P, P_dot, u, rates, plant.geo, plant.beta, eta_dot, tau, F)
+    y_dot = np.empty(N_STATE)
+    y_dot[0:7] = planar.nullspace_velocity(q, eta_dot, plant.geo)
+    y_dot[7:11] = eta_ddot
+    y_dot[11:13] = F_hat_dot
+    y_dot[13:21] = psi_hat_dot
+    return y_dot, tau
+
+
+@njit(cache=True)
+def check_state(y, limits):  # type: ignore[no-untyped-def]
+    """STATUS_* for a state: finite and not blowing up, away from the singularity, inside the limits."""
+    for i in range(N_STATE):
+        if not np.isfinite(y[i]):
+            return STATUS_NONFINITE
+    for i in range(7, 11):
+        if abs(y[i]) > MAX_RATE:
+            return STATUS_NONFINITE
+    if abs(np.sin(y[6])) < limits.singular_sin:
+        return STATUS_SINGULAR
+    for j in range(2):
+        if y[5 + j] < limits.arm[j, 0] or y[5 + j] > limits.arm[j, 1]:
+            return STATUS_JOINT_LIMIT
+    return STATUS_OK
+
+
+@njit(cache=True)
+def rk4_steps(y0, hs, refs, forces, sensors, law, plant, limits):  # type: ignore[no-untyped-def]
+    """Integrate len(hs) RK4 steps; stop before a step that leaves a bad state.
+
+    Returns (y, steps_done, status); y is the last good state, never a non-finite one.
+    """
+    y = y0.copy()
+    for i in range(hs.shape[0]):
+        h = hs[i]
+        k1, _ = closed_loop_derivative(y, refs[i, 0], forces[i, 0], sensors[i, 0], law, plant)
+        k2, _ = closed_loop_derivative(y + 0.5 * h * k1, refs[i, 1], forces[i, 1], sensors[i, 1], law, plant)
+        k3, _ = closed_loop_derivative(y + 0.5 * h * k2, refs[i, 1], forces[i, 1], sensors[i, 1], law, plant)
+        k4, _ = closed_loop_derivative(y + h * k3, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
+        y_next = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        status = check_state(y_next, limits)
+        if status != STATUS_OK:
+            return y, i, status
+        y = y_next
+    return y, hs.shape[0], STATUS_OK
+
+
+@njit(cache=True)
+def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-untyped-def]
+    """One recorder row (OUTPUT_COLUMNS) for state y."""
+    q, eta_dot = y[0:7], y[7:11]
+    kin = planar.body_kinematics(q, eta_dot, plant.geo)
+    tau, _, _, F_used, e, e_dot, s = control_law(
+        kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law
+    )
+    X, P, P_dot, u, rates = kin
+    psi_model = y[13:21] if law.adapts else law.psi_nominal
+    V = lyapunov(kin, s, e, F - y[11:13], plant.psi - y[13:21], plant.beta, law)
+    M_c = planar.reduced_inertia(P, P_dot, u, rates, plant.geo, plant.beta)
+    out = np.empty(len(OUTPUT_COLUMNS))
+    out[0:7] = q
+    out[7:11] = X
+    out[11:15] = ref[0]
+    out[15:17] = F
+    out[17:19] = F_used
+    out[19:27] = psi_model
+    out[27:31] = tau
+    out[31] = V
+    out[32:36] = eta_dot
+    out[36:40] = e
+    out[40:44] = e_dot
+    out[44:48] = s
+    out[48:50] = y[11:13]
+    out[50] = np.linalg.det(planar.extended_jacobian(P))
+    out[51] = 0.5 * eta_dot @ M_c @ eta_dot
+    return out

@@ -1,0 +1,171 @@
+"""External end-effector force profiles F(t) [N] in the world frame."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
+
+import numpy as np
+
+from app.errors import ConfigError
+
+
+class ForceProfile(Protocol):
+    """F(t) with its discontinuities, so the integrator never steps across one."""
+
+    @property
+    def name(self) -> str:
+        """Short name (CLI and GUI)."""
+        ...
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """F at times t (n,), shape (n, 2)."""
+        ...
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """Times in the open interval (t0, t1) where F jumps."""
+        ...
+
+
+_NO_BREAKS = np.empty(0)
+
+
+@dataclass(frozen=True)
+class NoForce:
+    """F = 0."""
+
+    name: ClassVar[str] = "none"
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Zeros."""
+        return np.zeros((np.size(t), 2))
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """None."""
+        return _NO_BREAKS
+
+
+@dataclass(frozen=True)
+class ConstantForce:
+    """F = F_0 (Assumption 3 holds: the paper's Figs. 3, 4, 7)."""
+
+    name: ClassVar[str] = "constant"
+    F0: tuple[float, float] = (50.0, 20.0)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """F_0 at every time."""
+        return np.tile(np.asarray(self.F0, dtype=float), (np.size(t), 1))
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """None."""
+        return _NO_BREAKS
+
+
+@dataclass(frozen=True)
+class SineForce:
+    """F(t) = F_0 sin(2 pi t / P) (the paper does not state its sine; this one is adjustable)."""
+
+    name: ClassVar[str] = "sine"
+    F0: tuple[float, float] = (50.0, 20.0)
+    period: float = 10.0
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """F_0 sin(2 pi t / P)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.sin(2 * np.pi * t / self.period)[:, None] * np.asarray(self.F0, dtype=float)
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """None: the sine is smooth."""
+        return _NO_BREAKS
+
+
+@dataclass(frozen=True)
+class SquareForce:
+    """F = F_0 on [kP, kP + P/2), -F_0 on [kP + P/2, (k+1)P)."""
+
+    name: ClassVar[str] = "square"
+    F0: tuple[float, float] = (50.0, 20.0)
+    period: float = 10.0
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """+-F_0 by half period."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        phase = np.mod(t, self.period)
+        sign = np.where(phase < 0.5 * self.period, 1.0, -1.0)
+        return sign[:, None] * np.asarray(self.F0, dtype=float)
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """Multiples of P/2 strictly inside (t0, t1)."""
+        half = 0.5 * self.period
+        k0, k1 = np.floor(t0 / half) + 1, np.ceil(t1 / half) - 1
+        return np.arange(k0, k1 + 1) * half if k1 >= k0 else _NO_BREAKS
+
+
+class ExternalForce:
+    """A force set from outside while the simulation runs (the live drag handle); thread-safe."""
+
+    name = "external"
+
+    def __init__(self, F0: tuple[float, float] = (0.0, 0.0)) -> None:
+        self._lock = threading.Lock()
+        self._value = np.asarray(F0, dtype=float)
+
+    def set(self, F: np.ndarray | tuple[float, float]) -> None:
+        """Apply F [N] from now on."""
+        value = np.asarray(F, dtype=float).reshape(2)
+        if not np.all(np.isfinite(value)):
+            raise ConfigError(f"external force must be finite, got {value.tolist()}")
+        with self._lock:
+            self._value = value
+
+    def get(self) -> np.ndarray:
+        """The force now applied."""
+        with self._lock:
+            return self._value.copy()
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The current value, held."""
+        return np.tile(self.get(), (np.size(t), 1))
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """None within a step (changes take effect at step boundaries)."""
+        return _NO_BREAKS
+
+
+@dataclass(frozen=True)
+class CallableForce:
+    """Any Python callable t -> (F_x, F_y); evaluated at every RK4 stage."""
+
+    fn: Callable[[float], object]
+    name: str = "callable"
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """fn at each time."""
+        out = np.array([np.asarray(self.fn(float(ti)), dtype=float).reshape(2) for ti in np.atleast_1d(t)])
+        return out.reshape(-1, 2)
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """Unknown: treated as continuous."""
+        return _NO_BREAKS
+
+
+FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square")
+
+
+def make_force(kind: str, F0: tuple[float, float] = (50.0, 20.0), period: float = 10.0) -> ForceProfile:
+    """The named profile; a ConfigError lists the valid names."""
+    if period <= 0:
+        raise ConfigError(f"force period must be > 0 s, got {period}")
+    if kind == "none":
+        return NoForce()
+    if kind == "constant":
+        return ConstantForce(F0)
+    if kind == "sine":
+        return SineForce(F0, period)
+    if kind == "square":
+        return SquareForce(F0, period)
+    if kind == "external":
+        return ExternalForce()
+    raise ConfigError(f"unknown force {kind!r}; choose one of {list(FORCE_TYPES)}")

@@ -1,0 +1,108 @@
+"""Headless runs: a Scenario to a Recording, its summary, and each controller's claim checked."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.model.parameters import PSI_NAMES
+from app.sim.recorder import Recording
+from app.sim.scenario import Scenario
+from app.sim.simulation import Simulation
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """What 'converged' means for --assert-converged, judged over the run's last `window` seconds."""
+
+    position: float = 5e-3  #: max |e| of the end-effector and of the platform point [m]
+    force: float = 1.0  #: max |F - F_hat| when the force is constant (Assumption 3) [N]
+    psi_rate: float = 0.05  #: max |dPsi_hat/dt| per parameter (Theorem 3: Psi_hat settles) [SI/s]
+    window: float = 2.0  #: final window the criteria are judged on [s]
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One checked claim."""
+
+    name: str
+    value: float
+    tolerance: float
+    passed: bool
+
+    def describe(self) -> str:
+        """'name = value (<= tol): PASS'."""
+        return f"{self.name} = {self.value:.3g} (<= {self.tolerance:g}): {'PASS' if self.passed else 'FAIL'}"
+
+
+def _norms(rec: Recording, x: str, y: str) -> np.ndarray:
+    return np.hypot(rec.column(x), rec.column(y))
+
+
+def summarize(rec: Recording) -> dict[str, Any]:
+    """Final and RMS errors, force-estimation error, final Psi_hat, torques, status."""
+    t = rec.column("t")
+    e_ee, e_p = _norms(rec, "e_x_ee", "e_y_ee"), _norms(rec, "e_x_p", "e_y_p")
+    f_err = _norms_diff(rec)
+    psi_hat = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))
+    tau = rec.columns("tau_r", "tau_l", "tau_1", "tau_2")
+    return {
+        "status": rec.status,
+        "message": rec.message,
+        "t_end": float(t[-1]),
+        "final_e_ee": float(e_ee[-1]),
+        "final_e_p": float(e_p[-1]),
+        "rms_e_ee": float(np.sqrt(np.mean(e_ee**2))),
+        "rms_e_p": float(np.sqrt(np.mean(e_p**2))),
+        "max_e_ee": float(e_ee.max()),
+        "final_force_error": float(f_err[-1]),
+        "rms_force_error": float(np.sqrt(np.mean(f_err**2))),
+        "final_f_hat": [float(v) for v in rec.columns("f_x_hat", "f_y_hat")[-1]],
+        "final_psi_hat": {n: float(v) for n, v in zip(PSI_NAMES, psi_hat[-1], strict=False)},
+        "max_abs_tau": [float(v) for v in np.abs(tau).max(axis=0)],
+        "min_abs_sin_theta_2": float(np.abs(np.sin(rec.column("theta_2"))).min()),
+        "V_start": float(rec.column("V")[0]),
+        "V_end": float(rec.column("V")[-1]),
+    }
+
+
+def _norms_diff(rec: Recording) -> np.ndarray:
+    return np.hypot(rec.column("f_x") - rec.column("f_x_hat"), rec.column("f_y") - rec.column("f_y_hat"))
+
+
+def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion]:
+    """The claim of the recording's controller, criterion by criterion.
+
+    none: the run stays bounded (no claim of convergence; the paper shows it fails to track).
+    measured (Th. 1): e -> 0. estimated (Th. 2): e -> 0 and, for a constant force, F_hat -> F.
+    adaptive (Th. 3): e -> 0, Psi_hat settles and, for a constant force, F_hat -> F.
+    For a sine or square force Assumption 3 (F_dot -> 0) fails and the theorems claim only that
+    every signal stays bounded: the run must complete, nothing more is asserted.
+    """
+    tol = tol or Tolerances()
+    sc = rec.scenario
+    t = rec.column("t")
+    last = t >= t[-1] - tol.window
+    out = [Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok")]
+    if sc["controller"] == "none" or sc["force"] not in ("none", "constant"):
+        return out
+    e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())
+    e_p = float(_norms(rec, "e_x_p", "e_y_p")[last].max())
+    out.append(Criterion("max |e_ee| in final window [m]", e_ee, tol.position, e_ee <= tol.position))
+    out.append(Criterion("max |e_p| in final window [m]", e_p, tol.position, e_p <= tol.position))
+    if sc["controller"] in ("estimated", "adaptive"):
+        f_err = float(_norms_diff(rec)[last].max())
+        out.append(Criterion("max |F - F_hat| in final window [N]", f_err, tol.force, f_err <= tol.force))
+    if sc["controller"] == "adaptive":
+        psi = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))[last]
+        span = max(float(t[last][-1] - t[last][0]), 1e-12)
+        rate = float(np.abs(psi[-1] - psi[0]).max() / span)
+        out.append(Criterion("max |dPsi_hat/dt| in final window", rate, tol.psi_rate, rate <= tol.psi_rate))
+    return out
+
+
+def run_scenario(scenario: Scenario, progress: Any = None) -> Recording:
+    """Run a scenario headless from t = 0 to its duration."""
+    return Simulation(scenario).run(progress=progress)

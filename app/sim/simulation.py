@@ -1,0 +1,224 @@
+"""Simulation: a Scenario's closed loop stepped by RK4, recorded, and stopped with a reason."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.controllers import controller_spec
+from app.control.laws import LawParams
+from app.control.references import Reference, make_reference
+from app.errors import ConfigError
+from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
+from app.model.robot import RobotModel, load_robot
+from app.sim import closed_loop as cl
+from app.sim.forces import ExternalForce, ForceProfile, make_force
+from app.sim.recorder import Recorder, Recording
+from app.sim.scenario import Scenario
+
+#: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
+#: the step's own side of an edge (the step is split at any edge strictly inside it).
+_EDGE_NUDGE = 1e-9
+
+
+@dataclass(frozen=True)
+class StopReason:
+    """Why a run stopped early."""
+
+    status: str  #: diverged | singular | joint_limit
+    t: float  #: simulation time of the last good state [s]
+    message: str
+
+
+class Simulation:
+    """The closed loop of one Scenario; `advance` moves it on, `reset` puts it back to t = 0."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        robot: RobotModel | None = None,
+        force: ForceProfile | None = None,
+        max_rows: int | None = None,
+    ) -> None:
+        self.robot = robot or load_robot()
+        self.recorder = Recorder(max_rows)
+        self._force_override = force
+        self.scenario = scenario
+        self._configure(scenario)
+        self.reset()
+
+    # -- configuration -----------------------------------------------------------------------
+    def _configure(self, sc: Scenario) -> None:
+        g = self.robot.geometry
+        spec = controller_spec(sc.controller)
+        gains = sc.gains()
+        psi_nominal = psi_from_model(self.robot.model)
+        self.law = LawParams(
+            force_source=int(spec.force_source),
+            adapts=spec.adapts_parameters,
+            geo=g.as_array(),
+            Pi=psi_to_beta(g.L_c1, g.L_c2),
+            psi_nominal=psi_nominal,
+            lam=gains.lam,
+            K=gains.K,
+            Kf=gains.Kf,
+            Ku=gains.Ku,
+            tau_max=np.full(4, sc.torque_limit),
+        )
+        plant_model = PlantModification(sc.payload, sc.param_scale).apply(self.robot)
+        self.plant = cl.PlantParams(
+            geo=g.as_array(), beta=beta_from_model(plant_model), psi=psi_nominal * sc.param_scale
+        )
+        self.limits = cl.Limits(arm=np.array(self.robot.arm_limits, dtype=float), singular_sin=sc.singular_sin)
+        self.reference: Reference = make_reference(sc.trajectory)
+        if self._force_override is not None:
+            self.force: ForceProfile = self._force_override
+        elif sc.force == "external":
+            keep = getattr(self, "force", None)
+            self.force = keep if isinstance(keep, ExternalForce) else ExternalForce()
+        else:
+            self.force = make_force(sc.force, (sc.force_x, sc.force_y), sc.force_period)
+        self.log_every = max(1, round(sc.log_dt / sc.dt))
+        self._rng = np.random.default_rng(sc.seed)
+
+    def update(self, scenario: Scenario) -> None:
+        """Take new settings now, keeping the state (live changes of gains, controller, force)."""
+        self.scenario = scenario
+        self._configure(scenario)
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state at t = 0; the recording restarts."""
+        sc = self.scenario
+        y = np.zeros(cl.N_STATE)
+        y[cl.Q] = sc.q0
+        if sc.psi_hat0 is not None:
+            y[cl.PSI_HAT] = sc.psi_hat0
+        status = int(cl.check_state(y, self.limits))
+        if status != cl.STATUS_OK:
+            raise ConfigError(f"initial state q0 = {list(sc.q0)} is not admissible: {cl.STATUS_NAMES[status]}")
+        self.y = y
+        self.step_count = 0
+        self.stop: StopReason | None = None
+        self.recorder.clear()
+        self._record()
+
+    @property
+    def t(self) -> float:
+        """Simulation time [s]."""
+        return self.step_count * self.scenario.dt
+
+    @property
+    def running(self) -> bool:
+        """False once the run stopped on a bad state."""
+        return self.stop is None
+
+    # -- stepping ------------------------------------------------------------------------------
+    def _inputs(self, t_starts: np.ndarray, hs: np.ndarray) -> tuple[np.ndarray, ...]:
+        """refs (n, 3, 3, 4), forces (n, 3, 2), sensor readings (n, 3, 2) at each step's stages."""
+        n = hs.shape[0]
+        times = np.stack([t_starts, t_starts + 0.5 * hs, t_starts + hs], axis=1)
+        X, dX, ddX = self.reference.sample(times.ravel())
+        refs = np.stack([X, dX, ddX], axis=1).reshape(n, 3, 3, 4)
+        inner = times.copy()
+        inner[:, 0] += _EDGE_NUDGE * hs
+        inner[:, 2] -= _EDGE_NUDGE * hs
+        forces = self.force.sample(inner.ravel()).reshape(n, 3, 2)
+        sensors = forces + np.asarray(self.scenario.sensor_bias, dtype=float)
+        if self.scenario.sensor_noise > 0:
+            noise = self._rng.normal(0.0, self.scenario.sensor_noise, size=(n, 1, 2))
+            sensors = sensors + noise
+        return refs, forces, sensors
+
+    def _plan(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Step start times and sizes for steps k0..k0+n, split at any force edge inside a step."""
+        dt = self.scenario.dt
+        starts = (k0 + np.arange(n)) * dt
+        t0, t1 = starts[0], starts[-1] + dt
+        edges = self.force.breakpoints(t0, t1)
+        if edges.size == 0:
+            return starts, np.full(n, dt)
+        grid = np.concatenate([starts, [t1]])
+        tol = _EDGE_NUDGE * 1e3 * dt
+        inside = [e for e in edges if np.min(np.abs(grid - e)) > tol]
+        nodes = np.sort(np.concatenate([grid, inside]))
+        return nodes[:-1], np.diff(nodes)
+
+    def advance(self, n_steps: int) -> int:
+        """Integrate up to n_steps steps of dt, recording every log_dt; returns the steps done."""
+        done = 0
+        while done < n_steps and self.stop is None:
+            to_log = self.log_every - (self.step_count % self.log_every)
+            n = min(to_log, n_steps - done)
+            starts, hs = self._plan(self.step_count, n)
+            refs, forces, sensors = self._inputs(starts, hs)
+            y, m, status = cl.rk4_steps(self.y, hs, refs, forces, sensors, self.law, self.plant, self.limits)
+            self.y = y
+            if status != cl.STATUS_OK:
+                t_fail = float(starts[m]) if m < len(starts) else self.t + n * self.scenario.dt
+                self.step_count += int(np.floor((t_fail - self.t) / self.scenario.dt + 1e-9))
+                self._stopped(status, t_fail)
+                break
+            self.step_count += n
+            done += n
+            if self.step_count % self.log_every == 0:
+                self._record()
+        return done
+
+    def run(self, duration: float | None = None, progress: Callable[[float], None] | None = None) -> Recording:
+        """Run to the scenario's duration (or `duration` more seconds) and return the recording."""
+        total = round((duration if duration is not None else self.scenario.duration) / self.scenario.dt)
+        chunk = max(self.log_every, round(0.5 / self.scenario.dt))
+        done = 0
+        while done < total and self.stop is None:
+            done += self.advance(min(chunk, total - done))
+            if progress is not None:
+                progress(done / total)
+        return self.recording()
+
+    def recording(self) -> Recording:
+        """The rows so far with the scenario and the stop status."""
+        status, message = (
+            ("ok", f"completed {self.t:.3f} s") if self.stop is None else (self.stop.status, self.stop.message)
+        )
+        return Recording(self.recorder.array(), self.scenario.to_dict(), status, message)
+
+    # -- outputs -------------------------------------------------------------------------------
+    def outputs(self) -> np.ndarray:
+        """The recorder row of the current state."""
+        t = np.array([self.t])
+        refs, forces, sensors = self._inputs(t, np.array([self.scenario.dt]))
+        force_now = self.force.sample(t)[0]
+        sensor_now = force_now + (sensors[0, 0] - forces[0, 0])
+        return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
+
+    def _record(self) -> None:
+        self.recorder.append(self.t, self.outputs())
+
+    def _stopped(self, status: int, t_fail: float) -> None:
+        name = cl.STATUS_NAMES[status]
+        q = self.y[cl.Q]
+        sc = self.scenario
+        if status == cl.STATUS_NONFINITE:
+            msg = (
+                f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
+                f"{cl.MAX_RATE:g} rad/s). The gains "
+                f"(Lambda={sc.lam}, K={sc.K}, K_f={sc.Kf}, K_u={sc.Ku}) may be too stiff for "
+                f"dt = {sc.dt} s, or the force too large; lower them or reduce dt"
+            )
+        elif status == cl.STATUS_SINGULAR:
+            pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
+            msg = (
+                f"singular J_e at t = {t_fail:.3f} s: the arm is {pose}, theta_2 = {q[6]:.4f} rad, "
+                f"|sin theta_2| < {sc.singular_sin:g}; the end-effector cannot be moved along the arm"
+            )
+        else:
+            lo, hi = self.limits.arm[:, 0], self.limits.arm[:, 1]
+            msg = (
+                f"joint limit at t = {t_fail:.3f} s: theta_1 = {q[5]:.3f}, theta_2 = {q[6]:.3f} rad; "
+                f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
+            )
+        self.stop = StopReason(name, self.t, msg)
+        self._record()

@@ -1,0 +1,115 @@
+"""RK4 closed loop against a tight variable-step solver; force edges; stop reasons."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from app.errors import ConfigError
+from app.sim import closed_loop as cl
+from app.sim.forces import SquareForce
+from app.sim.scenario import Scenario
+from app.sim.simulation import Simulation
+
+
+def _reference_solution(sim: Simulation, t_end: float, t_eval: np.ndarray) -> np.ndarray:
+    """solve_ivp (DOP853, rtol 1e-11) on the same closed-loop right-hand side, restarted at force edges."""
+    bias = np.asarray(sim.scenario.sensor_bias, dtype=float)
+
+    def rhs(t: float, y: np.ndarray, a: float, b: float) -> np.ndarray:
+        t_in = min(max(t, a + 1e-12), b - 1e-12)  # read a piecewise force on this interval's side
+        X, dX, ddX = sim.reference.sample(np.array([t]))
+        F = sim.force.sample(np.array([t_in]))[0]
+        y_dot, _ = cl.closed_loop_derivative(y, np.stack([X[0], dX[0], ddX[0]]), F, F + bias, sim.law, sim.plant)
+        return y_dot
+
+    nodes = np.concatenate([[0.0], sim.force.breakpoints(0.0, t_end), [t_end]])
+    y = sim.y.copy()
+    out = np.empty((t_eval.size, y.size))
+    for a, b in itertools.pairwise(nodes):
+        sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-11, atol=1e-11, dense_output=True, args=(a, b))
+        assert sol.success
+        sel = (t_eval >= a) & ((t_eval < b) | (b == t_end))
+        out[sel] = sol.sol(t_eval[sel]).T
+        y = sol.y[:, -1]
+    return out
+
+
+@pytest.mark.parametrize(
+    ("controller", "force", "period"),
+    [("adaptive", "sine", 4.0), ("estimated", "square", 1.23)],
+)
+def test_rk4_matches_tight_variable_step_solver(controller: str, force: str, period: float) -> None:
+    sc = Scenario(controller=controller, force=force, force_period=period, duration=4.0)
+    sim = Simulation(sc)
+    ref_sim = Simulation(sc)
+    rec = sim.run()
+    t = rec.column("t")
+    y_ref = _reference_solution(ref_sim, 4.0, t[::50])
+    q_rk4 = rec.columns("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")[::50]
+    F_hat = rec.columns("f_x_est", "f_y_est")[::50]
+    assert np.abs(q_rk4 - y_ref[:, :7]).max() < 1e-6
+    assert np.abs(F_hat - y_ref[:, 11:13]).max() < 1e-5
+
+
+def test_square_edges_split_the_step() -> None:
+    sim = Simulation(Scenario(controller="estimated", force="square", force_period=1.0005))
+    starts, hs = sim._plan(500, 2)  # edge at 0.50025 s, inside step [0.500, 0.501)
+    assert np.isclose(hs.sum(), 2e-3)
+    assert len(hs) == 3
+    assert np.any(np.isclose(starts, 0.50025))
+    _refs, forces, _ = sim._inputs(starts, hs)
+    # every stage of a sub-step reads the force of its own side of the edge
+    for i in range(len(hs)):
+        assert np.all(forces[i] == forces[i, 0])
+    assert forces[0, 0, 0] == 50.0 and forces[1, 0, 0] == -50.0
+
+
+def test_square_force_values() -> None:
+    f = SquareForce((3.0, -1.0), period=2.0)
+    vals = f.sample(np.array([0.0, 0.5, 0.999, 1.0, 1.5, 2.0]))
+    assert np.allclose(vals[:, 0], [3, 3, 3, -3, -3, 3])
+    assert np.allclose(f.breakpoints(0.0, 2.5), [1.0, 2.0])
+    assert f.breakpoints(0.1, 0.9).size == 0
+
+
+def test_divergent_gain_stops_with_a_reason_and_no_nan_rows() -> None:
+    sim = Simulation(Scenario(controller="estimated", K=(1e7,), duration=2.0))
+    rec = sim.run()
+    assert rec.status == "diverged"
+    assert "diverged" in rec.message and "dt" in rec.message
+    assert np.all(np.isfinite(rec.data))
+    assert rec.column("t")[-1] < 2.0
+
+
+def test_singular_pose_is_refused_at_reset_and_named_in_a_run() -> None:
+    with pytest.raises(ConfigError, match="singular"):
+        Simulation(Scenario(q0=(0, 0, np.pi / 2, 0, 0, np.pi / 4, 0.0)))
+    sim = Simulation(Scenario(controller="none", singular_sin=0.2, duration=30.0))
+    rec = sim.run()  # without compensation the force stretches the arm towards theta_2 = 0
+    assert rec.status == "singular"
+    assert "stretched" in rec.message and "theta_2" in rec.message
+    assert np.all(np.isfinite(rec.data))
+
+
+def test_joint_limit_state_is_detected() -> None:
+    sim = Simulation(Scenario())
+    y = sim.y.copy()
+    y[5] = 3.2  # beyond the URDF's +3.0 rad
+    assert cl.check_state(y, sim.limits) == cl.STATUS_JOINT_LIMIT
+    y[5] = 0.3
+    y[9] = np.nan
+    assert cl.check_state(y, sim.limits) == cl.STATUS_NONFINITE
+
+
+def test_live_update_keeps_state_and_reset_restores() -> None:
+    sim = Simulation(Scenario(controller="estimated"))
+    sim.advance(500)
+    y_before = sim.y.copy()
+    sim.update(sim.scenario.replace(Kf=(1e-2,)))
+    assert np.array_equal(sim.y, y_before) and sim.law.Kf[0] == 1e-2
+    sim.reset()
+    assert sim.t == 0.0 and np.allclose(sim.y[:7], sim.scenario.q0) and len(sim.recorder) == 1
