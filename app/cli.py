@@ -172,6 +172,18 @@ def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
     return 0
 
 
+def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab serve."""
+    try:
+        scenario = scenario_from_args(args)
+    except MMLabError as exc:
+        parser.error(str(exc))
+    from app.ui.server import serve
+
+    serve(scenario, host=args.host, port=args.port, lesson=args.lesson)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The mm-lab parser with its subcommands."""
     parser = _Parser(prog="mm-lab", description="Adaptive motion/force control of a mobile manipulator")
@@ -188,6 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--tol-window", type=float, default=2.0, metavar="S", help="final window judged [s]")
     out.add_argument("--quiet", action="store_true", help="print nothing but errors")
     run.set_defaults(func=cmd_run)
+    srv = sub.add_parser("serve", help="the live browser app (the paper's scenario by default)")
+    srv.add_argument("--host", default="127.0.0.1", help="address to bind (0.0.0.0 for a classroom)")
+    srv.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    srv.add_argument("--lesson", metavar="SLUG", help="open on this lesson (see lessons/)")
+    _add_scenario_options(srv)
+    srv.set_defaults(func=cmd_serve)
     fig = sub.add_parser("figures", help="regenerate the paper's Figs. 3-9 as PNG plus a markdown report")
     fig.add_argument("--out", default="figures", metavar="DIR", help="output folder (default: figures)")
     fig.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated time per run [s]")

@@ -1,0 +1,90 @@
+"""Lesson: a piece of the paper a student runs — text, the scenario it loads, and a checked claim.
+
+A lesson file in `lessons/` defines `LESSON = Lesson(...)` and ends with
+`if __name__ == "__main__": raise SystemExit(lesson_main(LESSON))`. Run headless
+(`python lessons/<file>.py --headless`) it measures its claim, prints the numbers and exits
+non-zero if the claim fails; without `--headless` it opens the live app on that lesson.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from app.sim.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What a lesson's check measured, and whether its claim holds."""
+
+    passed: bool
+    measured: dict[str, float]
+    explanation: str
+
+
+@dataclass(frozen=True)
+class Lesson:
+    """One lesson: what the student reads and does, what the app loads, what is checked."""
+
+    number: int
+    slug: str
+    title: str
+    text: str  #: markdown (Unicode math: viser renders no LaTeX)
+    scenario: Scenario  #: what the app loads when the lesson is chosen
+    claim: str  #: the observable result, one sentence
+    check: Callable[[], Verdict] = field(repr=False)  #: runs headless and measures the claim
+
+
+def lessons_dir() -> Path:
+    """The folder holding the lesson files (inside the installed package too)."""
+    import lessons
+
+    return Path(lessons.__file__).resolve().parent
+
+
+def load_lesson_file(path: Path) -> Lesson:
+    """The LESSON defined by one lesson file."""
+    spec = importlib.util.spec_from_file_location(f"lessons._{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot load lesson {path}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    lesson = getattr(module, "LESSON", None)
+    if not isinstance(lesson, Lesson):
+        raise ImportError(f"{path} defines no LESSON = Lesson(...)")
+    return lesson
+
+
+def discover_lessons() -> list[Lesson]:
+    """Every lesson in lessons/, by number."""
+    files = sorted(p for p in lessons_dir().glob("[0-9][0-9]_*.py"))
+    return sorted((load_lesson_file(p) for p in files), key=lambda lesson: lesson.number)
+
+
+def report(lesson: Lesson, verdict: Verdict) -> str:
+    """The headless printout: claim, measurements, verdict."""
+    lines = [f"Lesson {lesson.number}: {lesson.title}", f"claim: {lesson.claim}"]
+    lines += [f"  {k} = {v:.6g}" for k, v in verdict.measured.items()]
+    lines.append(f"{'PASS' if verdict.passed else 'FAIL'}: {verdict.explanation}")
+    return "\n".join(lines)
+
+
+def lesson_main(lesson: Lesson, argv: Sequence[str] | None = None) -> int:
+    """Entry point of a lesson file: --headless checks the claim, otherwise the app opens on it."""
+    parser = argparse.ArgumentParser(description=f"Lesson {lesson.number}: {lesson.title}")
+    parser.add_argument("--headless", action="store_true", help="measure and assert the claim, no browser")
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=8080)
+    args = parser.parse_args(argv)
+    if args.headless:
+        verdict = lesson.check()
+        print(report(lesson, verdict))
+        return 0 if verdict.passed else 1
+    from app.ui.server import serve
+
+    serve(lesson.scenario, host=args.host, port=args.port, lesson=lesson.slug)
+    return 0
