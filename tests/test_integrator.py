@@ -57,9 +57,10 @@ def test_rk4_matches_tight_variable_step_solver(controller: str, force: str, per
 
 def test_square_edges_split_the_step() -> None:
     sim = Simulation(Scenario(controller="estimated", force="square", force_period=1.0005))
-    starts, hs = sim._plan(500, 2)  # edge at 0.50025 s, inside step [0.500, 0.501)
+    starts, hs, ends = sim._plan(500, 2)  # edge at 0.50025 s, inside step [0.500, 0.501)
     assert np.isclose(hs.sum(), 2e-3)
     assert len(hs) == 3
+    assert ends.tolist() == [-1, 501, 502]  # the first sub-step ends at the edge, not at a step
     assert np.any(np.isclose(starts, 0.50025))
     _refs, forces, _ = sim._inputs(starts, hs)
     # every stage of a sub-step reads the force of its own side of the edge

@@ -69,7 +69,8 @@ def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law
     X_dot[2:4] = planar.matvec(P[ARM_BASE], eta_dot)
     e, e_dot, X_dot_r, X_ddot_r, s = filtered_error(X, X_dot, Xd, Xd_dot, Xd_ddot, law.lam)
     eta_dot_r, eta_ddot_r = reference_velocity(P, P_dot, X_dot_r, X_ddot_r)
-    Y_c = planar.matmul(planar.reduced_regressor(P, P_dot, u, rates, law.geo, eta_ddot_r, eta_dot_r), law.Pi)
+    # Y_c Psi = Y_beta (Pi Psi): two small products instead of forming the (4, 8) matrix.
+    Y_beta = planar.reduced_regressor(P, P_dot, u, rates, law.geo, eta_ddot_r, eta_dot_r)
     psi = psi_hat if law.adapts else law.psi_nominal
     if law.force_source == FORCE_SENSOR:
         F_used = F_sensor
@@ -78,14 +79,17 @@ def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law
     else:
         F_used = np.zeros(2)
     Ks = law.K * s
-    tau = planar.matvec(Y_c, psi) + planar.rmatvec(P[EE], Ks[0:2] - F_used) + planar.rmatvec(P[ARM_BASE], Ks[2:4])
+    tau = planar.matvec(Y_beta, planar.matvec(law.Pi, psi))
+    tau += planar.rmatvec(P[EE], Ks[0:2] - F_used) + planar.rmatvec(P[ARM_BASE], Ks[2:4])
     tau = np.minimum(np.maximum(tau, -law.tau_max), law.tau_max)
     F_hat_dot = np.zeros(2)
     if law.force_source == FORCE_ESTIMATE:
         F_hat_dot = -s[0:2] / law.Kf  # force_adaptation, (34)/(44): E_x^T s = s_ee
     psi_hat_dot = np.zeros(8)
     if law.adapts:
-        psi_hat_dot = planar.rmatvec(Y_c, planar.solve_extended_jacobian(P, s)) / law.Ku  # parameter_adaptation, (45)
+        # parameter_adaptation, (45): Y^T s = Pi^T Y_beta^T J_e^-1 s
+        w = planar.solve_extended_jacobian(P, s)
+        psi_hat_dot = planar.rmatvec(law.Pi, planar.rmatvec(Y_beta, w)) / law.Ku
     return tau, F_hat_dot, psi_hat_dot, F_used, e, e_dot, s
 
 

@@ -185,14 +185,41 @@ def reduced_regressor(P, P_dot, u, rates, geo, a, v):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
+def _add_point_inertia(M, m, Pi):  # type: ignore[no-untyped-def]
+    """M += m P^T P."""
+    for i in range(4):
+        for j in range(4):
+            M[i, j] += m * (Pi[0, i] * Pi[0, j] + Pi[1, i] * Pi[1, j])
+
+
+@njit(cache=True)
+def _add_link_inertia(M, h, J, Po, ux, uy, w):  # type: ignore[no-untyped-def]
+    """M += h (w g^T + g w^T) + J w w^T with g = P_o^T u_perp: a link's first moment and inertia."""
+    for i in range(4):
+        g_i = -uy * Po[0, i] + ux * Po[1, i]
+        for j in range(4):
+            g_j = -uy * Po[0, j] + ux * Po[1, j]
+            M[i, j] += h * (w[i] * g_j + g_i * w[j]) + J * w[i] * w[j]
+
+
+@njit(cache=True)
 def reduced_inertia(P, P_dot, u, rates, geo, beta):  # type: ignore[no-untyped-def]
-    """M_c(q) (4 x 4) for planar parameters beta: column j is Y_c(a = e_j, v = 0) beta."""
-    M = np.empty((4, 4))
-    zero = np.zeros(4)
-    for j in range(4):
-        e = np.zeros(4)
-        e[j] = 1.0
-        M[:, j] = matvec(reduced_regressor(P, P_dot, u, rates, geo, e, zero), beta)
+    """M_c(q) = S^T M S (4 x 4) for planar parameters beta; equals Y_c(a = e_j, v = 0) beta by column."""
+    k = geo[0] / (2.0 * geo[1])
+    w_phi = np.array([k, -k, 0.0, 0.0])
+    w_1 = np.array([k, -k, 1.0, 0.0])
+    w_2 = np.array([k, -k, 1.0, 1.0])
+    M = np.zeros((4, 4))
+    _add_point_inertia(M, beta[0], P[COM])
+    _add_link_inertia(M, 0.0, beta[1], P[COM], 0.0, 0.0, w_phi)
+    _add_point_inertia(M, beta[2], P[WHEEL_R])
+    _add_point_inertia(M, beta[2], P[WHEEL_L])
+    M[0, 0] += beta[3]
+    M[1, 1] += beta[3]
+    _add_point_inertia(M, beta[4], P[ARM_BASE])
+    _add_link_inertia(M, beta[5], beta[6], P[ARM_BASE], u[0, 0], u[0, 1], w_1)
+    _add_point_inertia(M, beta[7], P[ELBOW])
+    _add_link_inertia(M, beta[8], beta[9], P[ELBOW], u[1, 0], u[1, 1], w_2)
     return M
 
 

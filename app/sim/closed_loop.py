@@ -94,12 +94,19 @@ def check_state(y, limits):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def rk4_steps(y0, hs, refs, forces, sensors, law, plant, limits):  # type: ignore[no-untyped-def]
+def rk4_steps(y0, hs, refs, forces, sensors, log_after, law, plant, limits):  # type: ignore[no-untyped-def]
     """Integrate len(hs) RK4 steps; stop before a step that leaves a bad state.
 
-    Returns (y, steps_done, status); y is the last good state, never a non-finite one.
+    After each step i with log_after[i], a recorder row is computed from the step's end-stage inputs.
+    Returns (y, steps_done, status, rows, rows_done); y is the last good state, never a bad one.
     """
     y = y0.copy()
+    n_rows = 0
+    for i in range(log_after.shape[0]):
+        if log_after[i]:
+            n_rows += 1
+    rows = np.empty((n_rows, len(OUTPUT_COLUMNS)))
+    r = 0
     for i in range(hs.shape[0]):
         h = hs[i]
         k1, _ = closed_loop_derivative(y, refs[i, 0], forces[i, 0], sensors[i, 0], law, plant)
@@ -109,9 +116,12 @@ def rk4_steps(y0, hs, refs, forces, sensors, law, plant, limits):  # type: ignor
         y_next = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         status = check_state(y_next, limits)
         if status != STATUS_OK:
-            return y, i, status
+            return y, i, status, rows, r
         y = y_next
-    return y, hs.shape[0], STATUS_OK
+        if log_after[i]:
+            rows[r] = closed_loop_outputs(y, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
+            r += 1
+    return y, hs.shape[0], STATUS_OK, rows, r
 
 
 @njit(cache=True)

@@ -22,6 +22,8 @@ from app.sim.scenario import Scenario
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
 _EDGE_NUDGE = 1e-9
+#: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
+_MAX_CHUNK = 1000
 
 
 @dataclass(frozen=True)
@@ -132,48 +134,56 @@ class Simulation:
             sensors = sensors + noise
         return refs, forces, sensors
 
-    def _plan(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Step start times and sizes for steps k0..k0+n, split at any force edge inside a step."""
+    def _plan(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sub-steps covering steps k0..k0+n, split at any force edge strictly inside a step.
+
+        Returns start times, sizes, and for each sub-step the global step it completes (-1 if it
+        ends at an edge inside a step).
+        """
         dt = self.scenario.dt
-        starts = (k0 + np.arange(n)) * dt
+        steps = k0 + np.arange(n)
+        starts = steps * dt
         t0, t1 = starts[0], starts[-1] + dt
         edges = self.force.breakpoints(t0, t1)
         if edges.size == 0:
-            return starts, np.full(n, dt)
+            return starts, np.full(n, dt), steps + 1
         grid = np.concatenate([starts, [t1]])
         tol = _EDGE_NUDGE * 1e3 * dt
-        inside = [e for e in edges if np.min(np.abs(grid - e)) > tol]
+        inside = np.array([e for e in edges if np.min(np.abs(grid - e)) > tol])
         nodes = np.sort(np.concatenate([grid, inside]))
-        return nodes[:-1], np.diff(nodes)
+        ends = np.full(nodes.size - 1, -1)
+        on_grid = np.isin(nodes[1:], grid[1:])
+        ends[on_grid] = steps + 1
+        return nodes[:-1], np.diff(nodes), ends
 
     def advance(self, n_steps: int) -> int:
         """Integrate up to n_steps steps of dt, recording every log_dt; returns the steps done."""
-        done = 0
-        while done < n_steps and self.stop is None:
-            to_log = self.log_every - (self.step_count % self.log_every)
-            n = min(to_log, n_steps - done)
-            starts, hs = self._plan(self.step_count, n)
-            refs, forces, sensors = self._inputs(starts, hs)
-            y, m, status = cl.rk4_steps(self.y, hs, refs, forces, sensors, self.law, self.plant, self.limits)
-            self.y = y
-            if status != cl.STATUS_OK:
-                t_fail = float(starts[m]) if m < len(starts) else self.t + n * self.scenario.dt
-                self.step_count += int(np.floor((t_fail - self.t) / self.scenario.dt + 1e-9))
-                self._stopped(status, t_fail)
-                break
-            self.step_count += n
-            done += n
-            if self.step_count % self.log_every == 0:
-                self._record()
-        return done
+        n_steps = min(int(n_steps), _MAX_CHUNK) if self.stop is None else 0
+        if n_steps <= 0:
+            return 0
+        k0 = self.step_count
+        starts, hs, ends = self._plan(k0, n_steps)
+        refs, forces, sensors = self._inputs(starts, hs)
+        log_after = (ends > 0) & (ends % self.log_every == 0)
+        y, m, status, rows, n_rows = cl.rk4_steps(
+            self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
+        )
+        self.y = y
+        log_steps = ends[log_after]
+        for j in range(n_rows):
+            self.recorder.append(log_steps[j] * self.scenario.dt, rows[j])
+        done_ends = ends[:m][ends[:m] > 0]
+        self.step_count = int(done_ends[-1]) if done_ends.size else k0
+        if status != cl.STATUS_OK:
+            self._stopped(status, float(starts[m]))
+        return self.step_count - k0
 
     def run(self, duration: float | None = None, progress: Callable[[float], None] | None = None) -> Recording:
         """Run to the scenario's duration (or `duration` more seconds) and return the recording."""
         total = round((duration if duration is not None else self.scenario.duration) / self.scenario.dt)
-        chunk = max(self.log_every, round(0.5 / self.scenario.dt))
         done = 0
         while done < total and self.stop is None:
-            done += self.advance(min(chunk, total - done))
+            done += self.advance(min(_MAX_CHUNK, total - done))
             if progress is not None:
                 progress(done / total)
         return self.recording()
