@@ -32,6 +32,7 @@ SCENARIO_FLAGS: dict[str, str] = {
     "sensor_bias": "sensor_bias",
     "torque_limit": "torque_limit",
     "seed": "seed",
+    "psi_hat0": "psi_hat0",
 }
 
 
@@ -68,7 +69,11 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--sensor-bias", type=float, nargs=2, metavar=("FX", "FY"), help="force sensor bias [N]")
     g.add_argument("--torque-limit", type=float, metavar="NM", help="per-motor torque limit [N m], default none")
     g.add_argument("--seed", type=int, help="sensor-noise seed, default 0")
+    g.add_argument(
+        "--psi-hat0", type=float, nargs=8, metavar="P", help="initial Psi_hat (adaptive), Psi order; default zeros"
+    )
     g.add_argument("--from", dest="from_file", metavar="FILE", help="start from the scenario of a CSV or JSON output")
+    g.add_argument("--urdf", metavar="FILE", help="robot description (default: the paper's robot, shipped)")
 
 
 def scenario_from_args(args: argparse.Namespace) -> Any:
@@ -82,7 +87,7 @@ def scenario_from_args(args: argparse.Namespace) -> Any:
         value = getattr(args, flag, None)
         if value is None:
             continue
-        if field in ("lam", "K", "Kf", "Ku", "sensor_bias"):
+        if field in ("lam", "K", "Kf", "Ku", "sensor_bias", "psi_hat0"):
             value = tuple(value)
         base[field] = value
     return Scenario.from_dict(base)
@@ -127,17 +132,20 @@ def _print_summary(summary: dict[str, Any], criteria: Sequence[Any]) -> None:
 
 def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab run."""
-    from app.sim.runner import Tolerances, convergence, run_scenario, summarize
+    from app.model.robot import load_robot
+    from app.sim.runner import Tolerances, convergence, summarize
+    from app.sim.simulation import Simulation
 
     try:
         scenario = scenario_from_args(args)
+        robot = load_robot(args.urdf)
         tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
         if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
             raise MMLabError("tolerances must be > 0")
     except MMLabError as exc:
         parser.error(str(exc))
     show = sys.stderr.isatty() and not args.quiet
-    rec = run_scenario(scenario, progress=_progress_bar if show else None)
+    rec = Simulation(scenario, robot).run(progress=_progress_bar if show else None)
     summary = summarize(rec)
     criteria = convergence(rec, tol)
     summary["claims"] = [c.__dict__ for c in criteria]

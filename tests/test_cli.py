@@ -38,6 +38,8 @@ REQUIRED_HEADER = (
         ["--dt", "abc"],
         ["--log-dt", "0.0001"],
         ["--unknown-flag"],
+        ["--urdf", "/nonexistent/robot.urdf"],
+        ["--psi-hat0", "1", "2"],
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
@@ -85,3 +87,13 @@ def test_console_script_runs() -> None:
         check=True,
     )
     assert "status: ok" in out.stdout
+
+
+def test_unreadable_urdf_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/></robot>")
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--urdf", str(bad)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "missing joints" in err and len(err.strip().splitlines()) == 1
