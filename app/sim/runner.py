@@ -9,8 +9,6 @@ import numpy as np
 
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import Recording
-from app.sim.scenario import Scenario
-from app.sim.simulation import Simulation
 
 
 @dataclass(frozen=True)
@@ -101,8 +99,3 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
         rate = float(np.abs(psi[-1] - psi[0]).max() / span)
         out.append(Criterion("max |dPsi_hat/dt| in final window", rate, tol.psi_rate, rate <= tol.psi_rate))
     return out
-
-
-def run_scenario(scenario: Scenario, progress: Any = None) -> Recording:
-    """Run a scenario headless from t = 0 to its duration."""
-    return Simulation(scenario).run(progress=progress)
