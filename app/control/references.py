@@ -97,10 +97,13 @@ class ExcitingTrajectory:
     name: ClassVar[str] = "exciting"
     speed: float = 0.12  #: mean platform speed along x [m/s]
 
-    # (axis, amplitude [m], angular frequency [rad/s], phase [rad]) of each sine term.
+    # (amplitude [m], angular frequency [rad/s], phase [rad]) of each sine term. The end-effector
+    # frequencies are twice those first chosen (1.1, 2.3; 0.8, 1.9): the arm's accelerations then
+    # excite m_1, m_2, I_1, I_2 enough for Eq. (45) to learn them (lessons/07: 4 -> 6 of the 7
+    # identifiable combinations learned in 60 s), with |sin theta_2| >= 0.5 and theta_1 inside its limits.
     _PLATFORM_Y: ClassVar[tuple[tuple[float, float, float], ...]] = ((0.25, 0.45, 0.0), (0.08, 1.3, 0.7))
-    _EE_X: ClassVar[tuple[tuple[float, float, float], ...]] = ((0.12, 1.1, 0.3), (0.05, 2.3, 1.1))
-    _EE_Y: ClassVar[tuple[tuple[float, float, float], ...]] = ((0.15, 0.8, 0.0), (0.06, 1.9, 2.0))
+    _EE_X: ClassVar[tuple[tuple[float, float, float], ...]] = ((0.12, 2.2, 0.3), (0.05, 4.6, 1.1))
+    _EE_Y: ClassVar[tuple[tuple[float, float, float], ...]] = ((0.15, 1.6, 0.0), (0.06, 3.8, 2.0))
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X_d, X_d_dot, X_d_ddot at times t."""
