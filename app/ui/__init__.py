@@ -1,0 +1,11 @@
+"""The live browser app (`mm-lab serve`); the only package that imports viser.
+
+server.py       LabServer (start/stop) and serve() (blocking): viser + SimThread + render loop
+sim_thread.py   SimThread: owns the Simulation, steps it at real time x speed, publishes Snapshots
+control.py      LabControl: what GUI callbacks may do (validated settings, load, reset, pause)
+panels.py       the control panel (Run, Controller, Force, Plant tabs) and its callbacks
+lessons_view.py the Lessons tab
+scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
+plots.py        the uPlot charts
+status.py       the status line (pure functions of a Snapshot)
+"""

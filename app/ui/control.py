@@ -1,0 +1,126 @@
+"""LabControl: what GUI callbacks may do — change settings, load, reset, pause — and nothing more.
+
+It keeps the scenario the GUI shows, validates every change (a bad value becomes a notice on the
+status line, never an exception in the server) and forwards it to the SimThread as a command.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+from app.errors import MMLabError
+from app.sim.scenario import Scenario
+from app.ui.sim_thread import SimThread
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+#: The force types the GUI offers; "drag" is the scenario's "external" force (the drag handle).
+GUI_FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square", "drag")
+#: How long a notice stays on the status line [s].
+NOTICE_SECONDS = 8.0
+
+
+def gui_force_name(scenario_force: str) -> str:
+    """Scenario force name -> the GUI's name."""
+    return "drag" if scenario_force == "external" else scenario_force
+
+
+def scenario_force_name(gui_force: str) -> str:
+    """The GUI's force name -> the scenario's name."""
+    return "external" if gui_force == "drag" else gui_force
+
+
+class LabControl:
+    """The scenario the GUI edits and the actions on the running simulation; thread-safe."""
+
+    def __init__(self, runner: SimThread, scenario: Scenario) -> None:
+        self.runner = runner
+        self._lock = threading.Lock()
+        self._scenario = scenario
+        self._notice: tuple[str, bool, float] | None = None
+        self.listeners: list[Callable[[Scenario], None]] = []  #: told when a whole scenario is loaded
+
+    @property
+    def scenario(self) -> Scenario:
+        """The settings the GUI shows (the sim thread applies them within one tick)."""
+        return self._scenario
+
+    # -- notices ---------------------------------------------------------------------------------
+    def notify(self, message: str, warning: bool = True) -> None:
+        """Show `message` on the status line for a few seconds (a warning, or information)."""
+        self._notice = (message, warning, time.monotonic())
+
+    @property
+    def notice(self) -> str | None:
+        """The current notice, or None once it has expired."""
+        notice = self._notice
+        if notice is None or time.monotonic() - notice[2] > NOTICE_SECONDS:
+            return None
+        return notice[0]
+
+    @property
+    def notice_is_warning(self) -> bool:
+        """Whether the current notice is a warning (else information)."""
+        return self._notice is None or self._notice[1]
+
+    def guard(self, fn: F) -> F:
+        """Wrap a GUI callback: errors become notices, the server carries on."""
+
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except MMLabError as exc:
+                self.notify(str(exc))
+            except Exception as exc:
+                traceback.print_exc()
+                self.notify(f"internal error in {getattr(fn, '__name__', 'callback')}: {exc!r}")
+            return None
+
+        return wrapper  # type: ignore[return-value]
+
+    # -- settings --------------------------------------------------------------------------------
+    def change(self, **fields: Any) -> Scenario:
+        """Change some scenario fields live (validated; a ConfigError propagates to `guard`)."""
+        with self._lock:
+            if "force" in fields:
+                fields["force"] = scenario_force_name(fields["force"])
+            scenario = self._scenario.replace(**fields)
+            self._scenario = scenario
+        self.runner.update(scenario)
+        return scenario
+
+    def load(self, scenario: Scenario) -> None:
+        """A whole new scenario from its initial state (a lesson, or the paper defaults)."""
+        with self._lock:
+            self._scenario = scenario
+        self.runner.load(scenario)
+        for listener in self.listeners:
+            listener(scenario)
+
+    # -- run control -----------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the scenario's initial state at t = 0 (running)."""
+        self.runner.reset()
+        self.runner.paused = False
+
+    def set_paused(self, paused: bool) -> None:
+        """Pause or resume; resuming a stopped run is refused with a notice."""
+        if not paused and self.runner.snapshot.stop is not None:
+            self.notify("the run has stopped; press Reset to start again")
+            return
+        self.runner.paused = paused
+
+    def step(self, seconds: float = 0.1) -> None:
+        """Pause and advance `seconds` of simulated time."""
+        self.runner.paused = True
+        self.runner.step(seconds)
+
+    def set_speed(self, speed: float) -> None:
+        """Real time x speed."""
+        self.runner.speed = speed

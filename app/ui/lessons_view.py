@@ -1,0 +1,94 @@
+"""The Lessons tab: pick a lesson, read it, and the app loads its scenario (update + reset)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import viser
+
+from app.errors import ConfigError
+from app.lesson import Lesson
+from app.ui.control import LabControl
+from app.ui.panels import set_value
+
+_NONE = "(choose a lesson)"
+
+
+def lesson_label(lesson: Lesson) -> str:
+    """The dropdown entry of a lesson."""
+    return f"{lesson.number}. {lesson.title}"
+
+
+def lesson_markdown(lesson: Lesson) -> str:
+    """Title, text and the claim the lesson checks."""
+    return f"### {lesson.number}. {lesson.title}\n\n{lesson.text}\n\n**What you should see:** {lesson.claim}"
+
+
+class LessonsView:
+    """The widgets of the Lessons tab and the lesson now loaded."""
+
+    def __init__(self, gui: viser.GuiApi, lessons: Sequence[Lesson], control: LabControl) -> None:
+        self.lessons = list(lessons)
+        self.control = control
+        self.current: Lesson | None = None
+        self._labels = [lesson_label(lesson) for lesson in self.lessons]
+        if not self.lessons:
+            gui.add_markdown(
+                "No lessons found. Lesson files live in `lessons/` (`NN_slug.py`, each defining "
+                "`LESSON = Lesson(...)`); the app lists them here."
+            )
+            self.choice: viser.GuiDropdownHandle[str] | None = None
+            self.text = gui.add_markdown("")
+            return
+        self.choice = gui.add_dropdown("lesson", (_NONE, *self._labels), initial_value=_NONE)
+        self.previous = gui.add_button("Previous", icon=viser.Icon.ARROW_LEFT)
+        self.next = gui.add_button("Next", icon=viser.Icon.ARROW_RIGHT)
+        self.text = gui.add_markdown("Choosing a lesson loads its settings and restarts the simulation at t = 0.")
+        self._echo = False
+
+        @self.choice.on_update
+        @control.guard
+        def _(_: Any) -> None:
+            if self._echo or self.choice is None:
+                return
+            value = self.choice.value
+            if value in self._labels:
+                self._load(self.lessons[self._labels.index(value)])
+
+        self.previous.on_click(control.guard(lambda _: self.go(-1)))
+        self.next.on_click(control.guard(lambda _: self.go(+1)))
+
+    def index(self) -> int:
+        """Position of the current lesson (-1 when none is loaded)."""
+        return -1 if self.current is None else self.lessons.index(self.current)
+
+    def go(self, delta: int) -> None:
+        """Load the previous (-1) or next (+1) lesson."""
+        if not self.lessons:
+            return
+        i = min(max(self.index() + delta, 0), len(self.lessons) - 1)
+        if self.index() == -1 and delta < 0:
+            i = 0
+        self.choose(self.lessons[i].slug)
+
+    def choose(self, slug: str) -> Lesson:
+        """Load the lesson with this slug (a ConfigError lists the known slugs)."""
+        for lesson in self.lessons:
+            if lesson.slug == slug:
+                self._load(lesson)
+                return lesson
+        known = [lesson.slug for lesson in self.lessons]
+        raise ConfigError(f"unknown lesson {slug!r}; choose one of {known}")
+
+    def _load(self, lesson: Lesson) -> None:
+        self.current = lesson
+        self.control.load(lesson.scenario)
+        self.text.content = lesson_markdown(lesson)
+        if self.choice is not None and self.choice.value != lesson_label(lesson):
+            self._echo = True
+            try:
+                set_value(self.choice, lesson_label(lesson))
+            finally:
+                self._echo = False
+        self.control.notify(f"lesson {lesson.number} loaded: {lesson.title}", warning=False)

@@ -1,0 +1,338 @@
+"""The control panel: Run, Controller, Force, Plant (and Lessons) tabs under a status line.
+
+All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call LabControl
+(set targets and flags); `show` writes a scenario into the widgets without echoing it back.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+from app.control.controllers import CONTROLLERS
+from app.control.references import TRAJECTORIES
+from app.sim.scenario import Scenario
+from app.ui.control import GUI_FORCE_TYPES, LabControl, gui_force_name
+from app.ui.sim_thread import SPEED_RANGE
+
+#: The section 5 gains the "paper defaults" button restores.
+PAPER = Scenario()
+#: Drag handle: spring stiffness range [N/m] and force cap range [N].
+K_S_RANGE, F_MAX_RANGE = (20.0, 2000.0), (10.0, 300.0)
+
+#: What the colours in the 3D view mean (shown under the Run tab).
+SCENE_LEGEND = (
+    '<span style="color:#dc2828">━━</span> true force F, '
+    '<span style="color:#1e5adc">━━</span> estimate F̂ (arrows at the end-effector, 10 cm = 10 N)  \n'
+    '<span style="color:#783caa">━━</span> end-effector, last 10 s · '
+    '<span style="color:#c8aaeb">━━</span> its desired path  \n'
+    '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
+    '<span style="color:#96bee1">━━</span> its desired path  \n'
+    "Drag the gizmo at the end-effector to push it (Force tab: k_s, F_max)."
+)
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _fmt(value: float) -> str:
+    """Three significant digits, scientific below 0.01."""
+    return f"{value:.2g}" if abs(value) < 0.01 else f"{value:.3g}"
+
+
+def set_value(handle: Any, value: Any) -> None:
+    """handle.value = value (viser's generic property setter confuses mypy)."""
+    handle.value = value
+
+
+class _Echo(threading.local):
+    """Per-thread flag: widget writes made by `show` must not be sent back to the simulation."""
+
+    muted = False
+
+
+class LogSlider:
+    """A slider over log10 of a positive setting; its label shows the value itself.
+
+    The number box next to viser's slider shows the slider's own value, here log10 of the setting
+    (the label and the hint say so); marks label the decades.
+    """
+
+    def __init__(self, gui: viser.GuiApi, name: str, lo: float, hi: float, value: float, hint: str) -> None:
+        self.name = name
+        self.lo, self.hi = lo, hi
+        e_lo, e_hi = math.log10(lo), math.log10(hi)
+        decades = range(math.ceil(e_lo - 1e-9), math.floor(e_hi + 1e-9) + 1)
+        marks = tuple((float(d), f"10{str(d).translate(_SUPERSCRIPT)}") for d in decades)
+        self.handle = gui.add_slider(
+            self._label(value),
+            min=round(e_lo, 2),
+            max=round(e_hi, 2),
+            step=0.05,
+            initial_value=self._exponent(value),
+            marks=marks,
+            hint=f"{hint} Log scale: the box shows log₁₀ {name}.",
+        )
+
+    def _exponent(self, value: float) -> float:
+        value = min(max(value, self.lo), self.hi)
+        return round(math.log10(value), 2)
+
+    def _label(self, value: float) -> str:
+        return f"{self.name} = {_fmt(value)}"
+
+    @property
+    def value(self) -> float:
+        """The setting (10 ** slider value)."""
+        return float(10.0**self.handle.value)
+
+    def set(self, value: float) -> None:
+        """Move the slider to `value` (clipped to the range)."""
+        set_value(self.handle, self._exponent(value))
+        self.relabel()
+
+    def relabel(self) -> None:
+        """Show the current value in the label."""
+        self.handle.label = self._label(self.value)
+
+    def on_change(self, fn: Callable[[float], None]) -> None:
+        """Call fn(value) when the user moves the slider."""
+
+        @self.handle.on_update
+        def _(_: Any) -> None:
+            self.relabel()
+            fn(self.value)
+
+
+@dataclass
+class Panels:
+    """Every widget handle of the control panel."""
+
+    status: viser.GuiMarkdownHandle
+    reset_now: viser.GuiButtonHandle  #: the Reset button shown under the status line after a stop
+    tabs: viser.GuiTabGroupHandle
+    # Run
+    play: viser.GuiButtonHandle
+    step: viser.GuiButtonHandle
+    reset: viser.GuiButtonHandle
+    speed: viser.GuiSliderHandle[float]
+    sim_time: viser.GuiNumberHandle[float]
+    rtf: viser.GuiNumberHandle[float]
+    trajectory: viser.GuiDropdownHandle[str]
+    follow: viser.GuiCheckboxHandle
+    trails: viser.GuiCheckboxHandle
+    # Controller
+    controller: viser.GuiDropdownHandle[str]
+    controller_info: viser.GuiMarkdownHandle
+    lam: LogSlider
+    K: LogSlider
+    Kf: LogSlider
+    Ku: LogSlider
+    paper_gains: viser.GuiButtonHandle
+    # Force
+    force: viser.GuiDropdownHandle[str]
+    force_x: viser.GuiSliderHandle[float]
+    force_y: viser.GuiSliderHandle[float]
+    force_period: viser.GuiSliderHandle[float]
+    k_s: LogSlider
+    F_max: viser.GuiSliderHandle[float]
+    # Plant
+    payload: viser.GuiSliderHandle[float]
+    param_scale: viser.GuiSliderHandle[float]
+    sensor_noise: viser.GuiSliderHandle[float]
+    lessons_tab: viser.GuiTabHandle
+    echo: _Echo
+
+    @contextmanager
+    def muted(self) -> Iterator[None]:
+        """Widget writes inside this block are not sent back to the simulation."""
+        previous = self.echo.muted
+        self.echo.muted = True
+        try:
+            yield
+        finally:
+            self.echo.muted = previous
+
+    def show(self, sc: Scenario) -> None:
+        """Write a scenario into the widgets (lesson load, paper defaults)."""
+        with self.muted():
+            set_value(self.trajectory, sc.trajectory)
+            set_value(self.controller, sc.controller)
+            self.controller_info.content = controller_markdown(sc.controller)
+            self.lam.set(sc.lam[0])
+            self.K.set(sc.K[0])
+            self.Kf.set(sc.Kf[0])
+            self.Ku.set(sc.Ku[0])
+            set_value(self.force, gui_force_name(sc.force))
+            set_value(self.force_x, float(min(max(sc.force_x, -150.0), 150.0)))
+            set_value(self.force_y, float(min(max(sc.force_y, -150.0), 150.0)))
+            set_value(self.force_period, float(min(max(sc.force_period, 1.0), 30.0)))
+            set_value(self.payload, float(min(sc.payload, 10.0)))
+            set_value(self.param_scale, float(min(max(sc.param_scale, 0.25), 3.0)))
+            set_value(self.sensor_noise, float(min(sc.sensor_noise, 20.0)))
+
+
+def controller_markdown(name: str) -> str:
+    """What the chosen controller knows and adapts."""
+    spec = CONTROLLERS[name]
+    force = {0: "F̂ = 0 (no compensation)", 1: "F̂ = force sensor reading", 2: "F̂ adapted, Eq. (34)/(44)"}
+    psi = "Ψ̂ adapted, Eq. (45)" if spec.adapts_parameters else "Ψ = nominal URDF values"
+    return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
+
+
+def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
+    """Create the control panel and wire its callbacks to `control`."""
+    gui = server.gui
+    sc = control.scenario
+    echo = _Echo()
+
+    def live(fn: Callable[..., object]) -> Callable[..., None]:
+        """A guarded callback that ignores echoes of `Panels.show`."""
+        guarded = control.guard(fn)
+
+        def call(*args: Any) -> None:
+            if not echo.muted:
+                guarded(*args)
+
+        return call
+
+    status = gui.add_markdown("**mm-lab** · starting…")
+    reset_now = gui.add_button("Reset", color="red", visible=False, hint="Back to t = 0 with the same settings")
+    tabs = gui.add_tab_group()
+
+    with tabs.add_tab("Run"):
+        play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
+        step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
+        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
+        speed = gui.add_slider(
+            "speed ×",
+            *SPEED_RANGE,
+            0.1,
+            1.0,
+            marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
+            hint="Simulated seconds per real second",
+        )
+        sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
+        rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
+        trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
+        follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
+        trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
+        gui.add_markdown(SCENE_LEGEND)
+
+    with tabs.add_tab("Controller"):
+        controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
+        controller_info = gui.add_markdown(controller_markdown(sc.controller))
+        lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.")
+        K = LogSlider(gui, "K", 10.0, 1000.0, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.")
+        Kf = LogSlider(gui, "K_f", 1e-4, 1e-1, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f.")
+        Ku = LogSlider(gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): parameter adaptation gain.")
+        paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
+
+    with tabs.add_tab("Force"):
+        force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
+        force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(sc.force_x))
+        force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(sc.force_y))
+        force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(sc.force_period))
+        gui.add_markdown(
+            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
+            "at most F_max, pushes it. Release: F = 0.  \n"
+            "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
+        )
+        k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.runner.spring.k_s, "Drag spring stiffness [N/m].")
+        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, control.runner.spring.F_max)
+
+    with tabs.add_tab("Plant"):
+        gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
+        payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
+        param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
+        sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
+        gui.add_markdown(
+            "payload: point mass at the end-effector · mass ×: every mass and inertia · "
+            "sensor σ: noise of the force sensor (controller `measured`)."
+        )
+
+    lessons_tab = tabs.add_tab("Lessons")
+
+    panels = Panels(
+        status=status,
+        reset_now=reset_now,
+        tabs=tabs,
+        play=play,
+        step=step,
+        reset=reset,
+        speed=speed,
+        sim_time=sim_time,
+        rtf=rtf,
+        trajectory=trajectory,
+        follow=follow,
+        trails=trails,
+        controller=controller,
+        controller_info=controller_info,
+        lam=lam,
+        K=K,
+        Kf=Kf,
+        Ku=Ku,
+        paper_gains=paper_gains,
+        force=force,
+        force_x=force_x,
+        force_y=force_y,
+        force_period=force_period,
+        k_s=k_s,
+        F_max=F_max,
+        payload=payload,
+        param_scale=param_scale,
+        sensor_noise=sensor_noise,
+        lessons_tab=lessons_tab,
+        echo=echo,
+    )
+    _wire(panels, control, live)
+    return panels
+
+
+def _wire(p: Panels, control: LabControl, live: Callable[[Callable[..., object]], Callable[..., None]]) -> None:
+    """Callbacks: each one sets a target or posts a command, nothing slow."""
+    runner = control.runner
+
+    def on_play(_: Any) -> None:
+        control.set_paused(not runner.paused)
+
+    for button in (p.reset, p.reset_now):
+        button.on_click(live(lambda _: control.reset()))
+    p.play.on_click(live(on_play))
+    p.step.on_click(live(lambda _: control.step(0.1)))
+    p.speed.on_update(live(lambda _: control.set_speed(float(p.speed.value))))
+    p.trajectory.on_update(live(lambda _: control.change(trajectory=p.trajectory.value)))
+
+    def on_controller(_: Any) -> None:
+        p.controller_info.content = controller_markdown(p.controller.value)
+        control.change(controller=p.controller.value)
+
+    p.controller.on_update(live(on_controller))
+    p.lam.on_change(live(lambda v: control.change(lam=(v,))))
+    p.K.on_change(live(lambda v: control.change(K=(v,))))
+    p.Kf.on_change(live(lambda v: control.change(Kf=(v,))))
+    p.Ku.on_change(live(lambda v: control.change(Ku=(v,))))
+
+    def on_paper(_: Any) -> None:
+        sc = control.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
+        p.show(sc)
+
+    p.paper_gains.on_click(live(on_paper))
+    p.force.on_update(live(lambda _: control.change(force=p.force.value)))
+    p.force_x.on_update(live(lambda _: control.change(force_x=float(p.force_x.value))))
+    p.force_y.on_update(live(lambda _: control.change(force_y=float(p.force_y.value))))
+    p.force_period.on_update(live(lambda _: control.change(force_period=float(p.force_period.value))))
+
+    def on_spring(_: Any = None) -> None:
+        runner.spring = type(runner.spring)(k_s=p.k_s.value, F_max=float(p.F_max.value))
+
+    p.k_s.on_change(live(on_spring))
+    p.F_max.on_update(live(on_spring))
+    p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
+    p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))
+    p.sensor_noise.on_update(live(lambda _: control.change(sensor_noise=float(p.sensor_noise.value))))

@@ -1,0 +1,126 @@
+"""Live uPlot charts over the last ~20 s of simulated time (x axis in simulation seconds)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+import viser.uplot as up
+
+from app.model.parameters import PSI_NAMES
+from app.sim.recorder import COLUMN_INDEX as C
+
+#: Seconds of simulated time on screen.
+WINDOW = 20.0
+#: At most this many points per series are sent (the recorder logs at 100 Hz).
+MAX_POINTS = 400
+
+_PSI_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+_TORQUE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
+
+
+@dataclass(frozen=True)
+class Chart:
+    """One chart: its title, the series (label, color, dashed) and how to compute them from rows."""
+
+    title: str
+    series: tuple[tuple[str, str, bool], ...]
+    values: Callable[[np.ndarray, np.ndarray], list[np.ndarray]]  #: (rows, psi_true) -> y arrays
+    y_label: str
+    y_scale: up.Scale | None = None  #: default: linear, auto range
+
+
+def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
+    return np.hypot(rows[:, C[a]], rows[:, C[b]])
+
+
+CHARTS: tuple[Chart, ...] = (
+    Chart(
+        "Force F (red) and estimate F̂ (blue) [N]",
+        (("F_x", "#d62728", False), ("F_y", "#ff9896", False), ("F̂_x", "#1f4e9c", True), ("F̂_y", "#6fa8dc", True)),
+        lambda r, _: [r[:, C[k]] for k in ("f_x", "f_y", "f_x_hat", "f_y_hat")],
+        "N",
+    ),
+    Chart(
+        "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; axis clipped to −1…3)",
+        tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
+        lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
+        "ratio",
+        up.Scale(auto=False, range=(-1.0, 3.0)),
+    ),
+    Chart(
+        "Tracking errors [m]",
+        (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
+        lambda r, _: [_norm(r, "e_x_ee", "e_y_ee"), _norm(r, "e_x_p", "e_y_p")],
+        "m",
+    ),
+    Chart(
+        "Torques τ [N m]",
+        tuple((name, color, False) for name, color in zip(("τ_r", "τ_l", "τ_1", "τ_2"), _TORQUE_COLORS, strict=True)),
+        lambda r, _: [r[:, C[k]] for k in ("tau_r", "tau_l", "tau_1", "tau_2")],
+        "N m",
+    ),
+    Chart(
+        "Lyapunov function V(t)",
+        (("V", "#2ca02c", False),),
+        lambda r, _: [r[:, C["V"]]],
+        "V",
+    ),
+)
+
+
+def decimate(rows: np.ndarray, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Every k-th row so at most ~max_points remain, the newest row always kept."""
+    n = rows.shape[0]
+    if n <= max_points:
+        return rows
+    k = int(np.ceil(n / max_points))
+    idx = np.arange(n - 1, -1, -k)[::-1]
+    return rows[idx]
+
+
+def chart_data(chart: Chart, rows: np.ndarray, psi_true: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(t, y_1, ..., y_n) for uPlot, non-finite values replaced by 0."""
+    ys = [
+        np.nan_to_num(np.asarray(y, dtype=float), nan=0.0, posinf=0.0, neginf=0.0) for y in chart.values(rows, psi_true)
+    ]
+    return (rows[:, 0].astype(float), *ys)
+
+
+class Plots:
+    """The live charts; `update` sends the newest window."""
+
+    def __init__(self, gui: viser.GuiApi, height: int = 150) -> None:
+        empty = np.zeros(2)
+        self.handles: list[viser.GuiUplotHandle] = []
+        for chart in CHARTS:
+            series = (
+                up.Series(label="t [s]"),
+                *(
+                    up.Series(label=label, stroke=color, width=1.5, **({"dash": (6.0, 3.0)} if dashed else {}))
+                    for label, color, dashed in chart.series
+                ),
+            )
+            self.handles.append(
+                gui.add_uplot(
+                    data=(empty, *[empty for _ in chart.series]),
+                    series=series,
+                    title=chart.title,
+                    scales={"x": up.Scale(time=False, auto=True), "y": chart.y_scale or up.Scale(auto=True)},
+                    axes=(up.Axis(label="t [s]", size=30, labelSize=14), up.Axis(size=52)),
+                    legend=up.Legend(show=True, live=False),
+                    height=height,
+                )
+            )
+        self.updates = 0  #: how many times data was sent (tests)
+
+    def update(self, rows: np.ndarray, psi_true: np.ndarray) -> None:
+        """Show the last WINDOW seconds of `rows` (recorder rows)."""
+        if rows.shape[0] < 2:
+            return
+        rows = decimate(rows[rows[:, 0] >= rows[-1, 0] - WINDOW])
+        for chart, handle in zip(CHARTS, self.handles, strict=True):
+            handle.data = chart_data(chart, rows, psi_true)
+        self.updates += 1

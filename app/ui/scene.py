@@ -1,0 +1,228 @@
+"""The 3D scene: the URDF robot driven by the simulation, force arrows, paths, trails, drag handle.
+
+World frame = the paper's: x, y on the ground, z up. The robot is `viser.extras.ViserUrdf` on the
+URDF the dynamics were built from, so what is drawn is what is simulated.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+from viser.extras import ViserUrdf
+
+from app.control.references import make_reference
+from app.model.robot import PAPER_JOINTS, RobotModel
+from app.sim.recorder import COLUMN_INDEX as C
+from app.ui.sim_thread import Snapshot
+
+#: Force arrows: metres of arrow per newton (10 cm = 10 N).
+ARROW_SCALE = 0.01
+#: Trails show the last this many seconds; desired paths this far behind and ahead.
+TRAIL_SECONDS, PATH_AHEAD = 10.0, 10.0
+#: Camera position relative to the point it looks at (behind-right of the robot, above) [m].
+CAMERA_OFFSET = np.array([-0.25, -1.6, 1.15])
+#: Follow camera: fraction of the way to the robot per scene frame (smooths the arm's swing).
+FOLLOW_GAIN = 0.03
+#: A new client's camera is placed at CAMERA_OFFSET until it reports that view, at most this long [s]
+#: (its first reports can predate the placement).
+FRAMING_SECONDS = 5.0
+#: At most this many points per trail or path.
+TRAIL_POINTS = 200
+
+RED, BLUE = (220, 40, 40), (30, 90, 220)
+EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
+BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
+SPRING = (240, 180, 0)
+
+# The follow camera may write to a tab that closed a moment ago; viser drops that message and warns.
+warnings.filterwarnings("ignore", message=r"Queued a SetCamera\w+Message on a closed connection")
+
+_Q_COLUMNS = [C[name] for name in ("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")]
+
+
+@dataclass
+class DragEvents:
+    """What the handle reports: grab, move (handle position), release."""
+
+    start: Callable[[], None]
+    move: Callable[[np.ndarray], None]
+    end: Callable[[], None]
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """(n, 3) polyline -> (n-1, 2, 3) line segments (at least one, possibly degenerate)."""
+    if points.shape[0] < 2:
+        points = np.repeat(points[:1] if points.shape[0] else np.zeros((1, 3)), 2, axis=0)
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+def _polyline(x: np.ndarray, y: np.ndarray, z: float, n: int = TRAIL_POINTS) -> np.ndarray:
+    step = max(1, int(np.ceil(x.shape[0] / n)))
+    idx = np.arange(x.shape[0] - 1, -1, -step)[::-1]
+    return np.stack([x[idx], y[idx], np.full(idx.shape, z)], axis=1)
+
+
+class RobotScene:
+    """Scene nodes of the live app and their per-frame updates (called from the render loop)."""
+
+    def __init__(self, server: viser.ViserServer, robot: RobotModel, drag: DragEvents) -> None:
+        scene = server.scene
+        self.server = server
+        scene.world_axes.visible = False
+        scene.set_up_direction("+z")
+        self.ground = scene.add_grid(
+            "/ground",
+            infinite_grid=True,
+            cell_size=0.25,
+            section_size=1.0,
+            cell_color=(215, 215, 215),
+            section_color=(150, 150, 150),
+            fade_distance=25.0,
+            shadow_opacity=0.2,
+        )
+        self.urdf = ViserUrdf(server, robot.urdf_path, root_node_name="/robot")
+        names = self.urdf.get_actuated_joint_names()
+        self._cfg_order = [PAPER_JOINTS.index(name) for name in names]
+        self._q = np.zeros(7)
+        self.urdf.update_cfg(self._q[self._cfg_order])  # ViserUrdf applies no configuration itself
+        self.ee_height = float(self.urdf._urdf.get_transform("end_effector", "world")[2, 3])
+        zero = np.zeros((1, 2, 3))
+        self.arrow_F = scene.add_arrows("/forces/F", zero, RED, shaft_radius=0.018, head_radius=0.042, head_length=0.1)
+        self.arrow_F_hat = scene.add_arrows(
+            "/forces/F_hat", zero, BLUE, shaft_radius=0.014, head_radius=0.034, head_length=0.085
+        )
+
+        def line(name: str, color: tuple[int, int, int], pixels: float) -> viser.LineSegmentsHandle:
+            return scene.add_line_segments(name, np.zeros((1, 2, 3)), color, thickness=pixels, thickness_units="screen")
+
+        self.ee_path = line("/paths/ee_desired", EE_PATH, 2.0)
+        self.base_path = line("/paths/platform_desired", BASE_PATH, 3.0)
+        self.ee_trail = line("/trails/ee", EE_TRAIL, 3.0)
+        self.base_trail = line("/trails/platform", BASE_TRAIL, 3.0)
+        self.spring = line("/spring", SPRING, 4.0)
+        self.spring.visible = False
+        self.handle = scene.add_transform_controls(
+            "/drag_handle",
+            scale=0.18,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            line_width=3.0,
+            position=(0.0, 0.0, self.ee_height),
+        )
+        self.dragging = False
+        self._drag = drag
+        self._look: np.ndarray | None = None  #: the smoothed point the follow camera looks at
+        self._look_generation = -1
+        self._framing: dict[int, float] = {}  #: client id -> until when its camera is placed
+        self._reference_name = ""
+        self._reference = make_reference("paper")
+
+        @self.handle.on_update
+        async def _(event: viser.TransformControlsEvent) -> None:
+            # async: runs on viser's event loop in arrival order, so a late "update" can never
+            # follow the "end" (thread-pool callbacks may run out of order).
+            if event.phase == "start":
+                self.dragging = True
+                drag.start()
+            elif event.phase == "end":
+                self.dragging = False
+                drag.end()
+            elif self.dragging:
+                drag.move(np.asarray(event.target.position, dtype=float))
+
+    # -- 30 Hz: robot, arrows, handle, camera ----------------------------------------------------
+    def update_robot(self, snap: Snapshot, follow: bool) -> None:
+        """Robot pose, force arrows, drag handle and spring, follow camera."""
+        row = snap.row
+        q = row[_Q_COLUMNS]
+        if not np.array_equal(q, self._q):
+            self._q = q
+            self.urdf.update_cfg(q[self._cfg_order])
+        p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], self.ee_height])
+        self._arrow(self.arrow_F, p_ee, row[C["f_x"]], row[C["f_y"]], 0.0)
+        self._arrow(self.arrow_F_hat, p_ee, row[C["f_x_hat"]], row[C["f_y_hat"]], 0.05)
+        held = snap.drag_handle
+        if self.dragging and held is not None:
+            self.spring.points = _segments(np.array([p_ee, [held[0], held[1], self.ee_height]]))
+            self.spring.visible = True
+        else:
+            self.spring.visible = False
+            if not self.dragging:
+                self.handle.position = p_ee  # snaps back after a release
+        self._follow(snap, follow)
+
+    def _arrow(self, node: viser.ArrowsHandle, origin: np.ndarray, fx: float, fy: float, dz: float) -> None:
+        vec = ARROW_SCALE * np.array([fx, fy, 0.0])
+        length = float(np.hypot(vec[0], vec[1]))
+        if length < 0.01 or not np.isfinite(length):
+            node.visible = False
+            return
+        start = origin + np.array([0.0, 0.0, dz])
+        head = min(float(node.head_radius) * 2.5, 0.5 * length)
+        if abs(head - float(node.head_length)) > 0.1 * float(node.head_length):
+            node.head_length = head
+        node.points = np.array([[start, start + vec]])
+        node.visible = True
+
+    def _follow(self, snap: Snapshot, follow: bool) -> None:
+        """Keep each client's camera on the robot; the user's orbit and zoom are kept."""
+        row = snap.row
+        target = np.array(
+            [0.5 * (row[C["x_p_d"]] + row[C["x_ee_d"]]), 0.5 * (row[C["y_p_d"]] + row[C["y_ee_d"]]), 0.15]
+        )
+        if self._look is None or snap.generation != self._look_generation:
+            self._look, self._look_generation = target, snap.generation
+        else:
+            self._look = self._look + FOLLOW_GAIN * (target - self._look)
+        now = time.monotonic()
+        for cid, client in self.server.get_clients().items():
+            framing = self._framing.get(cid, 0.0) > now
+            if not (follow or framing):
+                continue
+            try:
+                camera = client.camera
+                offset = camera.position - camera.look_at
+                if framing and np.allclose(offset, CAMERA_OFFSET, atol=0.05):
+                    del self._framing[cid]  # the client reports the framed view: done
+                elif framing:
+                    offset = CAMERA_OFFSET
+                if framing or float(np.max(np.abs(camera.look_at - self._look))) > 1e-3:
+                    camera.position = self._look + offset
+                    camera.look_at = self._look
+            except (AssertionError, ValueError):
+                pass  # the camera has not reported yet
+
+    def frame_robot(self, client: viser.ClientHandle) -> None:
+        """Point a new client's camera at the robot (until it reports that view, FRAMING_SECONDS at most)."""
+        self._framing[client.client_id] = time.monotonic() + FRAMING_SECONDS
+
+    # -- 10 Hz: trails; 2 Hz: desired paths ------------------------------------------------------
+    def update_trails(self, rows: np.ndarray, show: bool) -> None:
+        """The last TRAIL_SECONDS of the end-effector and platform (from recorder rows)."""
+        for node in (self.ee_trail, self.base_trail):
+            node.visible = show
+        if not show or rows.shape[0] < 2:
+            return
+        rows = rows[rows[:, 0] >= rows[-1, 0] - TRAIL_SECONDS]
+        self.ee_trail.points = _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height))
+        self.base_trail.points = _segments(_polyline(rows[:, C["x_p"]], rows[:, C["y_p"]], 0.012))
+
+    def update_paths(self, snap: Snapshot, show: bool) -> None:
+        """The desired paths X_d(t) from TRAIL_SECONDS ago to PATH_AHEAD ahead."""
+        for node in (self.ee_path, self.base_path):
+            node.visible = show
+        if not show:
+            return
+        name = snap.scenario.trajectory
+        if name != self._reference_name:
+            self._reference, self._reference_name = make_reference(name), name
+        t = np.linspace(max(0.0, snap.t - TRAIL_SECONDS), snap.t + PATH_AHEAD, TRAIL_POINTS)
+        X, _, _ = self._reference.sample(t)
+        self.ee_path.points = _segments(_polyline(X[:, 0], X[:, 1], self.ee_height - 0.002))
+        self.base_path.points = _segments(_polyline(X[:, 2], X[:, 3], 0.008))

@@ -1,0 +1,292 @@
+"""The simulation thread of the live app: it owns the Simulation and steps it at real time x speed.
+
+Nothing else touches the Simulation. GUI callbacks set flags (`paused`, `speed`, the drag target)
+or post commands (`update`, `load`, `reset`, `step`, `query`) that this thread applies between two
+`advance` calls; the render loop reads the latest `Snapshot` (swapped atomically) and the
+recorder's windows (the Recorder is thread-safe). So a slow browser never slows the physics and a
+long physics chunk never blocks a callback.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass
+from queue import Empty, SimpleQueue
+from typing import TypeVar
+
+import numpy as np
+
+from app.errors import MMLabError
+from app.sim.forces import ExternalForce
+from app.sim.recorder import COLUMN_INDEX
+from app.sim.scenario import Scenario
+from app.sim.simulation import Simulation, StopReason
+
+T = TypeVar("T")
+
+#: Wall-clock period of the pacing loop [s]; the drag spring is re-evaluated at least this often.
+TICK = 0.01
+#: Wall-clock period while nothing runs [s].
+IDLE_TICK = 0.1
+#: Longest stretch of simulated time one tick may integrate [s]: a stalled tick drops time
+#: (the measured real-time factor shows it) instead of freezing the UI to catch up.
+MAX_TICK_SIM = 0.1
+#: Rolling log kept for the live plots and trails [s].
+LIVE_LOG_SECONDS = 60.0
+#: Playback speeds the Run panel offers (real time x speed).
+SPEED_RANGE = (0.1, 4.0)
+
+_X_EE, _Y_EE = COLUMN_INDEX["x_ee"], COLUMN_INDEX["y_ee"]
+
+
+@dataclass(frozen=True)
+class Spring:
+    """The drag handle's virtual spring: F = k_s (p_handle - p_ee), |F| clipped to F_max."""
+
+    k_s: float = 200.0  #: stiffness [N/m]
+    F_max: float = 100.0  #: largest force it applies [N]
+
+    def force(self, p_handle: np.ndarray, p_ee: np.ndarray) -> np.ndarray:
+        """The spring force on the end-effector [N] (world x, y)."""
+        F = self.k_s * (np.asarray(p_handle, dtype=float)[:2] - np.asarray(p_ee, dtype=float)[:2])
+        norm = float(np.hypot(F[0], F[1]))
+        if norm > self.F_max > 0:
+            F *= self.F_max / norm
+        return F
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What the render loop needs of the simulation, published after every tick."""
+
+    t: float  #: simulation time [s]
+    row: np.ndarray  #: the newest recorder row (COLUMNS)
+    scenario: Scenario
+    paused: bool  #: paused by the user (or by a stop)
+    stop: StopReason | None  #: why the run stopped, or None
+    speed: float  #: requested real-time factor
+    rtf: float  #: measured real-time factor (simulated s per wall s over ~1 s)
+    generation: int  #: +1 at every reset/load, so views can drop their trails
+    psi_true: np.ndarray  #: the plant's Psi (for the Psi_hat / Psi plot)
+    drag_handle: np.ndarray | None  #: where the handle is held (x, y), or None
+    error: str | None  #: the last command that failed, for the status line
+
+
+class SimThread:
+    """Runs a Simulation in a daemon thread at real time x speed; thread-safe to command."""
+
+    def __init__(self, scenario: Scenario, *, tick: float = TICK) -> None:
+        self.sim = Simulation(scenario, max_rows=round(LIVE_LOG_SECONDS / scenario.log_dt))
+        self.tick = tick
+        self._paused = False
+        self._waiting = False
+        self.spring = Spring()
+        self._speed = 1.0
+        self._drag: np.ndarray | None = None
+        self._commands: SimpleQueue[Callable[[], None]] = SimpleQueue()
+        self._wake = threading.Event()
+        self._halt = threading.Event()
+        self._generation = 0
+        self._error: str | None = None
+        self._history: deque[tuple[float, float]] = deque(maxlen=int(1.0 / tick) + 1)
+        self._thread = threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
+        self.snapshot = self._make_snapshot(0.0)
+
+    # -- life cycle ----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start stepping (idempotent)."""
+        if not self._thread.is_alive():
+            self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread and wait for it (at most `timeout` seconds)."""
+        self._halt.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    # -- flags (atomic attribute writes; each wakes the thread) ---------------------------------
+    @property
+    def paused(self) -> bool:
+        """Paused by the user."""
+        return self._paused
+
+    @paused.setter
+    def paused(self, value: bool) -> None:
+        self._paused = bool(value)
+        self._wake.set()
+
+    @property
+    def waiting(self) -> bool:
+        """Held while no browser watches (set by the server)."""
+        return self._waiting
+
+    @waiting.setter
+    def waiting(self, value: bool) -> None:
+        self._waiting = bool(value)
+        self._wake.set()
+
+    @property
+    def speed(self) -> float:
+        """Requested real-time factor, clipped to SPEED_RANGE."""
+        return self._speed
+
+    @speed.setter
+    def speed(self, value: float) -> None:
+        if not math.isfinite(value):
+            raise MMLabError(f"speed must be a finite number, got {value}")
+        self._speed = float(np.clip(value, *SPEED_RANGE))
+
+    def drag(self, p_handle: np.ndarray | tuple[float, ...] | None) -> None:
+        """Hold the drag handle at p_handle (world x, y[, z]); None releases it (force -> 0)."""
+        self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
+        if p_handle is None:
+            self.post(self._release)
+
+    # -- commands (applied in the sim thread between two advances) -----------------------------
+    def post(self, command: Callable[[], None]) -> None:
+        """Run `command` in the sim thread before its next advance."""
+        self._commands.put(command)
+        self._wake.set()
+
+    def query(self, fn: Callable[[Simulation], T], timeout: float = 5.0) -> T:
+        """fn(simulation) evaluated in the sim thread; blocks the caller (tests, never callbacks)."""
+        future: Future[T] = Future()
+
+        def run() -> None:
+            try:
+                future.set_result(fn(self.sim))
+            except BaseException as exc:  # handed to the caller
+                future.set_exception(exc)
+
+        self.post(run)
+        return future.result(timeout)
+
+    def update(self, scenario: Scenario) -> None:
+        """New settings from now on, state kept (gains, controller, force, plant)."""
+        self.post(lambda: self.sim.update(scenario))
+
+    def load(self, scenario: Scenario) -> None:
+        """New settings and back to their initial state (a lesson)."""
+
+        def run() -> None:
+            self.sim.update(scenario)
+            self._reset()
+
+        self.post(run)
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state at t = 0."""
+        self.post(self._reset)
+
+    def step(self, seconds: float) -> None:
+        """Advance `seconds` of simulated time now (used while paused)."""
+        self.post(lambda: self._advance(max(1, round(seconds / self.sim.scenario.dt))))
+
+    # -- the thread ----------------------------------------------------------------------------
+    def _reset(self) -> None:
+        self.sim.reset()
+        self._generation += 1
+        self._history.clear()
+        if isinstance(self.sim.force, ExternalForce):
+            self.sim.force.set((0.0, 0.0))
+
+    def _release(self) -> None:
+        if isinstance(self.sim.force, ExternalForce):
+            self.sim.force.set((0.0, 0.0))
+
+    def _apply_spring(self) -> None:
+        """Set the external force from the handle before each chunk (the sim thread's job)."""
+        p_handle = self._drag
+        force = self.sim.force
+        if p_handle is None or not isinstance(force, ExternalForce):
+            return
+        row = self.sim.recorder.last()
+        if row is None:
+            return
+        force.set(self.spring.force(p_handle, row[[_X_EE, _Y_EE]]))
+
+    def _advance(self, n_steps: int) -> None:
+        """n_steps of dt in chunks of one log period, the spring updated before each."""
+        chunk = self.sim.log_every
+        done = 0
+        while done < n_steps and self.sim.running:
+            self._apply_spring()
+            did = self.sim.advance(min(chunk, n_steps - done))
+            if did == 0:
+                break
+            done += did
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                command = self._commands.get_nowait()
+            except Empty:
+                return
+            try:
+                command()
+                self._error = None
+            except MMLabError as exc:
+                self._error = str(exc)
+            except Exception as exc:  # the thread must survive any command
+                traceback.print_exc()
+                self._error = f"internal error: {exc!r}"
+
+    def _run(self) -> None:
+        owed = 0.0  # simulated time due [s]
+        last = time.perf_counter()
+        while not self._halt.is_set():
+            self._drain_commands()
+            now = time.perf_counter()
+            active = not (self.paused or self.waiting) and self.sim.running
+            if active:
+                dt = self.sim.scenario.dt
+                owed = min(owed + (now - last) * self._speed, MAX_TICK_SIM * max(1.0, self._speed))
+                n = int(owed / dt + 1e-9)
+                if n > 0:
+                    try:
+                        self._advance(n)
+                    except Exception as exc:
+                        traceback.print_exc()
+                        self._error = f"internal error while stepping: {exc!r}"
+                        self.paused = True
+                    owed -= n * dt
+            else:
+                owed = 0.0
+                self._history.clear()
+            last = now
+            self._history.append((now, self.sim.t))
+            self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
+            spent = time.perf_counter() - now
+            # Idle (paused, stopped, nobody watching): tick slowly; a command wakes the thread.
+            self._wake.wait(max(0.0, (self.tick if active else IDLE_TICK) - spent))
+            self._wake.clear()
+
+    def _measured_rtf(self) -> float:
+        if len(self._history) < 2:
+            return 0.0
+        (w0, t0), (w1, t1) = self._history[0], self._history[-1]
+        return (t1 - t0) / (w1 - w0) if w1 > w0 else 0.0
+
+    def _make_snapshot(self, rtf: float) -> Snapshot:
+        sim = self.sim
+        row = sim.recorder.last()
+        return Snapshot(
+            t=sim.t,
+            row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
+            scenario=sim.scenario,
+            paused=self.paused or not sim.running,
+            stop=sim.stop,
+            speed=self._speed,
+            rtf=rtf,
+            generation=self._generation,
+            psi_true=sim.plant.psi.copy(),
+            drag_handle=None if self._drag is None else self._drag.copy(),
+            error=self._error,
+        )

@@ -1,0 +1,58 @@
+"""The status line: what the simulation is doing and what to watch out for, as short markdown.
+
+Pure functions of a Snapshot, so they are tested without a browser.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+
+from app.sim.recorder import COLUMN_INDEX
+from app.ui.sim_thread import Snapshot
+
+#: Warn when |sin theta_2| falls below this: J_e (and det J_e, proportional to sin theta_2) -> 0.
+NEAR_SINGULAR_SIN = 0.2
+#: Warn when an arm joint comes this close to its URDF limit [rad].
+LIMIT_MARGIN = 0.25
+
+
+def warnings_for(snapshot: Snapshot, arm_limits: np.ndarray) -> list[str]:
+    """Plain-text warnings for the current state (empty when all is well)."""
+    row = snapshot.row
+    out: list[str] = []
+    theta_2 = float(row[COLUMN_INDEX["theta_2"]])
+    if abs(math.sin(theta_2)) < NEAR_SINGULAR_SIN:
+        det = float(row[COLUMN_INDEX["det_J_e"]])
+        pose = "stretched" if math.cos(theta_2) > 0 else "folded"
+        out.append(
+            f"near-singular arm ({pose}): det J_e = {det:.2g}, θ₂ = {theta_2:.2f} rad; "
+            "J_e is singular at θ₂ = 0 or π, torques grow as it gets close"
+        )
+    for j, name in enumerate(("θ₁", "θ₂")):
+        q = float(row[COLUMN_INDEX[f"theta_{j + 1}"]])
+        lo, hi = float(arm_limits[j, 0]), float(arm_limits[j, 1])
+        if q < lo + LIMIT_MARGIN or q > hi - LIMIT_MARGIN:
+            out.append(f"joint {name} = {q:.2f} rad is near its limit [{lo:.1f}, {hi:.1f}] rad")
+    return out
+
+
+def status_markdown(
+    snapshot: Snapshot, arm_limits: np.ndarray, notice: str | None = None, notice_icon: str = "⚠️"
+) -> str:
+    """The status line: state, time, speed, then warnings (one per line)."""
+    if snapshot.stop is not None:
+        head = f"**⛔ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
+    elif snapshot.paused:
+        head = f"**⏸ Paused** · t = {snapshot.t:.2f} s"
+    else:
+        head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
+    lines = [head]
+    lines += [f"⚠️ {w}" for w in warnings_for(snapshot, arm_limits)]
+    if snapshot.error:
+        lines.append(f"⚠️ {html.escape(snapshot.error)}")
+    if notice:
+        lines.append(f"{notice_icon} {html.escape(notice)}")
+    return "  \n".join(lines)

@@ -1,0 +1,156 @@
+"""Performance of the live app: server CPU with one browser at 1x, and page open -> robot moving.
+
+Starts `python -m app serve` in a subprocess (the real command), opens the page in headless
+Chromium (SwiftShader) and reports:
+- start-up: process launch -> URL printed [s];
+- server CPU [% of one core] idle (no browser) and with one browser connected at speed 1x,
+  read from /proc/<pid>/stat (the browser's own CPU is not included);
+- page open -> robot moving, measured with an in-process LabServer over a few fresh pages: page
+  open -> client connected -> first frame with the robot moved pushed (simulation time > 0) ->
+  the page has rendered two more animation frames (requestAnimationFrame). Canvas screenshots
+  are not used for this: on SwiftShader one takes 1-6 s by itself.
+
+Run: PYTHONPATH=. python benchmarks/bench_server.py [--seconds 20]
+Targets (issue 4): CPU <= 35 % of a core; page open -> robot moving < 3 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def cpu_percent(pid: int, seconds: float) -> float:
+    """Average CPU use of `pid` over the next `seconds` [% of one core]."""
+    c0, w0 = cpu_seconds(pid), time.monotonic()
+    time.sleep(seconds)
+    return 100.0 * (cpu_seconds(pid) - c0) / (time.monotonic() - w0)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float, float]]:
+    """(connected, first motion pushed, motion rendered) after page open [s], per fresh page;
+    and the scene and plot push rates achieved [Hz] (over 3 s of the last page)."""
+    from playwright.sync_api import sync_playwright
+
+    from app.sim.scenario import Scenario
+    from app.ui.server import LabServer
+
+    out = []
+    rates = (0.0, 0.0)
+    with sync_playwright() as pw:
+        for _ in range(trials):
+            # A fresh browser per page: reusing one after a page ran made the next load seconds slower.
+            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+            lab = LabServer(Scenario(), port=0, lessons=[]).start()
+            context = browser.new_context(viewport={"width": 1280, "height": 720})
+            page = context.new_page()
+            t0 = time.monotonic()
+            page.goto(lab.urls()[0], timeout=30_000)
+            while not lab.server.get_clients():
+                time.sleep(0.005)
+            connected = time.monotonic() - t0
+            while not (lab.frames > 0 and lab.runner.snapshot.t > 0):
+                time.sleep(0.005)
+            pushed = time.monotonic() - t0
+            page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            rendered = time.monotonic() - t0
+            out.append((connected, pushed, rendered))
+            frames, plots, w0 = lab.frames, lab.plots.updates, time.monotonic()
+            time.sleep(3.0)
+            elapsed = time.monotonic() - w0
+            rates = ((lab.frames - frames) / elapsed, (lab.plots.updates - plots) / elapsed)
+            context.close()
+            browser.close()
+            lab.stop()
+    return out, rates
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="CPU measuring window [s]")
+    parser.add_argument("--trials", type=int, default=3, help="fresh pages for the latency figure")
+    args = parser.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    port = free_port()
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    t_launch = time.monotonic()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "serve", "--port", str(port)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert proc.stdout is not None
+    try:
+        for line in proc.stdout:
+            if "open http" in line:
+                break
+        startup = time.monotonic() - t_launch
+        url = f"http://127.0.0.1:{port}"
+        idle = cpu_percent(proc.pid, 5.0)
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+            context = browser.new_context(viewport={"width": 1280, "height": 720})
+            page = context.new_page()
+            page.goto(url, timeout=30_000)
+            page.get_by_text("real time").first.wait_for(timeout=30_000)
+            time.sleep(3.0)  # settle
+            connected = cpu_percent(proc.pid, args.seconds)
+            status = page.get_by_text("real time").first.inner_text(timeout=10_000)
+            context.close()
+            browser.close()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    print(f"start-up (launch -> URL printed):        {startup:.2f} s")
+    print(f"server CPU, no browser (sim waits):      {idle:.1f} % of one core")
+    print(f"server CPU, one browser at 1x:           {connected:.1f} % of one core (over {args.seconds:g} s)")
+    print(f"status line at the end:                  {status.strip()}")
+    trials, (scene_hz, plot_hz) = latency(args.trials)
+    for name, k in (("client connected", 0), ("first motion frame pushed", 1), ("motion rendered (2 rAF)", 2)):
+        values = [t[k] for t in trials]
+        print(f"page open -> {name + ':':27s} median {np.median(values):.2f} s, max {max(values):.2f} s")
+    print(f"push rates with one page: scene {scene_hz:.1f} Hz, plots {plot_hz:.1f} Hz")
+    print(f"machine: {os.cpu_count()} cores; browser on SwiftShader (software WebGL) on the same cores")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

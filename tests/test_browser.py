@@ -1,0 +1,229 @@
+"""The live app in a real browser (Debian Chromium on SwiftShader, driven by playwright).
+
+One server and one page for the whole module (SwiftShader on 2 cores is slow): the page connects
+and renders, the plots get data, the K_f slider and the force dropdown reach the running
+simulation, and dragging the end-effector handle applies a force that F̂ follows.
+
+Set MM_LAB_SCREENSHOT=docs/screenshot.png to save the README's screenshot (1600x900) on the way.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.sim.recorder import COLUMN_INDEX as C
+from app.sim.scenario import Scenario
+from app.ui.server import LabServer, Rates
+
+pytestmark = pytest.mark.browser
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+if not Path(CHROMIUM).exists():
+    if os.environ.get("CI"):  # CI installs chromium (.ci/run): never let the browser tests vanish there
+        raise RuntimeError("CI=true but Debian's chromium is not installed")
+    pytest.skip("Debian's chromium is not installed", allow_module_level=True)
+
+LAUNCH_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+VIEWPORT = {"width": 1280, "height": 720}
+TIMEOUT = 20.0  # [s] SwiftShader's first interactions can take 4-6 s
+SCREENSHOT = os.environ.get("MM_LAB_SCREENSHOT")
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float = TIMEOUT, what: str = "condition") -> Any:
+    """Poll until predicate() is truthy; return its value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+class App:
+    """The server, the page and the one browser client."""
+
+    def __init__(self, lab: LabServer, page: Any, errors: list[str]) -> None:
+        self.lab, self.page, self.errors = lab, page, errors
+
+    @property
+    def client(self) -> Any:
+        return next(iter(self.lab.server.get_clients().values()))
+
+    def row(self, *names: str) -> np.ndarray:
+        return self.lab.runner.snapshot.row[[C[n] for n in names]]
+
+    def tab(self, name: str) -> None:
+        self.page.get_by_role("tab", name=name).click(timeout=TIMEOUT * 1000)
+
+    def input_for(self, label_prefix: str) -> Any:
+        """The input a viser label points at (`<label for=uuid>`)."""
+        label = self.page.locator("label", has_text=label_prefix).first
+        label.wait_for(timeout=TIMEOUT * 1000)
+        return self.page.locator(f'[id="{label.get_attribute("for")}"]')
+
+    def project(self, p_world: np.ndarray) -> np.ndarray:
+        """World point -> page CSS pixels through the client's camera (OpenCV convention)."""
+        from viser import transforms as vtf
+
+        cam = self.client.camera
+        R_world_cam = vtf.SO3(np.asarray(cam.wxyz)).as_matrix()
+        p = R_world_cam.T @ (np.asarray(p_world, dtype=float) - np.asarray(cam.position))
+        f = 0.5 * cam.image_height / np.tan(0.5 * cam.fov)
+        uv = np.array([f * p[0] / p[2] + 0.5 * cam.image_width, f * p[1] / p[2] + 0.5 * cam.image_height])
+        box = self.page.locator("canvas").first.bounding_box()
+        scale = np.array([box["width"] / cam.image_width, box["height"] / cam.image_height])
+        return np.array([box["x"], box["y"]]) + uv * scale
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[App]:
+    lab = LabServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
+    lab.start()
+    errors: list[str] = []
+    with playwright_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        context = browser.new_context(viewport=VIEWPORT)
+        page = context.new_page()
+        page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
+        page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
+        try:
+            page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
+            wait_for(lambda: lab.server.get_clients(), what="the page to connect")
+            page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
+            wait_for(lambda: _camera_ready(lab), what="the client camera")
+            yield App(lab, page, errors)
+        finally:
+            context.close()  # before server.stop(): with the context open, stop takes seconds
+            browser.close()
+            lab.stop()
+
+
+def _camera_ready(lab: LabServer) -> bool:
+    clients = list(lab.server.get_clients().values())
+    return bool(clients) and clients[0].camera._state.update_timestamp > 0
+
+
+def _image(png: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+
+
+def test_page_connects_and_canvas_renders(app: App) -> None:
+    wait_for(lambda: app.lab.runner.snapshot.t > 1.0, what="the robot moving (t > 1 s)")
+    wait_for(lambda: app.lab.frames > 10, what="scene frames")
+    close = app.page.locator(".mantine-Notification-closeButton")
+    if close.count():
+        close.first.click()
+    img = _image(app.page.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
+    assert img.std() > 10.0, "the 3D canvas is blank"
+    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)  # the platform's blue
+    assert blue.mean() > 0.002, "no robot on the canvas"
+    if SCREENSHOT:
+        wait_for(lambda: app.lab.runner.snapshot.t > 10.0, timeout=30.0, what="10 s of history")
+        app.page.set_viewport_size({"width": 1600, "height": 900})
+        time.sleep(2.0)
+        Path(SCREENSHOT).parent.mkdir(parents=True, exist_ok=True)
+        app.page.screenshot(path=SCREENSHOT)
+        app.page.set_viewport_size(VIEWPORT)
+
+
+def test_plots_receive_data(app: App) -> None:
+    wait_for(lambda: app.lab.plots.updates > 3, what="plot updates")
+    charts = app.page.locator(".uplot")
+    wait_for(lambda: charts.count() == 5, what="five uPlot charts")
+    data = app.lab.plots.handles[0].data
+    assert len(data[0]) > 20 and data[0][-1] > 1.0
+    assert app.lab.plots.handles[0].scales["x"]["time"] is False  # simulation seconds, not clock time
+    assert "F̂_x" in charts.first.inner_text(timeout=TIMEOUT * 1000)  # its legend
+    img = _image(charts.first.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
+    red = (img[..., 0] > 180) & (img[..., 1] < 90) & (img[..., 2] < 90)  # the F_x line
+    assert red.sum() > 20, "the force chart draws no line"
+
+
+def test_kf_slider_changes_the_gain_in_the_running_simulation(app: App) -> None:
+    app.tab("Controller")
+    thumb = app.input_for("K_f").locator("[role=slider]")
+    thumb.wait_for(timeout=TIMEOUT * 1000)
+    before = float(thumb.get_attribute("aria-valuenow"))
+    thumb.focus()
+    for _ in range(4):
+        thumb.press("ArrowRight")
+    expected = 10 ** (before + 0.2)
+    wait_for(
+        lambda: np.allclose(app.lab.runner.query(lambda s: s.law.Kf), expected, rtol=1e-6),
+        what=f"K_f = {expected:.3g} in the simulation",
+    )
+    assert app.lab.runner.snapshot.t > 0 and app.lab.runner.snapshot.stop is None
+
+
+def test_choosing_a_force_type_changes_the_applied_force(app: App) -> None:
+    app.tab("Force")
+    app.input_for("force").click()
+    app.page.get_by_role("option", name="sine", exact=True).click(timeout=TIMEOUT * 1000)
+    wait_for(lambda: app.lab.runner.query(lambda s: s.force.name) == "sine", what="the sine force")
+    t = app.lab.runner.snapshot.t
+    wait_for(lambda: app.lab.runner.snapshot.t > t + 0.2, what="time to pass")
+    snap = app.lab.runner.snapshot
+    expected = np.array([50.0, 20.0]) * np.sin(2 * np.pi * snap.t / 10.0)
+    assert np.allclose(snap.row[[C["f_x"], C["f_y"]]], expected, atol=1.0)
+
+
+def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> None:
+    lab = app.lab
+    lab.control.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
+    wait_for(lambda: lab.runner.snapshot.t > 2.0, what="the hold scenario to settle")
+    p_handle = np.array(lab.scene.handle.position)
+    size = 0.18  # the gizmo's scale [m]; its x arrow starts at the centre
+    grab = app.project(p_handle + np.array([0.3 * size, 0.0, 0.0]))
+    ahead = app.project(p_handle + np.array([0.3 * size + 0.1, 0.0, 0.0]))
+    direction = (ahead - grab) / np.linalg.norm(ahead - grab)
+    app.page.mouse.move(*grab)
+    app.page.mouse.down()
+    for k in range(1, 11):
+        app.page.mouse.move(*(grab + direction * 8.0 * k))
+        time.sleep(0.03)
+    try:
+        wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="the drag to reach the server")
+        wait_for(lambda: app.row("f_x")[0] > 10.0, what="a spring force along +x")
+        held = lab.runner.snapshot.drag_handle
+        assert held is not None and held[0] > p_handle[0] + 0.02  # the handle moved along +x
+        F = app.row("f_x", "f_y")
+        assert abs(F[1]) < 0.3 * F[0], f"force {F} is not along the drag"
+        assert lab.panels.force.value == "drag"
+        wait_for(
+            lambda: (lambda f, fh: fh[0] > 0.8 * f[0] and np.linalg.norm(fh - f) < 0.3 * np.linalg.norm(f))(
+                app.row("f_x", "f_y"), app.row("f_x_hat", "f_y_hat")
+            ),
+            what="F̂ to follow F",
+        )
+    finally:
+        app.page.mouse.up()
+    wait_for(lambda: np.allclose(app.row("f_x", "f_y"), 0.0), what="the force to return to 0 on release")
+    wait_for(
+        lambda: np.allclose(np.asarray(lab.scene.handle.position)[:2], app.row("x_ee", "y_ee"), atol=0.02),
+        what="the handle to snap back",
+    )
+    assert not app.errors, app.errors

@@ -1,0 +1,284 @@
+"""The live app without a browser: server life cycle, GUI -> simulation, reset, lessons, drag spring.
+
+GUI values are set on the server side (`handle.value = ...`), which runs the same callbacks a
+browser's change runs; the simulation's state is read in its own thread with `runner.query`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.errors import ConfigError
+from app.lesson import Lesson, Verdict
+from app.sim.recorder import COLUMN_INDEX as C
+from app.sim.scenario import Scenario
+from app.sim.simulation import StopReason
+from app.ui.server import LabServer
+from app.ui.sim_thread import SimThread, Spring
+from app.ui.status import status_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float = 10.0, what: str = "condition") -> Any:
+    """Poll until predicate() is truthy; return its value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.02)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def demo_lesson(**changes: Any) -> Lesson:
+    scenario = Scenario(controller="estimated", force="sine", Kf=(1e-2,), force_period=4.0).replace(**changes)
+    return Lesson(
+        number=7,
+        slug="demo",
+        title="A demo lesson",
+        text="Watch **F̂** follow the sine.",
+        scenario=scenario,
+        claim="F̂ follows F.",
+        check=lambda: Verdict(True, {}, "demo"),
+    )
+
+
+@pytest.fixture
+def lab() -> Iterator[LabServer]:
+    """A running app on a free port whose simulation runs without a browser."""
+    server = LabServer(Scenario(), port=0, lessons=[demo_lesson()], wait_for_client=False).start()
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+def test_start_serves_the_page_and_stop_frees_the_port() -> None:
+    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    try:
+        port = lab.port
+        assert port > 0
+        assert lab.urls() == [f"http://127.0.0.1:{port}"]
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as response:
+            assert response.status == 200
+            assert b"<html" in response.read().lower()
+    finally:
+        t0 = time.monotonic()
+        lab.stop()
+        assert time.monotonic() - t0 < 3.0
+    with socket.socket() as s:  # the port is free again
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind(("127.0.0.1", port))
+
+
+def test_simulation_waits_for_a_browser() -> None:
+    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    try:
+        time.sleep(0.3)
+        assert lab.runner.snapshot.t == 0.0  # nobody watching: the run starts when a page opens
+    finally:
+        lab.stop()
+
+
+def test_runs_at_real_time(lab: LabServer) -> None:
+    wait_for(lambda: lab.runner.snapshot.t > 0.5, what="t > 0.5 s")
+    t0, w0 = lab.runner.snapshot.t, time.monotonic()
+    time.sleep(1.0)
+    rate = (lab.runner.snapshot.t - t0) / (time.monotonic() - w0)
+    assert 0.8 < rate < 1.2
+    assert 0.8 < lab.runner.snapshot.rtf < 1.2
+
+
+def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
+    p = lab.panels
+    p.Kf.handle.value = -2.0  # log10 K_f
+    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.Kf), 1e-2), what="K_f = 1e-2 in the sim")
+    assert p.Kf.handle.label == "K_f = 0.01"
+    p.controller.value = "estimated"
+    wait_for(lambda: lab.runner.query(lambda s: not s.law.adapts), what="non-adaptive controller")
+    p.force.value = "sine"
+    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "sine", what="sine force")
+    p.payload.value = 2.0
+    wait_for(lambda: lab.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
+    p.speed.value = 2.0
+    assert lab.runner.speed == 2.0
+    assert lab.control.scenario.Kf == (1e-2,) and lab.control.scenario.controller == "estimated"
+
+
+def test_paper_defaults_button_restores_gains(lab: LabServer) -> None:
+    lab.panels.K.handle.value = 1.5
+    wait_for(lambda: lab.control.scenario.K == (10**1.5,), what="K changed")
+    lab.panels.paper_gains.value = True  # a click
+    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 100.0), what="K = 100 again")
+    assert lab.panels.K.handle.value == 2.0
+
+
+def test_reset_and_pause(lab: LabServer) -> None:
+    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    generation = lab.runner.snapshot.generation
+    lab.panels.reset.value = True
+    wait_for(lambda: lab.runner.snapshot.generation > generation, what="reset")
+    assert lab.runner.snapshot.t < 0.3
+    lab.panels.play.value = True  # pause
+    wait_for(lambda: lab.runner.snapshot.paused, what="paused")
+    t = lab.runner.snapshot.t
+    lab.panels.step.value = True
+    wait_for(lambda: lab.runner.snapshot.t >= t + 0.099, what="one 0.1 s step")
+    time.sleep(0.2)
+    assert lab.runner.snapshot.t == pytest.approx(t + 0.1, abs=1e-9)
+
+
+def test_choosing_a_lesson_loads_its_scenario(lab: LabServer) -> None:
+    lesson = lab.lessons.lessons[0]
+    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    assert lab.lessons.choice is not None
+    lab.lessons.choice.value = "7. A demo lesson"
+    wait_for(lambda: lab.runner.snapshot.scenario == lesson.scenario, what="lesson scenario in the sim")
+    assert lab.runner.snapshot.t < 0.3  # update + reset
+    assert lab.control.scenario == lesson.scenario
+    assert lab.panels.controller.value == "estimated" and lab.panels.force.value == "sine"
+    assert math.isclose(lab.panels.Kf.value, 1e-2, rel_tol=1e-6)
+    assert "A demo lesson" in lab.lessons.text.content and "F̂ follows F." in lab.lessons.text.content
+    lab.lessons.next.value = True  # already the last lesson: stays
+    assert lab.lessons.current is lesson
+
+
+def test_lesson_at_startup_and_unknown_slug() -> None:
+    lesson = demo_lesson()
+    lab = LabServer(Scenario(), port=0, lessons=[lesson], lesson="demo").start()
+    try:
+        wait_for(lambda: lab.runner.query(lambda s: s.scenario) == lesson.scenario, what="startup lesson")
+    finally:
+        lab.stop()
+    with pytest.raises(ConfigError, match="demo"):
+        LabServer(Scenario(), port=0, lessons=[lesson], lesson="nope").start()
+
+
+def test_no_lessons_is_fine() -> None:
+    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    try:
+        assert lab.lessons.choice is None
+        lab.lessons.go(+1)  # nothing to go to, no error
+    finally:
+        lab.stop()
+
+
+def test_bad_input_becomes_a_notice_not_a_crash(lab: LabServer) -> None:
+    lab.control.guard(lab.control.change)(dt=1.0)
+    assert lab.control.notice is not None and "dt" in lab.control.notice
+    bad = demo_lesson(q0=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))  # theta_2 = 0: singular
+    lab.control.load(bad.scenario)
+    wait_for(lambda: lab.runner.snapshot.error, what="the sim thread's error")
+    assert "not admissible" in str(lab.runner.snapshot.error)
+    lab.control.load(Scenario())
+    wait_for(lambda: lab.runner.snapshot.error is None and lab.runner.snapshot.t > 0.1, what="running again")
+
+
+def test_drag_applies_the_spring_force_and_release_zeroes_it() -> None:
+    """Hold trajectory: the handle stays put and so does the end-effector's target."""
+    with LabServer(Scenario(trajectory="hold"), port=0, lessons=[], wait_for_client=False) as lab:
+        _drag_and_release(lab)
+
+
+def _drag_and_release(lab: LabServer) -> None:
+    wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
+    row = lab.runner.snapshot.row
+    p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], 0.25])
+    lab._drag_start()
+    assert lab.panels.force.value == "drag" and lab.control.scenario.force == "external"
+    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "external", what="external force")
+    lab._drag_move(p_ee + np.array([0.3, 0.0, 0.0]))
+    wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="handle held")
+    wait_for(lambda: lab.runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
+    F = lab.runner.snapshot.row[[C["f_x"], C["f_y"]]]
+    assert F[0] == pytest.approx(200.0 * 0.3, rel=0.4) and abs(F[1]) < 0.3 * F[0]
+    wait_for(lambda: lab.runner.snapshot.row[C["f_x_hat"]] > 0.7 * F[0], what="F_hat_x following F_x")
+    lab._drag_end()
+    wait_for(lambda: abs(lab.runner.snapshot.row[C["f_x"]]) < 1e-9, what="force released")
+
+
+def test_render_once_without_a_browser(lab: LabServer) -> None:
+    """The render loop's body runs on the real handles (it only needs a client to be worth it)."""
+    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    lab.render_once()
+    assert lab.frames == 1 and lab.plots.updates == 1
+    assert "Running" in lab.panels.status.content
+    assert lab.panels.sim_time.value > 0.0
+    data = lab.plots.handles[0].data
+    assert len(data) == 5 and len(data[0]) > 10 and np.all(np.diff(data[0]) > 0)
+
+
+def test_spring_clips_to_F_max() -> None:
+    spring = Spring(k_s=100.0, F_max=50.0)
+    assert np.allclose(spring.force(np.array([0.1, 0.0]), np.zeros(2)), [10.0, 0.0])
+    F = spring.force(np.array([3.0, 4.0]), np.zeros(2))
+    assert np.allclose(F, [30.0, 40.0])
+
+
+def test_status_line_says_why_it_stopped() -> None:
+    runner = SimThread(Scenario(q0=(0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4, -0.1)))
+    snap = runner.snapshot
+    text = status_markdown(snap, runner.sim.robot.arm_limits)
+    assert "near-singular" in text and "det J_e" in text
+    runner.sim.advance(1)
+    runner.sim.stop = StopReason("diverged", 0.0, "blew <up>")
+    stopped = runner._make_snapshot(0.0)
+    text = status_markdown(stopped, runner.sim.robot.arm_limits, notice="a & b")
+    assert "Stopped" in text and "Reset" in text and "blew &lt;up&gt;" in text and "a &amp; b" in text
+
+
+def test_serve_command_stops_on_ctrl_c() -> None:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "serve", "--port", "0"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        lines = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "Ctrl-C" in line or not line:
+                break
+        out = "".join(lines)
+        assert "open http://127.0.0.1:" in out, out
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=10)
+        assert time.monotonic() - t0 < 2.0
+        assert rc == 0, proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_serve_reports_a_busy_port() -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        lab = LabServer(Scenario(), port=busy, lessons=[]).start()
+        try:
+            assert lab.port != busy  # viser moves to the next free port
+        finally:
+            lab.stop()
