@@ -194,17 +194,26 @@ def test_choosing_a_force_type_changes_the_applied_force(app: App) -> None:
 def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> None:
     lab = app.lab
     lab.control.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
-    wait_for(lambda: lab.runner.snapshot.t > 2.0, what="the hold scenario to settle")
-    p_handle = np.array(lab.scene.handle.position)
+    wait_for(lambda: lab.runner.snapshot.t > 4.0, what="the hold scenario to settle")
     size = 0.18  # the gizmo's scale [m]; its x arrow starts at the centre
-    grab = app.project(p_handle + np.array([0.3 * size, 0.0, 0.0]))
-    ahead = app.project(p_handle + np.array([0.3 * size + 0.1, 0.0, 0.0]))
-    direction = (ahead - grab) / np.linalg.norm(ahead - grab)
-    app.page.mouse.move(*grab)
-    app.page.mouse.down()
-    for k in range(1, 11):
-        app.page.mouse.move(*(grab + direction * 8.0 * k))
-        time.sleep(0.03)
+    # On a loaded machine SwiftShader can draw a frame or two behind the server; a grab that misses
+    # the gizmo is retried from a fresh projection (the assertion is about the drag, not the aim).
+    for _attempt in range(3):
+        time.sleep(1.0)
+        p_handle = np.array(lab.scene.handle.position)
+        grab = app.project(p_handle + np.array([0.3 * size, 0.0, 0.0]))
+        ahead = app.project(p_handle + np.array([0.3 * size + 0.1, 0.0, 0.0]))
+        direction = (ahead - grab) / np.linalg.norm(ahead - grab)
+        app.page.mouse.move(*grab)
+        app.page.mouse.down()
+        for k in range(1, 11):
+            app.page.mouse.move(*(grab + direction * 8.0 * k))
+            time.sleep(0.03)
+        try:
+            wait_for(lambda: lab.runner.snapshot.drag_handle is not None, timeout=8.0, what="the drag")
+            break
+        except AssertionError:
+            app.page.mouse.up()
     try:
         wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="the drag to reach the server")
         wait_for(lambda: app.row("f_x")[0] > 10.0, what="a spring force along +x")

@@ -251,11 +251,11 @@ def serve(scenario: Scenario, host: str = "127.0.0.1", port: int = 8080, lesson:
         lab.start()
     except OSError as exc:
         raise ConfigError(f"cannot serve on {host}:{port}: {exc}") from exc
-    print("mm-lab live app: open " + "  or  ".join(lab.urls()), flush=True)
-    if lab.port != port and port != 0:
-        print(f"(port {port} was busy; using {lab.port})", flush=True)
-    print("Ctrl-C stops the server.", flush=True)
-    try:
+    try:  # from here on, Ctrl-C at any moment is a clean stop
+        print("mm-lab live app: open " + "  or  ".join(lab.urls()), flush=True)
+        if lab.port != port and port != 0:
+            print(f"(port {port} was busy; using {lab.port})", flush=True)
+        print("Ctrl-C stops the server.", flush=True)
         while True:
             time.sleep(0.2)
     except KeyboardInterrupt:
