@@ -194,7 +194,7 @@ def plot_paths(ax: Axes, rec: Recording) -> None:
 
 
 def plot_errors(ax: Axes, rec: Recording, kind: str) -> None:
-    """Task-space errors X - X_d (kind 'e', [m]) or their rates (kind 'edot', [m/s])."""
+    """Task-space errors e = X_d - X (kind 'e', [m]) or their rates (kind 'edot', [m/s])."""
     unit = "m" if kind == "e" else "m/s"
     sym = "e" if kind == "e" else r"\dot e"
     t = rec.column("t")
@@ -316,9 +316,9 @@ def figure_for_recording(rec: Recording, title: str | None = None) -> Figure:
 def _draw_signal_grid(sub: SubFigure, rec: Recording) -> None:
     axes = sub.subplots(2, 4)
     plot_errors(axes[0, 0], rec, "e")
-    axes[0, 0].set_title(r"(b) position errors $X - X_d$")
+    axes[0, 0].set_title(r"(b) position errors $e = X_d - X$")
     plot_errors(axes[0, 1], rec, "edot")
-    axes[0, 1].set_title(r"(c) velocity errors $\dot X - \dot X_d$")
+    axes[0, 1].set_title(r"(c) velocity errors $\dot e = \dot X_d - \dot X$")
     plot_error_norms(axes[0, 2], rec)
     axes[0, 2].set_title("(d) tracking-error norms")
     plot_force_error(axes[0, 3], rec)
@@ -349,9 +349,9 @@ def comparison_figure(left: Recording, right: Recording, title: str) -> Figure:
             plot_errors(axes[1, col], rec, "e")
             s = summarize(rec)
             final = f"final $|e_{{ee}}|$ = {s['final_e_ee']:.3g} m, $|e_p|$ = {s['final_e_p']:.3g} m"
-            axes[1, col].set_title(rf"(b{k}) position errors $X - X_d$; {final}")
+            axes[1, col].set_title(rf"(b{k}) position errors $e = X_d - X$; {final}")
             plot_errors(axes[2, col], rec, "edot")
-            axes[2, col].set_title(rf"(c{k}) velocity errors $\dot X - \dot X_d$")
+            axes[2, col].set_title(rf"(c{k}) velocity errors $\dot e = \dot X_d - \dot X$")
             plot_error_norms(axes[3, col], rec)
             axes[3, col].set_title(f"(d{k}) tracking-error norms, log scale (not in the paper)")
         fig.suptitle(title, fontsize=13, fontweight="bold")
@@ -471,7 +471,7 @@ def report_section(spec: PaperFigure, recs: Sequence[Recording]) -> str:
     )
     lines.append("")
     for rec, s in zip(recs, sums, strict=True):
-        lines += _psi_table(rec, s) + _edge_note(rec)
+        lines += _psi_table(rec, s)
     return "\n".join(lines) + "\n"
 
 
@@ -482,15 +482,3 @@ def _psi_table(rec: Recording, s: dict[str, Any]) -> list[str]:
     for name, unit, value in zip(PSI_NAMES, PSI_UNITS, true_psi(rec), strict=True):
         lines.append(f"| {name} [{unit}] | {_num(s['final_psi_hat'][name])} | {_num(value)} |")
     return [*lines, ""]
-
-
-def _edge_note(rec: Recording) -> list[str]:
-    """A note when the applied force jumps at the very last sample (a square-force edge)."""
-    f = rec.columns("f_x", "f_y")
-    if len(f) < 2 or np.allclose(f[-1], f[-2], atol=1e-9 * (1.0 + np.abs(f[-2]).max())):
-        return []
-    return [
-        f"Note: the applied force jumps at the last sample (t = {rec.column('t')[-1]:g} s) and F̂ has "
-        "not yet followed, so 'final \\|F − F̂\\|' measures the jump; the RMS is the fairer measure.",
-        "",
-    ]

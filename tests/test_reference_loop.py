@@ -40,3 +40,5 @@ def test_compiled_derivative_equals_pinocchio_formulas(scenario: Scenario) -> No
         y_dot, _ = cl.closed_loop_derivative(y, np.stack([X[0], dX[0], ddX[0]]), F, sensor, sim.law, sim.plant)
         expected = ref.derivative(t, y)
         assert np.allclose(y_dot, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+        row = cl.closed_loop_outputs(y, np.stack([X[0], dX[0], ddX[0]]), F, sensor, sim.law, sim.plant)
+        assert np.isclose(row[cl.OUTPUT_COLUMNS.index("V")], ref.lyapunov(t, y), rtol=1e-9)

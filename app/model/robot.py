@@ -209,6 +209,18 @@ def _read_geometry(model: pin.Model, tree: ET.ElementTree[ET.Element], path: Pat
             raise URDFError(f"{path}: {what} must lie on its parent's x axis, found y = {vec[1]}")
     lever1 = np.asarray(model.inertias[model.getJointId("arm_joint_1")].lever)
     lever2 = np.asarray(model.inertias[model.getJointId("arm_joint_2")].lever)
+    # The planar model puts the platform's and wheels' centres of mass at their frames and the links'
+    # on their x axes; a URDF that says otherwise would be simulated wrongly, so it is refused.
+    for joint in ("base_yaw", "wheel_right_joint", "wheel_left_joint"):
+        lever = np.asarray(model.inertias[model.getJointId(joint)].lever)
+        if np.abs(lever[:2]).max() > 1e-12:
+            raise URDFError(
+                f"{path}: the body of {joint!r} has its centre of mass at {lever.tolist()}; the paper's model "
+                "needs it at the frame origin (move the frame to the centre of mass)"
+            )
+    for joint, lever in (("arm_joint_1", lever1), ("arm_joint_2", lever2)):
+        if abs(lever[1]) > 1e-12:
+            raise URDFError(f"{path}: link of {joint!r} has its centre of mass off its x axis (y = {lever[1]})")
     return Geometry(
         r=_wheel_radius(tree, path),
         b=float(left[1]),

@@ -93,12 +93,15 @@ def check_state(y, limits):  # type: ignore[no-untyped-def]
     return STATUS_OK
 
 
-@njit(cache=True)
+# nogil: the live app runs one simulation thread per student (lab mode); released, the compiled
+# loop runs on a second core while Python (the web server, the render loop) holds the GIL.
+@njit(cache=True, nogil=True)
 def rk4_steps(y0, hs, refs, forces, sensors, log_after, law, plant, limits):  # type: ignore[no-untyped-def]
     """Integrate len(hs) RK4 steps; stop before a step that leaves a bad state.
 
     After each step i with log_after[i], a recorder row is computed from the step's end-stage inputs.
-    Returns (y, steps_done, status, rows, rows_done); y is the last good state, never a bad one.
+    Returns (y, steps_done, status, rows, rows_done, y_rejected); y is the last good state, never a
+    bad one; y_rejected is the state the failing step produced (for the stop message).
     """
     y = y0.copy()
     n_rows = 0
@@ -115,13 +118,15 @@ def rk4_steps(y0, hs, refs, forces, sensors, log_after, law, plant, limits):  # 
         k4, _ = closed_loop_derivative(y + h * k3, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
         y_next = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         status = check_state(y_next, limits)
+        if status == STATUS_OK and np.sin(y[6]) * np.sin(y_next[6]) < 0.0:
+            status = STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
         if status != STATUS_OK:
-            return y, i, status, rows, r
+            return y, i, status, rows, r, y_next
         y = y_next
         if log_after[i]:
             rows[r] = closed_loop_outputs(y, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
             r += 1
-    return y, hs.shape[0], STATUS_OK, rows, r
+    return y, hs.shape[0], STATUS_OK, rows, r, y
 
 
 @njit(cache=True)

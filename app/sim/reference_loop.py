@@ -59,6 +59,23 @@ class ReferenceLoop:
         tau = np.linalg.solve(task.B_x, tau_x)  # tau_x = B_x tau
         return tau, F_hat_dot, psi_hat_dot
 
+    def lyapunov(self, t: float, y: np.ndarray) -> float:
+        """V of (28), (36) or (47) with the plant's true M_x, F and Psi (a diagnostic)."""
+        q, eta_dot, F_hat, psi_hat = y[:7], y[7:11], y[11:13], y[13:21]
+        g = self.gains
+        Xd, Xd_dot, _ = (a[0] for a in self.reference.sample(np.array([t])))
+        J_e = self.plant.extended_jacobian(q)
+        e = Xd - self.plant.extended_task(q)
+        s = Xd_dot - J_e @ eta_dot + g.lam * e
+        V = 0.5 * s @ self.plant.task_space_dynamics(q, eta_dot).M_x @ s + e @ (g.lam * g.K * e)  # (28)
+        if self.spec.force_source == ForceSource.ESTIMATE:
+            F_tilde = self.force.sample(np.array([t]))[0] - F_hat
+            V += 0.5 * F_tilde @ (g.Kf * F_tilde)  # (36)
+        if self.spec.adapts_parameters:
+            psi_tilde = psi_from_model(self.robot.model) * self.scenario.param_scale - psi_hat
+            V += 0.5 * psi_tilde @ (g.Ku * psi_tilde)  # (47)
+        return float(V)
+
     def derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         """y_dot: q_dot = S eta_dot (7), eta_ddot from (14), and the adaptation laws."""
         tau, F_hat_dot, psi_hat_dot = self.control(t, y)

@@ -73,10 +73,11 @@ def _norms_diff(rec: Recording) -> np.ndarray:
 def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion]:
     """The claim of the recording's controller, criterion by criterion.
 
-    none: the run stays bounded (no claim of convergence; the paper shows it fails to track).
-    measured (Th. 1): e -> 0. estimated (Th. 2): e -> 0 and, for a constant force, F_hat -> F.
+    none: the run stays bounded (no claim of convergence; the paper shows it fails to track), and
+    e -> 0 when no force acts. measured (Th. 1): e -> 0 for any force when the sensor is exact,
+    bounded otherwise. estimated (Th. 2): e -> 0 and, for a constant force, F_hat -> F.
     adaptive (Th. 3): e -> 0, Psi_hat settles and, for a constant force, F_hat -> F.
-    For a sine or square force Assumption 3 (F_dot -> 0) fails and the theorems claim only that
+    For a sine or square force Assumption 3 (F_dot -> 0) fails and Theorems 2 and 3 claim only that
     every signal stays bounded: the run must complete, nothing more is asserted.
     """
     tol = tol or Tolerances()
@@ -84,18 +85,27 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     t = rec.column("t")
     last = t >= t[-1] - tol.window
     out = [Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok")]
-    if sc["controller"] == "none" or sc["force"] not in ("none", "constant"):
+    steady = sc["force"] in ("none", "constant")
+    exact_force = (
+        sc["controller"] == "measured" and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)
+    )
+    # Theorem 1 needs no Assumption 3: a perfect sensor gives e -> 0 for any bounded F. Without
+    # compensation tracking converges only when nothing pushes.
+    tracks = (sc["controller"] == "none" and sc["force"] == "none") or exact_force
+    if not tracks and (sc["controller"] in ("none", "measured") or not steady):
         return out
     e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())
     e_p = float(_norms(rec, "e_x_p", "e_y_p")[last].max())
     out.append(Criterion("max |e_ee| in final window [m]", e_ee, tol.position, e_ee <= tol.position))
     out.append(Criterion("max |e_p| in final window [m]", e_p, tol.position, e_p <= tol.position))
-    if sc["controller"] in ("estimated", "adaptive"):
+    if sc["controller"] in ("estimated", "adaptive") and steady:
         f_err = float(_norms_diff(rec)[last].max())
         out.append(Criterion("max |F - F_hat| in final window [N]", f_err, tol.force, f_err <= tol.force))
     if sc["controller"] == "adaptive":
         psi = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))[last]
-        span = max(float(t[last][-1] - t[last][0]), 1e-12)
-        rate = float(np.abs(psi[-1] - psi[0]).max() / span)
+        dt_rows = np.diff(t[last])
+        ok = dt_rows > 0
+        rates = np.abs(np.diff(psi, axis=0))[ok] / dt_rows[ok][:, None]
+        rate = float(rates.max()) if rates.size else 0.0
         out.append(Criterion("max |dPsi_hat/dt| in final window", rate, tol.psi_rate, rate <= tol.psi_rate))
     return out

@@ -23,6 +23,21 @@ from app.sim.forces import FORCE_TYPES
 #: q(0) of section 5: [x_c, y_c, phi, theta_r, theta_l, theta_1, theta_2].
 PAPER_Q0: tuple[float, ...] = (0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4, -math.pi / 4)
 
+_FLOAT_FIELDS = (
+    "force_x",
+    "force_y",
+    "force_period",
+    "duration",
+    "dt",
+    "log_dt",
+    "payload",
+    "param_scale",
+    "sensor_noise",
+    "torque_limit",
+    "singular_sin",
+)
+_SEQUENCE_FIELDS = ("lam", "K", "Kf", "Ku", "sensor_bias", "q0", "psi_hat0")
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -58,22 +73,46 @@ class Scenario:
             raise ConfigError(f"unknown trajectory {self.trajectory!r}; choose one of {list(TRAJECTORIES)}")
         if self.force not in (*FORCE_TYPES, "external"):
             raise ConfigError(f"unknown force {self.force!r}; choose one of {[*FORCE_TYPES, 'external']}")
-        for name in ("duration", "dt", "log_dt", "force_period", "param_scale"):
+        for name in _FLOAT_FIELDS:
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"{name} must be a finite number > 0, got {value}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{name} must be a number, got {value!r}")
+            if not math.isfinite(value) and not (name == "torque_limit" and value == math.inf):
+                raise ConfigError(f"{name} must be finite, got {value}")
+        for name in _SEQUENCE_FIELDS:
+            values = getattr(self, name)
+            if values is not None and not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values
+            ):
+                raise ConfigError(f"{name} must hold finite numbers, got {values!r}")
+        for name in ("duration", "dt", "log_dt", "force_period", "torque_limit"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.dt > 0.05:
             raise ConfigError(f"dt = {self.dt} s is too coarse for this robot; use dt <= 0.05 s (default 0.001)")
-        if self.log_dt < self.dt:
-            raise ConfigError(f"log_dt ({self.log_dt}) must be >= dt ({self.dt})")
-        if self.payload < 0 or self.sensor_noise < 0 or not self.torque_limit > 0:
-            raise ConfigError("payload and sensor_noise must be >= 0 and torque_limit > 0")
+        if self.duration < self.dt:
+            raise ConfigError(f"duration ({self.duration} s) must be at least one step dt ({self.dt} s)")
+        ratio = self.log_dt / self.dt
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ConfigError(f"log_dt ({self.log_dt} s) must be a whole multiple of dt ({self.dt} s)")
+        if self.force_period < 2 * self.dt:
+            raise ConfigError(f"force_period ({self.force_period} s) must be at least 2 dt ({2 * self.dt} s)")
+        if not 0.01 <= self.param_scale <= 100:
+            raise ConfigError(f"param_scale must be in [0.01, 100], got {self.param_scale}")
+        if not 0 <= self.payload <= 1000:
+            raise ConfigError(f"payload must be in [0, 1000] kg, got {self.payload}")
+        if self.sensor_noise < 0 or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"sensor_noise and seed must be >= 0, got {self.sensor_noise}, {self.seed}")
         if len(self.q0) != 7:
             raise ConfigError(
                 f"q0 needs 7 values [x_c, y_c, phi, theta_r, theta_l, theta_1, theta_2], got {len(self.q0)}"
             )
+        if len(self.sensor_bias) != 2:
+            raise ConfigError(f"sensor_bias needs 2 values, got {len(self.sensor_bias)}")
         if self.psi_hat0 is not None and len(self.psi_hat0) != 8:
             raise ConfigError(f"psi_hat0 needs 8 values, got {len(self.psi_hat0)}")
+        if not 0 < self.singular_sin < 1:
+            raise ConfigError(f"singular_sin must be in (0, 1), got {self.singular_sin}")
         self.gains()  # validates the gains
 
     def gains(self) -> Gains:
@@ -102,13 +141,16 @@ class Scenario:
         if unknown:
             raise ConfigError(f"unknown scenario fields {unknown}; known: {sorted(names)}")
         kw = dict(d)
-        if kw.get("torque_limit") is None:
+        if kw.get("torque_limit", 0) is None:
             kw["torque_limit"] = math.inf
-        for key in ("lam", "K", "Kf", "Ku", "sensor_bias", "q0"):
-            if key in kw:
-                kw[key] = tuple(float(v) for v in np.ravel(kw[key]))
-        if kw.get("psi_hat0") is not None:
-            kw["psi_hat0"] = tuple(float(v) for v in kw["psi_hat0"])
+        try:
+            for key in ("lam", "K", "Kf", "Ku", "sensor_bias", "q0"):
+                if key in kw:
+                    kw[key] = tuple(float(v) for v in np.ravel(kw[key]))
+            if kw.get("psi_hat0") is not None:
+                kw["psi_hat0"] = tuple(float(v) for v in np.ravel(kw["psi_hat0"]))
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"scenario field has a wrong type: {exc}") from None
         return cls(**kw)
 
 

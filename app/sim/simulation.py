@@ -84,7 +84,6 @@ class Simulation:
         else:
             self.force = make_force(sc.force, (sc.force_x, sc.force_y), sc.force_period)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
-        self._rng = np.random.default_rng(sc.seed)
 
     def update(self, scenario: Scenario) -> None:
         """Take new settings now, keeping the state (live changes of gains, controller, force)."""
@@ -102,6 +101,7 @@ class Simulation:
         if status != cl.STATUS_OK:
             raise ConfigError(f"initial state q0 = {list(sc.q0)} is not admissible: {cl.STATUS_NAMES[status]}")
         self.y = y
+        self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
         self.stop: StopReason | None = None
         self.recorder.clear()
@@ -165,7 +165,7 @@ class Simulation:
         starts, hs, ends = self._plan(k0, n_steps)
         refs, forces, sensors = self._inputs(starts, hs)
         log_after = (ends > 0) & (ends % self.log_every == 0)
-        y, m, status, rows, n_rows = cl.rk4_steps(
+        y, m, status, rows, n_rows, y_rejected = cl.rk4_steps(
             self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
         )
         self.y = y
@@ -175,7 +175,7 @@ class Simulation:
         done_ends = ends[:m][ends[:m] > 0]
         self.step_count = int(done_ends[-1]) if done_ends.size else k0
         if status != cl.STATUS_OK:
-            self._stopped(status, float(starts[m]))
+            self._stopped(status, float(starts[m]), y_rejected)
         return self.step_count - k0
 
     def run(self, duration: float | None = None, progress: Callable[[float], None] | None = None) -> Recording:
@@ -186,6 +186,9 @@ class Simulation:
             done += self.advance(min(_MAX_CHUNK, total - done))
             if progress is not None:
                 progress(done / total)
+        last = self.recorder.last()
+        if self.stop is None and (last is None or last[0] < self.t - 1e-12):
+            self._record()  # the final state, when the duration is not a multiple of log_dt
         return self.recording()
 
     def recording(self) -> Recording:
@@ -193,7 +196,10 @@ class Simulation:
         status, message = (
             ("ok", f"completed {self.t:.3f} s") if self.stop is None else (self.stop.status, self.stop.message)
         )
-        return Recording(self.recorder.array(), self.scenario.to_dict(), status, message)
+        scenario = self.scenario.to_dict()
+        if self._force_override is not None:  # record what really pushed, not the scenario's default
+            scenario["force"] = getattr(self.force, "name", "callable")
+        return Recording(self.recorder.array(), scenario, status, message)
 
     # -- outputs -------------------------------------------------------------------------------
     def outputs(self) -> np.ndarray:
@@ -207,9 +213,9 @@ class Simulation:
     def _record(self) -> None:
         self.recorder.append(self.t, self.outputs())
 
-    def _stopped(self, status: int, t_fail: float) -> None:
+    def _stopped(self, status: int, t_fail: float, y_rejected: np.ndarray) -> None:
         name = cl.STATUS_NAMES[status]
-        q = self.y[cl.Q]
+        q = y_rejected[cl.Q]  # the state the failing step reached, which the message is about
         sc = self.scenario
         if status == cl.STATUS_NONFINITE:
             msg = (
@@ -221,8 +227,9 @@ class Simulation:
         elif status == cl.STATUS_SINGULAR:
             pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
             msg = (
-                f"singular J_e at t = {t_fail:.3f} s: the arm is {pose}, theta_2 = {q[6]:.4f} rad, "
-                f"|sin theta_2| < {sc.singular_sin:g}; the end-effector cannot be moved along the arm"
+                f"singular J_e at t = {t_fail:.3f} s: the arm is {pose}, theta_2 reached {q[6]:.4f} rad "
+                f"(|sin theta_2| < {sc.singular_sin:g} or crossed 0); the end-effector cannot be moved "
+                "along the arm"
             )
         else:
             lo, hi = self.limits.arm[:, 0], self.limits.arm[:, 1]
@@ -231,4 +238,6 @@ class Simulation:
                 f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
             )
         self.stop = StopReason(name, self.t, msg)
-        self._record()
+        last = self.recorder.last()
+        if last is None or last[0] < self.t - 1e-12:
+            self._record()
