@@ -199,8 +199,7 @@ def test_small_linear_algebra_helpers(plant, geo, beta, states):
     for q, eta_dot in states[:4]:
         _, P, P_dot, u, rates = kernel(q, eta_dot, geo)
         M_c = planar.reduced_inertia(P, P_dot, u, rates, geo, beta)
-        A, B, x = rng.normal(size=(4, 3)), rng.normal(size=(3, 5)), rng.normal(size=4)
+        A, x = rng.normal(size=(4, 3)), rng.normal(size=4)
         np.testing.assert_allclose(planar.matvec(A.T, x), A.T @ x, atol=1e-13)
         np.testing.assert_allclose(planar.rmatvec(A, x), A.T @ x, atol=1e-13)
-        np.testing.assert_allclose(planar.matmul(A, B), A @ B, atol=1e-13)
         np.testing.assert_allclose(planar.solve_spd(M_c, x), np.linalg.solve(M_c, x), rtol=1e-10)

@@ -50,18 +50,6 @@ def rmatvec(A, x):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def matmul(A, B):  # type: ignore[no-untyped-def]
-    """A B for small dense matrices."""
-    out = np.zeros((A.shape[0], B.shape[1]))
-    for i in range(A.shape[0]):
-        for k in range(A.shape[1]):
-            a = A[i, k]
-            for j in range(B.shape[1]):
-                out[i, j] += a * B[k, j]
-    return out
-
-
-@njit(cache=True)
 def solve_spd(M, b):  # type: ignore[no-untyped-def]
     """x with M x = b for a small symmetric positive definite M (Cholesky, no LAPACK call)."""
     n = M.shape[0]
