@@ -91,20 +91,3 @@ def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law
         w = planar.solve_extended_jacobian(P, s)
         psi_hat_dot = planar.rmatvec(law.Pi, planar.rmatvec(Y_beta, w)) / law.Ku
     return tau, F_hat_dot, psi_hat_dot, F_used, e, e_dot, s
-
-
-@njit(cache=True)
-def lyapunov(kin, s, e, F_tilde, psi_tilde, beta_true, law):  # type: ignore[no-untyped-def]
-    """V of (28), (36) or (47): 1/2 s^T M_x s + e^T Lambda K e [+ 1/2 F~^T K_f F~] [+ 1/2 Psi~^T K_u Psi~].
-
-    A diagnostic: it uses the true M_x (s^T M_x s = w^T M_c w with w = J_e^-1 s) and the true force.
-    """
-    _X, P, P_dot, u, rates = kin
-    w = planar.solve_extended_jacobian(P, s)
-    M_c = planar.reduced_inertia(P, P_dot, u, rates, law.geo, beta_true)
-    V = 0.5 * planar.dot(w, planar.matvec(M_c, w)) + np.sum(law.lam * law.K * e * e)
-    if law.force_source == FORCE_ESTIMATE:
-        V += 0.5 * np.sum(law.Kf * F_tilde * F_tilde)
-    if law.adapts:
-        V += 0.5 * np.sum(law.Ku * psi_tilde * psi_tilde)
-    return V

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from app.control.laws import control_law, lyapunov
+from app.control.laws import FORCE_ESTIMATE, control_law
 from app.model import planar
 
 N_STATE = 21
@@ -56,6 +56,24 @@ class Limits(NamedTuple):
 
     arm: np.ndarray  #: (2, 2) rows theta_1, theta_2; columns lower, upper [rad]
     singular_sin: float  #: stop when |sin(theta_2)| falls below this
+
+
+@njit(cache=True)
+def lyapunov(kin, s, e, F_tilde, psi_tilde, beta_true, law):  # type: ignore[no-untyped-def]
+    """V of (28), (36) or (47): 1/2 s^T M_x s + e^T Lambda K e [+ 1/2 F~^T K_f F~] [+ 1/2 Psi~^T K_u Psi~].
+
+    A diagnostic of the simulator, not part of any controller: it uses the true M_x
+    (s^T M_x s = w^T M_c w with w = J_e^-1 s), the true force and the true Psi.
+    """
+    _X, P, P_dot, u, rates = kin
+    w = planar.solve_extended_jacobian(P, s)
+    M_c = planar.reduced_inertia(P, P_dot, u, rates, law.geo, beta_true)
+    V = 0.5 * planar.dot(w, planar.matvec(M_c, w)) + np.sum(law.lam * law.K * e * e)
+    if law.force_source == FORCE_ESTIMATE:
+        V += 0.5 * np.sum(law.Kf * F_tilde * F_tilde)
+    if law.adapts:
+        V += 0.5 * np.sum(law.Ku * psi_tilde * psi_tilde)
+    return V
 
 
 @njit(cache=True)
