@@ -45,7 +45,9 @@ Z = [−E_x, Y] are independent*, F̂ → F and Ψ̂ → Ψ. They never are:
   per 100 % error along each direction.
 
 Tracking recovers whatever Ψ̂ does because the loop only needs YΨ̃ − E_xF̃ → 0 *along the motion
-actually flown* — not Ψ̃ → 0.
+actually flown* — not Ψ̃ → 0. Nothing in (45) keeps Ψ̂ physical either: on the paper's run some
+estimates settle below zero (a negative link inertia, for instance). The paper's law has no
+projection onto the known parameter set of Assumption 2; adding one is a classic extension.
 
 **Try in the app**
 - The scenario is the paper's (Fig. 7): watch the end-effector error go to zero while the Ψ̂ plots
