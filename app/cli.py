@@ -90,6 +90,14 @@ def scenario_from_args(args: argparse.Namespace) -> Any:
         if field in ("lam", "K", "Kf", "Ku", "sensor_bias", "psi_hat0"):
             value = tuple(value)
         base[field] = value
+    if base.get("force") in ("external", "callable") and getattr(args, "command", "") == "run":
+        raise MMLabError(
+            f"--from: that run was pushed by a {base['force']} force (the live drag or a script), which a "
+            "headless run cannot replay; choose a force with --force"
+        )
+    if getattr(args, "dt", None) is not None and getattr(args, "log_dt", None) is None:
+        dt = float(args.dt)  # keep rows ~10 ms apart, on a whole number of steps
+        base["log_dt"] = dt * max(1, round(0.01 / dt)) if dt > 0 else 0.01
     return Scenario.from_dict(base)
 
 
@@ -97,16 +105,28 @@ def load_scenario_dict(path: Path) -> dict[str, Any]:
     """The scenario stored in an mm-lab CSV ('# scenario:' line) or summary JSON."""
     if not path.is_file():
         raise MMLabError(f"--from: no such file {path}")
-    text = path.read_text()
-    if path.suffix == ".json":
-        data = json.loads(text)
-        return dict(data.get("scenario", data))
-    for line in text.splitlines():
-        if line.startswith("# scenario: "):
-            return dict(json.loads(line[len("# scenario: ") :]))
-        if not line.startswith("#"):
-            break
-    raise MMLabError(f"--from: {path} holds no '# scenario:' line (not an mm-lab CSV?)")
+    try:
+        text = path.read_text()
+        if path.suffix == ".json":
+            data = json.loads(text)
+            found = data.get("scenario", data) if isinstance(data, dict) else None
+        else:
+            line = next((ln for ln in text.splitlines()[:20] if ln.startswith("# scenario: ")), None)
+            found = json.loads(line[len("# scenario: ") :]) if line else None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MMLabError(f"--from: cannot read a scenario from {path}: {exc}") from None
+    if not isinstance(found, dict):
+        raise MMLabError(f"--from: {path} holds no scenario (an mm-lab CSV has a '# scenario:' line)")
+    return dict(found)
+
+
+def _check_writable(path: Path) -> None:
+    """Fail before a long run, not after it, when an output file cannot be written."""
+    try:
+        with path.open("a"):
+            pass
+    except OSError as exc:
+        raise MMLabError(f"cannot write {path}: {exc.strerror}") from None
 
 
 def _progress_bar(fraction: float) -> None:
@@ -139,6 +159,9 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         scenario = scenario_from_args(args)
         robot = load_robot(args.urdf)
+        for out_path in (args.out, args.summary):
+            if out_path:
+                _check_writable(Path(out_path))
         tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
         if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
             raise MMLabError("tolerances must be > 0")
@@ -175,6 +198,13 @@ def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
     """mm-lab figures."""
     from app.figures import write_paper_figures
 
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0, got {args.duration}")
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        _check_writable(Path(args.out) / "report.md")
+    except (OSError, MMLabError) as exc:
+        parser.error(f"--out: {exc}")
     report = write_paper_figures(Path(args.out), duration=args.duration)
     print(f"wrote {len(report.figures)} figures and {report.markdown} to {args.out}")
     return 0
@@ -182,13 +212,37 @@ def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
 
 def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab serve."""
+    from app.model.robot import load_robot
+    from app.ui.lock import check_passcode
+
     try:
         scenario = scenario_from_args(args)
+        robot = load_robot(args.urdf)
+        if not 0 <= args.port <= 65535:
+            raise MMLabError(f"--port must be 0-65535 (0: any free port), got {args.port}")
+        if args.max_sims is not None and not 1 <= args.max_sims <= 200:
+            raise MMLabError(f"--max-sims must be 1-200, got {args.max_sims}")
+        if args.max_sims is not None and args.mode != "lab":
+            raise MMLabError("--max-sims applies to --lab only")
+        if args.passcode is not None:
+            if args.mode in ("open", "lab"):
+                raise MMLabError(f"--passcode applies to presenter mode, not --{args.mode}")
+            check_passcode(args.passcode)
+            args.mode = "presenter"
     except MMLabError as exc:
         parser.error(str(exc))
     from app.ui.server import serve
 
-    serve(scenario, host=args.host, port=args.port, lesson=args.lesson)
+    serve(
+        scenario,
+        host=args.host,
+        port=args.port,
+        lesson=args.lesson,
+        mode=args.mode,
+        passcode=args.passcode,
+        max_sims=args.max_sims,
+        robot=robot,
+    )
     return 0
 
 
@@ -212,6 +266,23 @@ def build_parser() -> argparse.ArgumentParser:
     srv.add_argument("--host", default="127.0.0.1", help="address to bind (0.0.0.0 for a classroom)")
     srv.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     srv.add_argument("--lesson", metavar="SLUG", help="open on this lesson (see lessons/)")
+    cls = srv.add_argument_group("classroom (default: open on 127.0.0.1, presenter on any other --host)")
+    modes = cls.add_mutually_exclusive_group()
+    modes.add_argument(
+        "--open", dest="mode", action="store_const", const="open", help="anyone may drive the one simulation"
+    )
+    modes.add_argument(
+        "--presenter",
+        dest="mode",
+        action="store_const",
+        const="presenter",
+        help="one simulation everyone watches; controls locked until the teacher types the passcode",
+    )
+    modes.add_argument(
+        "--lab", dest="mode", action="store_const", const="lab", help="every browser gets its own simulation"
+    )
+    cls.add_argument("--passcode", metavar="CODE", help="presenter mode's passcode (default: random, printed)")
+    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
     _add_scenario_options(srv)
     srv.set_defaults(func=cmd_serve)
     fig = sub.add_parser("figures", help="regenerate the paper's Figs. 3-9 as PNG plus a markdown report")

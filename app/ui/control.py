@@ -2,6 +2,8 @@
 
 It keeps the scenario the GUI shows, validates every change (a bad value becomes a notice on the
 status line, never an exception in the server) and forwards it to the SimThread as a command.
+Every change bumps `version`, so panels that show the same simulation (presenter mode: one panel
+per browser) can tell that they are out of date and re-read `scenario`, `speed`, `spring`, `lesson`.
 """
 
 from __future__ import annotations
@@ -11,11 +13,14 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.errors import MMLabError
 from app.sim.scenario import Scenario
-from app.ui.sim_thread import SimThread
+from app.ui.sim_thread import SimThread, Spring
+
+if TYPE_CHECKING:
+    from app.lesson import Lesson
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -44,6 +49,9 @@ class LabControl:
         self._scenario = scenario
         self._notice: tuple[str, bool, float] | None = None
         self.listeners: list[Callable[[Scenario], None]] = []  #: told when a whole scenario is loaded
+        self.version = 0  #: +1 at every change of settings, speed, spring or lesson
+        self.lesson: Lesson | None = None  #: the lesson loaded last
+        self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
 
     @property
     def scenario(self) -> Scenario:
@@ -62,6 +70,11 @@ class LabControl:
         if notice is None or time.monotonic() - notice[2] > NOTICE_SECONDS:
             return None
         return notice[0]
+
+    @property
+    def notice_time(self) -> float:
+        """time.monotonic() of the current notice (0 when there is none)."""
+        return 0.0 if self._notice is None else self._notice[2]
 
     @property
     def notice_is_warning(self) -> bool:
@@ -92,13 +105,16 @@ class LabControl:
                 fields["force"] = scenario_force_name(fields["force"])
             scenario = self._scenario.replace(**fields)
             self._scenario = scenario
+            self.version += 1
         self.runner.update(scenario)
         return scenario
 
-    def load(self, scenario: Scenario) -> None:
+    def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
         """A whole new scenario from its initial state (a lesson, or the paper defaults)."""
         with self._lock:
             self._scenario = scenario
+            self.lesson = lesson
+            self.version += 1
         self.runner.load(scenario)
         for listener in self.listeners:
             listener(scenario)
@@ -124,3 +140,27 @@ class LabControl:
     def set_speed(self, speed: float) -> None:
         """Real time x speed."""
         self.runner.speed = speed
+        with self._lock:
+            self.version += 1
+
+    @property
+    def speed(self) -> float:
+        """The requested real-time factor."""
+        return self.runner.speed
+
+    @property
+    def spring(self) -> Spring:
+        """The drag handle's spring."""
+        return self.runner.spring
+
+    def set_trails(self, show: bool) -> None:
+        """Draw the desired paths and the trails (or not)."""
+        self.show_trails = bool(show)
+        with self._lock:
+            self.version += 1
+
+    def set_spring(self, k_s: float, F_max: float) -> None:
+        """The drag handle's spring: stiffness k_s [N/m] and force cap F_max [N]."""
+        self.runner.spring = Spring(k_s=float(k_s), F_max=float(F_max))
+        with self._lock:
+            self.version += 1

@@ -1,4 +1,7 @@
-"""The Lessons tab: pick a lesson, read it, and the app loads its scenario (update + reset)."""
+"""The Lessons tab: pick a lesson, read it, and the app loads its scenario (update + reset).
+
+Lesson text is the project's own markdown (lessons/), never text a browser sent.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ import viser
 from app.errors import ConfigError
 from app.lesson import Lesson
 from app.ui.control import LabControl
-from app.ui.panels import set_value
+from app.ui.panels import OPEN, Gate, set_value
 
 _NONE = "(choose a lesson)"
 
@@ -28,10 +31,12 @@ def lesson_markdown(lesson: Lesson) -> str:
 class LessonsView:
     """The widgets of the Lessons tab and the lesson now loaded."""
 
-    def __init__(self, gui: viser.GuiApi, lessons: Sequence[Lesson], control: LabControl) -> None:
+    def __init__(self, gui: viser.GuiApi, lessons: Sequence[Lesson], control: LabControl, gate: Gate = OPEN) -> None:
         self.lessons = list(lessons)
         self.control = control
+        self.gate = gate
         self.current: Lesson | None = None
+        self.controls: list[Any] = []  #: the inputs a locked panel disables
         self._labels = [lesson_label(lesson) for lesson in self.lessons]
         if not self.lessons:
             gui.add_markdown(
@@ -45,6 +50,7 @@ class LessonsView:
         self.previous = gui.add_button("Previous", icon=viser.Icon.ARROW_LEFT)
         self.next = gui.add_button("Next", icon=viser.Icon.ARROW_RIGHT)
         self.text = gui.add_markdown("Choosing a lesson loads its settings and restarts the simulation at t = 0.")
+        self.controls = [self.choice, self.previous, self.next]
         self._echo = False
 
         @self.choice.on_update
@@ -52,12 +58,23 @@ class LessonsView:
         def _(_: Any) -> None:
             if self._echo or self.choice is None:
                 return
+            if not gate.allowed():
+                gate.refused()
+                return
             value = self.choice.value
             if value in self._labels:
                 self._load(self.lessons[self._labels.index(value)])
+            else:  # not an option (only a hand-made message can send that): show the real one
+                self.show(self.current)
 
-        self.previous.on_click(control.guard(lambda _: self.go(-1)))
-        self.next.on_click(control.guard(lambda _: self.go(+1)))
+        def step(delta: int) -> None:
+            if gate.allowed():
+                self.go(delta)
+            else:
+                gate.refused()
+
+        self.previous.on_click(control.guard(lambda _: step(-1)))
+        self.next.on_click(control.guard(lambda _: step(+1)))
 
     def index(self) -> int:
         """Position of the current lesson (-1 when none is loaded)."""
@@ -82,13 +99,28 @@ class LessonsView:
         raise ConfigError(f"unknown lesson {slug!r}; choose one of {known}")
 
     def _load(self, lesson: Lesson) -> None:
+        self.control.load(lesson.scenario, lesson)
+        self.show(lesson)
+        self.control.notify(f"lesson {lesson.number} loaded: {lesson.title}", warning=False)
+
+    def show(self, lesson: Lesson | None) -> None:
+        """Show `lesson` as the current one without loading it (another panel loaded it)."""
+        if not self.lessons:
+            return
+        if lesson is self.current and (self.choice is None or self.choice.value == self._label(lesson)):
+            return
         self.current = lesson
-        self.control.load(lesson.scenario)
-        self.text.content = lesson_markdown(lesson)
-        if self.choice is not None and self.choice.value != lesson_label(lesson):
+        self.text.content = (
+            lesson_markdown(lesson)
+            if lesson is not None
+            else "Choosing a lesson loads its settings and restarts the simulation at t = 0."
+        )
+        if self.choice is not None and self.choice.value != self._label(lesson):
             self._echo = True
             try:
-                set_value(self.choice, lesson_label(lesson))
+                set_value(self.choice, self._label(lesson))
             finally:
                 self._echo = False
-        self.control.notify(f"lesson {lesson.number} loaded: {lesson.title}", warning=False)
+
+    def _label(self, lesson: Lesson | None) -> str:
+        return _NONE if lesson is None else lesson_label(lesson)

@@ -2,15 +2,21 @@
 
 All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call LabControl
 (set targets and flags); `show` writes a scenario into the widgets without echoing it back.
+
+Values arrive from the browser unchecked (viser casts the type, nothing else; a hand-made
+websocket message can carry any number), so every callback first passes `Bounds`: numbers are
+clamped to the widget's range (the clamped value is written back), non-finite numbers and unknown
+dropdown options are refused and the widget restored. A `Gate` (presenter mode) refuses every
+setting from a browser that has not been unlocked.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import viser
@@ -34,7 +40,8 @@ SCENE_LEGEND = (
     '<span style="color:#c8aaeb">━━</span> its desired path  \n'
     '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
     '<span style="color:#96bee1">━━</span> its desired path  \n'
-    "Drag the gizmo at the end-effector to push it (Force tab: k_s, F_max)."
+    "Drag the gizmo at the end-effector to push it (Force tab: k_s, F_max); in presenter mode only the "
+    "unlocked teacher has one."
 )
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
@@ -56,6 +63,70 @@ class _Echo(threading.local):
     muted = False
 
 
+class Bounds:
+    """What each input may hold: a numeric range or a set of options; the last accepted value."""
+
+    def __init__(self, echo: _Echo) -> None:
+        self._echo = echo
+        self._rules: dict[int, tuple[float, float] | tuple[str, ...]] = {}
+        self._good: dict[int, Any] = {}
+
+    def range(self, handle: Any, lo: float, hi: float) -> Any:
+        """`handle` holds a number in [lo, hi]."""
+        self._rules[id(handle)] = (float(lo), float(hi))
+        self._good[id(handle)] = handle.value
+        return handle
+
+    def choice(self, handle: Any, options: Sequence[str]) -> Any:
+        """`handle` holds one of `options`."""
+        self._rules[id(handle)] = tuple(str(o) for o in options)
+        self._good[id(handle)] = handle.value
+        return handle
+
+    def accept(self, handle: Any) -> bool:
+        """Check the value the browser sent: clamp it (True), or restore the last good one (False)."""
+        rule = self._rules.get(id(handle))
+        if rule is None:
+            return True
+        value = handle.value
+        if rule and isinstance(rule[0], str):
+            ok = isinstance(value, str) and value in rule
+        else:
+            lo, hi = float(rule[0]), float(rule[1])
+            ok = isinstance(value, (int, float)) and math.isfinite(value)
+            if ok and not lo <= value <= hi:
+                self._write(handle, min(max(float(value), lo), hi))
+        if not ok:
+            self._write(handle, self._good[id(handle)])
+            return False
+        self._good[id(handle)] = handle.value
+        return True
+
+    def remember(self, handle: Any) -> None:
+        """The server wrote this value itself: it is the one to restore."""
+        if id(handle) in self._good:
+            self._good[id(handle)] = handle.value
+
+    def _write(self, handle: Any, value: Any) -> None:
+        previous = self._echo.muted
+        self._echo.muted = True
+        try:
+            set_value(handle, value)
+        finally:
+            self._echo.muted = previous
+
+
+@dataclass(frozen=True)
+class Gate:
+    """Who may change settings from this panel: `allowed()`, else `refused()` is called instead."""
+
+    allowed: Callable[[], bool]
+    refused: Callable[[], None]
+
+
+OPEN = Gate(lambda: True, lambda: None)
+
+
 class LogSlider:
     """A slider over log10 of a positive setting; its label shows the value itself.
 
@@ -63,9 +134,12 @@ class LogSlider:
     (the label and the hint say so); marks label the decades.
     """
 
-    def __init__(self, gui: viser.GuiApi, name: str, lo: float, hi: float, value: float, hint: str) -> None:
+    def __init__(
+        self, gui: viser.GuiApi, name: str, lo: float, hi: float, value: float, hint: str, bounds: Bounds | None = None
+    ) -> None:
         self.name = name
         self.lo, self.hi = lo, hi
+        self.bounds = bounds
         e_lo, e_hi = math.log10(lo), math.log10(hi)
         decades = range(math.ceil(e_lo - 1e-9), math.floor(e_hi + 1e-9) + 1)
         marks = tuple((float(d), f"10{str(d).translate(_SUPERSCRIPT)}") for d in decades)
@@ -78,6 +152,8 @@ class LogSlider:
             marks=marks,
             hint=f"{hint} Log scale: the box shows log₁₀ {name}.",
         )
+        if bounds is not None:
+            bounds.range(self.handle, round(e_lo, 2), round(e_hi, 2))
 
     def _exponent(self, value: float) -> float:
         value = min(max(value, self.lo), self.hi)
@@ -94,17 +170,21 @@ class LogSlider:
     def set(self, value: float) -> None:
         """Move the slider to `value` (clipped to the range)."""
         set_value(self.handle, self._exponent(value))
+        if self.bounds is not None:
+            self.bounds.remember(self.handle)
         self.relabel()
 
     def relabel(self) -> None:
         """Show the current value in the label."""
         self.handle.label = self._label(self.value)
 
-    def on_change(self, fn: Callable[[float], None]) -> None:
-        """Call fn(value) when the user moves the slider."""
+    def on_change(self, fn: Callable[[float], None], accept: Callable[[Any], bool] | None = None) -> None:
+        """Call fn(value) when the user moves the slider (if `accept(handle)` passes)."""
 
         @self.handle.on_update
         def _(_: Any) -> None:
+            if accept is not None and not accept(self.handle):
+                return
             self.relabel()
             fn(self.value)
 
@@ -146,7 +226,13 @@ class Panels:
     param_scale: viser.GuiSliderHandle[float]
     sensor_noise: viser.GuiSliderHandle[float]
     lessons_tab: viser.GuiTabHandle
+    # Export (Run tab)
+    download_csv: viser.GuiButtonHandle
+    download_png: viser.GuiButtonHandle
     echo: _Echo
+    bounds: Bounds
+    gate: Gate = OPEN
+    controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
 
     @contextmanager
     def muted(self) -> Iterator[None]:
@@ -157,6 +243,21 @@ class Panels:
             yield
         finally:
             self.echo.muted = previous
+
+    def set_locked(self, locked: bool) -> None:
+        """Disable (True) or enable every setting; view options and downloads stay enabled."""
+        for handle in self.controls:
+            if handle.disabled != locked:
+                handle.disabled = locked
+
+    def show_run(self, speed: float, k_s: float, F_max: float) -> None:
+        """Write the speed and the drag spring into the widgets."""
+        with self.muted():
+            set_value(self.speed, float(min(max(speed, SPEED_RANGE[0]), SPEED_RANGE[1])))
+            self.k_s.set(k_s)
+            set_value(self.F_max, float(min(max(F_max, F_MAX_RANGE[0]), F_MAX_RANGE[1])))
+        for handle in (self.speed, self.F_max):
+            self.bounds.remember(handle)
 
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
@@ -175,6 +276,18 @@ class Panels:
             set_value(self.payload, float(min(sc.payload, 10.0)))
             set_value(self.param_scale, float(min(max(sc.param_scale, 0.25), 3.0)))
             set_value(self.sensor_noise, float(min(sc.sensor_noise, 20.0)))
+        for handle in (
+            self.trajectory,
+            self.controller,
+            self.force,
+            self.force_x,
+            self.force_y,
+            self.force_period,
+            self.payload,
+            self.param_scale,
+            self.sensor_noise,
+        ):
+            self.bounds.remember(handle)
 
 
 def controller_markdown(name: str) -> str:
@@ -185,21 +298,11 @@ def controller_markdown(name: str) -> str:
     return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
 
 
-def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
-    """Create the control panel and wire its callbacks to `control`."""
-    gui = server.gui
+def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> Panels:
+    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `control`."""
     sc = control.scenario
     echo = _Echo()
-
-    def live(fn: Callable[..., object]) -> Callable[..., None]:
-        """A guarded callback that ignores echoes of `Panels.show`."""
-        guarded = control.guard(fn)
-
-        def call(*args: Any) -> None:
-            if not echo.muted:
-                guarded(*args)
-
-        return call
+    bounds = Bounds(echo)
 
     status = gui.add_markdown("**mm-lab** · starting…")
     reset_now = gui.add_button("Reset", color="red", visible=False, hint="Back to t = 0 with the same settings")
@@ -213,7 +316,7 @@ def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
             "speed ×",
             *SPEED_RANGE,
             0.1,
-            1.0,
+            control.speed,
             marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
             hint="Simulated seconds per real second",
         )
@@ -223,28 +326,37 @@ def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
         follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
         trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
         gui.add_markdown(SCENE_LEGEND)
+        download_csv = gui.add_button(
+            "Download CSV",
+            icon=viser.Icon.FILE_DOWNLOAD,
+            hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
+            "`mm-lab run --from FILE` replays it",
+        )
+        download_png = gui.add_button(
+            "Download figure", icon=viser.Icon.PHOTO, hint="This run drawn like the paper's figures (PNG)"
+        )
 
     with tabs.add_tab("Controller"):
         controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
         controller_info = gui.add_markdown(controller_markdown(sc.controller))
-        lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.")
-        K = LogSlider(gui, "K", 10.0, 1000.0, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.")
-        Kf = LogSlider(gui, "K_f", 1e-4, 1e-1, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f.")
-        Ku = LogSlider(gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): parameter adaptation gain.")
+        lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
+        K = LogSlider(gui, "K", 10.0, 1000.0, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
+        Kf = LogSlider(gui, "K_f", 1e-4, 1e-1, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f.", bounds)
+        Ku = LogSlider(gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): parameter adaptation gain.", bounds)
         paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
 
     with tabs.add_tab("Force"):
         force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
-        force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(sc.force_x))
-        force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(sc.force_y))
-        force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(sc.force_period))
+        force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
+        force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
+        force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
         gui.add_markdown(
             "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
             "at most F_max, pushes it. Release: F = 0.  \n"
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
-        k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.runner.spring.k_s, "Drag spring stiffness [N/m].")
-        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, control.runner.spring.F_max)
+        k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.spring.k_s, "Drag spring stiffness [N/m].", bounds)
+        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, control.spring.F_max)
 
     with tabs.add_tab("Plant"):
         gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
@@ -257,6 +369,21 @@ def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
         )
 
     lessons_tab = tabs.add_tab("Lessons")
+
+    for handle, lo, hi in (
+        (speed, *SPEED_RANGE),
+        (force_x, -150.0, 150.0),
+        (force_y, -150.0, 150.0),
+        (force_period, 1.0, 30.0),
+        (F_max, *F_MAX_RANGE),
+        (payload, 0.0, 10.0),
+        (param_scale, 0.25, 3.0),
+        (sensor_noise, 0.0, 20.0),
+    ):
+        bounds.range(handle, lo, hi)
+    bounds.choice(trajectory, tuple(TRAJECTORIES))
+    bounds.choice(controller, tuple(CONTROLLERS))
+    bounds.choice(force, GUI_FORCE_TYPES)
 
     panels = Panels(
         status=status,
@@ -288,15 +415,88 @@ def build_panels(server: viser.ViserServer, control: LabControl) -> Panels:
         param_scale=param_scale,
         sensor_noise=sensor_noise,
         lessons_tab=lessons_tab,
+        download_csv=download_csv,
+        download_png=download_png,
         echo=echo,
+        bounds=bounds,
+        gate=gate,
     )
-    _wire(panels, control, live)
+    panels.controls = [
+        reset_now,
+        play,
+        step,
+        reset,
+        speed,
+        trajectory,
+        trails,
+        controller,
+        lam.handle,
+        K.handle,
+        Kf.handle,
+        Ku.handle,
+        paper_gains,
+        force,
+        force_x,
+        force_y,
+        force_period,
+        k_s.handle,
+        F_max,
+        payload,
+        param_scale,
+        sensor_noise,
+    ]
+    _wire(panels, control)
     return panels
 
 
-def _wire(p: Panels, control: LabControl, live: Callable[[Callable[..., object]], Callable[..., None]]) -> None:
+def guarded(p: Panels, control: LabControl, fn: Callable[..., object]) -> Callable[..., None]:
+    """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
+
+    For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
+    """
+    safe = control.guard(fn)
+
+    def call(*args: Any) -> None:
+        if p.echo.muted:
+            return
+        if not p.gate.allowed():
+            p.gate.refused()
+            return
+        target = getattr(args[0], "target", None) if args else None
+        if target is not None and not p.bounds.accept(target):
+            control.notify(f"refused a value outside what {target.label!r} offers")
+            return
+        safe(*args)
+
+    return call
+
+
+def _wire(p: Panels, control: LabControl) -> None:
     """Callbacks: each one sets a target or posts a command, nothing slow."""
     runner = control.runner
+
+    def live(fn: Callable[..., object]) -> Callable[..., None]:
+        return guarded(p, control, fn)
+
+    def accept_log(handle: Any) -> bool:
+        """LogSlider pre-check: the gate and the range (its callback receives the value, not the event)."""
+        if p.echo.muted:
+            return False
+        if not p.gate.allowed():
+            p.gate.refused()
+            return False
+        if not p.bounds.accept(handle):
+            control.notify(f"refused a value outside what {handle.label!r} offers")
+            return False
+        return True
+
+    def log_live(fn: Callable[[float], object]) -> Callable[[float], None]:
+        safe = control.guard(fn)
+
+        def call(value: float) -> None:
+            safe(value)
+
+        return call
 
     def on_play(_: Any) -> None:
         control.set_paused(not runner.paused)
@@ -313,10 +513,10 @@ def _wire(p: Panels, control: LabControl, live: Callable[[Callable[..., object]]
         control.change(controller=p.controller.value)
 
     p.controller.on_update(live(on_controller))
-    p.lam.on_change(live(lambda v: control.change(lam=(v,))))
-    p.K.on_change(live(lambda v: control.change(K=(v,))))
-    p.Kf.on_change(live(lambda v: control.change(Kf=(v,))))
-    p.Ku.on_change(live(lambda v: control.change(Ku=(v,))))
+    p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log)
+    p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log)
+    p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log)
+    p.Ku.on_change(log_live(lambda v: control.change(Ku=(v,))), accept_log)
 
     def on_paper(_: Any) -> None:
         sc = control.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
@@ -329,9 +529,9 @@ def _wire(p: Panels, control: LabControl, live: Callable[[Callable[..., object]]
     p.force_period.on_update(live(lambda _: control.change(force_period=float(p.force_period.value))))
 
     def on_spring(_: Any = None) -> None:
-        runner.spring = type(runner.spring)(k_s=p.k_s.value, F_max=float(p.F_max.value))
+        control.set_spring(p.k_s.value, float(p.F_max.value))
 
-    p.k_s.on_change(live(on_spring))
+    p.k_s.on_change(log_live(on_spring), accept_log)
     p.F_max.on_update(live(on_spring))
     p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
     p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))

@@ -2,14 +2,20 @@
 
 World frame = the paper's: x, y on the ground, z up. The robot is `viser.extras.ViserUrdf` on the
 URDF the dynamics were built from, so what is drawn is what is simulated.
+
+A scene lives in one scope: the server's (every browser sees it: open and presenter modes) or one
+client's (lab mode: each student their own). The drag handle is a separate `DragHandle`, so in
+presenter mode only the teacher's browser gets one while everybody sees the scene.
 """
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import viser
@@ -26,8 +32,8 @@ ARROW_SCALE = 0.01
 TRAIL_SECONDS, PATH_AHEAD = 10.0, 10.0
 #: Camera position relative to the point it looks at (behind-right of the robot, above) [m].
 CAMERA_OFFSET = np.array([-0.25, -1.6, 1.15])
-#: Follow camera: fraction of the way to the robot per scene frame (smooths the arm's swing).
-FOLLOW_GAIN = 0.03
+#: Follow camera: time constant of its approach to the robot [s] (smooths the arm's swing).
+FOLLOW_TAU = 1.1
 #: A new client's camera is placed at CAMERA_OFFSET until it reports that view, at most this long [s]
 #: (its first reports can predate the placement).
 FRAMING_SECONDS = 5.0
@@ -39,10 +45,14 @@ EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
 BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
 SPRING = (240, 180, 0)
 
-# The follow camera may write to a tab that closed a moment ago; viser drops that message and warns.
-warnings.filterwarnings("ignore", message=r"Queued a SetCamera\w+Message on a closed connection")
+# The render loop may write to a tab that closed a moment ago (its session is torn down right
+# after); viser drops those messages and warns once per connection.
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
 
 _Q_COLUMNS = [C[name] for name in ("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")]
+
+#: Where the scene lives: the server (shared by every browser) or one client.
+Target = viser.ViserServer | viser.ClientHandle
 
 
 @dataclass
@@ -67,13 +77,138 @@ def _polyline(x: np.ndarray, y: np.ndarray, z: float, n: int = TRAIL_POINTS) -> 
     return np.stack([x[idx], y[idx], np.full(idx.shape, z)], axis=1)
 
 
-class RobotScene:
-    """Scene nodes of the live app and their per-frame updates (called from the render loop)."""
+def _quat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """Hamilton product of two wxyz quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
 
-    def __init__(self, server: viser.ViserServer, robot: RobotModel, drag: DragEvents) -> None:
-        scene = server.scene
-        self.server = server
-        scene.world_axes.visible = False
+
+class JointFrames:
+    """Writes the robot's joint frames from a configuration, only the ones that moved.
+
+    `ViserUrdf.update_cfg` recomputes and re-sends every frame's full pose through yourdfpy's
+    forward kinematics (~3 ms a call here, the largest cost of a 30 Hz scene); a joint only
+    turns (revolute) or slides (prismatic) about its fixed origin, so its frame is origin ∘ motion
+    and only the part that changes is sent. Falls back to `update_cfg` for joint types it does not
+    know (a test holds it against `update_cfg`).
+    """
+
+    def __init__(self, urdf: ViserUrdf) -> None:
+        self.urdf = urdf
+        self._joints: list[tuple[int, Any, str, tuple[float, ...], np.ndarray, np.ndarray]] | None = []
+        self._last: np.ndarray | None = None
+        try:
+            model = urdf._urdf
+            names = list(model.actuated_joint_names)
+            scale = float(urdf._scale)
+            pairs = list(zip(urdf._joint_map_values, urdf._joint_frames, strict=True))
+        except (AttributeError, ValueError):  # another viser version: use its own update
+            self._joints = None
+            return
+        from viser import transforms as vtf
+
+        for joint, frame in pairs:
+            if joint.type == "fixed":
+                continue
+            if joint.type not in ("revolute", "continuous", "prismatic") or joint.mimic is not None:
+                self._joints = None
+                return
+            origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            axis = axis / np.linalg.norm(axis)
+            q_origin = tuple(float(v) for v in vtf.SO3.from_matrix(origin[:3, :3]).wxyz)
+            if joint.type == "prismatic":
+                axis = origin[:3, :3] @ axis * scale  # parent-frame direction of the slide
+            self._joints.append((names.index(joint.name), frame, joint.type, q_origin, axis, origin[:3, 3] * scale))
+
+    def update(self, cfg: np.ndarray) -> None:
+        """Show configuration `cfg` (ViserUrdf's actuated-joint order)."""
+        if self._joints is None:
+            self.urdf.update_cfg(cfg)
+            return
+        last = self._last
+        for i, frame, kind, q_origin, axis, p_origin in self._joints:
+            value = float(cfg[i])
+            if last is not None and value == last[i]:
+                continue
+            if kind == "prismatic":
+                frame.position = p_origin + axis * value
+            else:
+                half = 0.5 * value
+                s = math.sin(half)
+                frame.wxyz = _quat_mul(q_origin, (math.cos(half), s * axis[0], s * axis[1], s * axis[2]))
+        self._last = np.array(cfg, dtype=float)
+
+
+class DragHandle:
+    """The gizmo at the end-effector: drag it and a spring pulls; release and it snaps back."""
+
+    def __init__(self, scene: viser.SceneApi, ee_height: float, events: DragEvents) -> None:
+        self.ee_height = ee_height
+        self.gizmo = scene.add_transform_controls(
+            "/drag_handle",
+            scale=0.18,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            line_width=3.0,
+            position=(0.0, 0.0, ee_height),
+        )
+        self.dragging = False
+
+        @self.gizmo.on_update
+        async def _(event: viser.TransformControlsEvent) -> None:
+            # async: runs on viser's event loop in arrival order, so a late "update" can never
+            # follow the "end" (thread-pool callbacks may run out of order).
+            if event.phase == "start":
+                self.dragging = True
+                events.start()
+            elif event.phase == "end":
+                self.dragging = False
+                events.end()
+            elif self.dragging:
+                events.move(np.asarray(event.target.position, dtype=float))
+
+    def update(self, p_ee: np.ndarray) -> None:
+        """Follow the end-effector while not held (so it snaps back after a release)."""
+        if not self.dragging:
+            self.gizmo.position = p_ee
+
+    def remove(self) -> None:
+        """Take the gizmo out of the scene."""
+        self.gizmo.remove()
+
+
+class RobotScene:
+    """Scene nodes of the live app and their per-frame updates (called from the render loop).
+
+    Args:
+        target: the server (a scene every browser sees) or one client (its own scene).
+        robot: the robot the simulation runs (its URDF is drawn).
+        drag: the drag handle's events, or None for a scene without a handle (presenter mode
+            gives the handle to the unlocked browser only, see `DragHandle`).
+        viewers: (client, follow?) for every browser whose camera this scene steers; default: the
+            target client, or every client of the server, all following.
+    """
+
+    def __init__(
+        self,
+        target: Target,
+        robot: RobotModel,
+        drag: DragEvents | None = None,
+        viewers: Callable[[], Iterable[tuple[viser.ClientHandle, bool]]] | None = None,
+    ) -> None:
+        scene = target.scene
+        self.target = target
+        self._viewers = viewers or self._default_viewers
+        if isinstance(target, viser.ViserServer):  # lab mode: the server hides them for every client
+            scene.world_axes.visible = False
         scene.set_up_direction("+z")
         self.ground = scene.add_grid(
             "/ground",
@@ -85,11 +220,12 @@ class RobotScene:
             fade_distance=25.0,
             shadow_opacity=0.2,
         )
-        self.urdf = ViserUrdf(server, robot.urdf_path, root_node_name="/robot")
+        self.urdf = ViserUrdf(target, robot.urdf_path, root_node_name="/robot")
         names = self.urdf.get_actuated_joint_names()
         self._cfg_order = [PAPER_JOINTS.index(name) for name in names]
         self._q = np.zeros(7)
         self.urdf.update_cfg(self._q[self._cfg_order])  # ViserUrdf applies no configuration itself
+        self.joints = JointFrames(self.urdf)
         self.ee_height = float(self.urdf._urdf.get_transform("end_effector", "world")[2, 3])
         zero = np.zeros((1, 2, 3))
         self.arrow_F = scene.add_arrows("/forces/F", zero, RED, shaft_radius=0.018, head_radius=0.042, head_length=0.1)
@@ -106,56 +242,48 @@ class RobotScene:
         self.base_trail = line("/trails/platform", BASE_TRAIL, 3.0)
         self.spring = line("/spring", SPRING, 4.0)
         self.spring.visible = False
-        self.handle = scene.add_transform_controls(
-            "/drag_handle",
-            scale=0.18,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            depth_test=False,
-            line_width=3.0,
-            position=(0.0, 0.0, self.ee_height),
-        )
-        self.dragging = False
-        self._drag = drag
+        self.drag_handle = None if drag is None else DragHandle(scene, self.ee_height, drag)
+        self.extra_handles: dict[int, DragHandle] = {}  #: client id -> a client-scoped handle (presenter)
         self._look: np.ndarray | None = None  #: the smoothed point the follow camera looks at
         self._look_generation = -1
+        self._look_time = 0.0
         self._framing: dict[int, float] = {}  #: client id -> until when its camera is placed
         self._reference_name = ""
         self._reference = make_reference("paper")
 
-        @self.handle.on_update
-        async def _(event: viser.TransformControlsEvent) -> None:
-            # async: runs on viser's event loop in arrival order, so a late "update" can never
-            # follow the "end" (thread-pool callbacks may run out of order).
-            if event.phase == "start":
-                self.dragging = True
-                drag.start()
-            elif event.phase == "end":
-                self.dragging = False
-                drag.end()
-            elif self.dragging:
-                drag.move(np.asarray(event.target.position, dtype=float))
+    @property
+    def handle(self) -> viser.TransformControlsHandle:
+        """The drag gizmo of this scene's own handle."""
+        assert self.drag_handle is not None, "this scene has no drag handle of its own"
+        return self.drag_handle.gizmo
+
+    def _default_viewers(self) -> list[tuple[viser.ClientHandle, bool]]:
+        if isinstance(self.target, viser.ClientHandle):
+            return [(self.target, True)]
+        return [(client, True) for client in self.target.get_clients().values()]
 
     # -- 30 Hz: robot, arrows, handle, camera ----------------------------------------------------
-    def update_robot(self, snap: Snapshot, follow: bool) -> None:
-        """Robot pose, force arrows, drag handle and spring, follow camera."""
+    def update_robot(self, snap: Snapshot, follow: bool = True) -> None:
+        """Robot pose, force arrows, drag handle and spring, and the cameras (if `follow`)."""
         row = snap.row
         q = row[_Q_COLUMNS]
         if not np.array_equal(q, self._q):
             self._q = q
-            self.urdf.update_cfg(q[self._cfg_order])
+            self.joints.update(q[self._cfg_order])
         p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], self.ee_height])
         self._arrow(self.arrow_F, p_ee, row[C["f_x"]], row[C["f_y"]], 0.0)
         self._arrow(self.arrow_F_hat, p_ee, row[C["f_x_hat"]], row[C["f_y_hat"]], 0.05)
         held = snap.drag_handle
-        if self.dragging and held is not None:
+        if held is not None:  # drawn for everyone, whoever holds the handle
             self.spring.points = _segments(np.array([p_ee, [held[0], held[1], self.ee_height]]))
             self.spring.visible = True
         else:
             self.spring.visible = False
-            if not self.dragging:
-                self.handle.position = p_ee  # snaps back after a release
-        self._follow(snap, follow)
+        for handle in (self.drag_handle, *self.extra_handles.values()):
+            if handle is not None:
+                handle.update(p_ee)
+        if follow:
+            self.follow(snap)
 
     def _arrow(self, node: viser.ArrowsHandle, origin: np.ndarray, fx: float, fy: float, dz: float) -> None:
         vec = ARROW_SCALE * np.array([fx, fy, 0.0])
@@ -170,20 +298,25 @@ class RobotScene:
         node.points = np.array([[start, start + vec]])
         node.visible = True
 
-    def _follow(self, snap: Snapshot, follow: bool) -> None:
-        """Keep each client's camera on the robot; the user's orbit and zoom are kept."""
+    def follow(self, snap: Snapshot) -> None:
+        """Keep each following client's camera on the robot; the user's orbit and zoom are kept."""
         row = snap.row
         target = np.array(
             [0.5 * (row[C["x_p_d"]] + row[C["x_ee_d"]]), 0.5 * (row[C["y_p_d"]] + row[C["y_ee_d"]]), 0.15]
         )
+        now = time.monotonic()
         if self._look is None or snap.generation != self._look_generation:
             self._look, self._look_generation = target, snap.generation
         else:
-            self._look = self._look + FOLLOW_GAIN * (target - self._look)
-        now = time.monotonic()
-        for cid, client in self.server.get_clients().items():
+            gain = 1.0 - math.exp(-min(now - self._look_time, 1.0) / FOLLOW_TAU)
+            self._look = self._look + gain * (target - self._look)
+        self._look_time = now
+        for client, wants in self._viewers():
+            cid = client.client_id
             framing = self._framing.get(cid, 0.0) > now
-            if not (follow or framing):
+            if not framing:
+                self._framing.pop(cid, None)
+            if not (wants or framing):
                 continue
             try:
                 camera = client.camera
@@ -193,14 +326,20 @@ class RobotScene:
                 elif framing:
                     offset = CAMERA_OFFSET
                 if framing or float(np.max(np.abs(camera.look_at - self._look))) > 1e-3:
-                    camera.position = self._look + offset
-                    camera.look_at = self._look
+                    camera.position = self._look + offset  # moves look_at along (viser keeps the offset)
+                    if framing:
+                        camera.look_at = self._look
             except (AssertionError, ValueError):
                 pass  # the camera has not reported yet
 
     def frame_robot(self, client: viser.ClientHandle) -> None:
         """Point a new client's camera at the robot (until it reports that view, FRAMING_SECONDS at most)."""
         self._framing[client.client_id] = time.monotonic() + FRAMING_SECONDS
+
+    def forget(self, client_id: int) -> None:
+        """A client left: drop what the scene keeps for it."""
+        self._framing.pop(client_id, None)
+        self.extra_handles.pop(client_id, None)
 
     # -- 10 Hz: trails; 2 Hz: desired paths ------------------------------------------------------
     def update_trails(self, rows: np.ndarray, show: bool) -> None:

@@ -1,5 +1,9 @@
 """The simulation thread of the live app: it owns the Simulation and steps it at real time x speed.
 
+A SimThread runs in a thread of its own, or, in lab mode, is one of many that a single `Pacer`
+thread ticks in turn (one thread per student made the threads fight over Python's GIL: the
+render loop, which needs it most, then got it least; benchmarks/bench_lab.py).
+
 Nothing else touches the Simulation. GUI callbacks set flags (`paused`, `speed`, the drag target)
 or post commands (`update`, `load`, `reset`, `step`, `query`) that this thread applies between two
 `advance` calls; the render loop reads the latest `Snapshot` (swapped atomically) and the
@@ -23,6 +27,7 @@ from typing import TypeVar
 import numpy as np
 
 from app.errors import MMLabError
+from app.model.robot import RobotModel
 from app.sim.forces import ExternalForce
 from app.sim.recorder import COLUMN_INDEX
 from app.sim.scenario import Scenario
@@ -34,9 +39,10 @@ T = TypeVar("T")
 TICK = 0.01
 #: Wall-clock period while nothing runs [s].
 IDLE_TICK = 0.1
-#: Longest stretch of simulated time one tick may integrate [s]: a stalled tick drops time
-#: (the measured real-time factor shows it) instead of freezing the UI to catch up.
-MAX_TICK_SIM = 0.1
+#: Longest stretch of simulated time one tick may integrate [s]: a thread stalled longer drops
+#: time (the measured real-time factor shows it) instead of freezing the UI to catch up. Catching
+#: up 0.5 s takes ~10 ms of compute; stalls that long happen when many browsers connect at once.
+MAX_TICK_SIM = 0.5
 #: Rolling log kept for the live plots and trails [s].
 LIVE_LOG_SECONDS = 60.0
 #: Playback speeds the Run panel offers (real time x speed).
@@ -81,8 +87,10 @@ class Snapshot:
 class SimThread:
     """Runs a Simulation in a daemon thread at real time x speed; thread-safe to command."""
 
-    def __init__(self, scenario: Scenario, *, tick: float = TICK) -> None:
-        self.sim = Simulation(scenario, max_rows=round(LIVE_LOG_SECONDS / scenario.log_dt))
+    def __init__(
+        self, scenario: Scenario, *, tick: float = TICK, robot: RobotModel | None = None, pacer: Pacer | None = None
+    ) -> None:
+        self.sim = Simulation(scenario, robot, max_rows=round(LIVE_LOG_SECONDS / scenario.log_dt))
         self.tick = tick
         self._paused = False
         self._waiting = False
@@ -95,20 +103,28 @@ class SimThread:
         self._generation = 0
         self._error: str | None = None
         self._history: deque[tuple[float, float]] = deque(maxlen=int(1.0 / tick) + 1)
-        self._thread = threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
+        self._owed = 0.0  #: simulated time due [s]
+        self._last = time.perf_counter()
+        self._pacer = pacer
+        self._thread = None if pacer else threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
         self.snapshot = self._make_snapshot(0.0)
 
     # -- life cycle ----------------------------------------------------------------------------
     def start(self) -> None:
         """Start stepping (idempotent)."""
-        if not self._thread.is_alive():
+        if self._pacer is not None:
+            self._last = time.perf_counter()
+            self._pacer.add(self)
+        elif self._thread is not None and not self._thread.is_alive():
             self._thread.start()
 
     def stop(self, timeout: float = 2.0) -> None:
-        """Stop the thread and wait for it (at most `timeout` seconds)."""
+        """Stop stepping and wait until no step is in progress (at most `timeout` seconds)."""
         self._halt.set()
         self._wake.set()
-        if self._thread.is_alive():
+        if self._pacer is not None:
+            self._pacer.remove(self, timeout)
+        elif self._thread is not None and self._thread.is_alive():
             self._thread.join(timeout)
 
     # -- flags (atomic attribute writes; each wakes the thread) ---------------------------------
@@ -213,8 +229,8 @@ class SimThread:
         force.set(self.spring.force(p_handle, row[[_X_EE, _Y_EE]]))
 
     def _advance(self, n_steps: int) -> None:
-        """n_steps of dt in chunks of one log period, the spring updated before each."""
-        chunk = self.sim.log_every
+        """n_steps of dt; while the handle is held, in chunks of one log period, the spring updated before each."""
+        chunk = self.sim.log_every if self._drag is not None else n_steps
         done = 0
         while done < n_steps and self.sim.running:
             self._apply_spring()
@@ -239,34 +255,37 @@ class SimThread:
                 self._error = f"internal error: {exc!r}"
 
     def _run(self) -> None:
-        owed = 0.0  # simulated time due [s]
-        last = time.perf_counter()
         while not self._halt.is_set():
-            self._drain_commands()
-            now = time.perf_counter()
-            active = not (self.paused or self.waiting) and self.sim.running
-            if active:
-                dt = self.sim.scenario.dt
-                owed = min(owed + (now - last) * self._speed, MAX_TICK_SIM * max(1.0, self._speed))
-                n = int(owed / dt + 1e-9)
-                if n > 0:
-                    try:
-                        self._advance(n)
-                    except Exception as exc:
-                        traceback.print_exc()
-                        self._error = f"internal error while stepping: {exc!r}"
-                        self.paused = True
-                    owed -= n * dt
-            else:
-                owed = 0.0
-                self._history.clear()
-            last = now
-            self._history.append((now, self.sim.t))
-            self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
-            spent = time.perf_counter() - now
+            delay = self.tick_once()
             # Idle (paused, stopped, nobody watching): tick slowly; a command wakes the thread.
-            self._wake.wait(max(0.0, (self.tick if active else IDLE_TICK) - spent))
+            self._wake.wait(delay)
             self._wake.clear()
+
+    def tick_once(self) -> float:
+        """Apply the commands, integrate the time due, publish a snapshot; returns the delay to the next tick [s]."""
+        self._drain_commands()
+        now = time.perf_counter()
+        active = not (self.paused or self.waiting) and self.sim.running
+        if active:
+            dt = self.sim.scenario.dt
+            self._owed = min(self._owed + (now - self._last) * self._speed, MAX_TICK_SIM * max(1.0, self._speed))
+            n = int(self._owed / dt + 1e-9)
+            if n > 0:
+                try:
+                    self._advance(n)
+                except Exception as exc:
+                    traceback.print_exc()
+                    self._error = f"internal error while stepping: {exc!r}"
+                    self.paused = True
+                self._owed -= n * dt
+        else:
+            self._owed = 0.0
+            self._history.clear()
+        self._last = now
+        self._history.append((now, self.sim.t))
+        self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
+        spent = time.perf_counter() - now
+        return max(0.0, (self.tick if active else IDLE_TICK) - spent)
 
     def _measured_rtf(self) -> float:
         if len(self._history) < 2:
@@ -290,3 +309,60 @@ class SimThread:
             drag_handle=None if self._drag is None else self._drag.copy(),
             error=self._error,
         )
+
+
+class Pacer:
+    """One thread that ticks many SimThreads in turn every `period` seconds (lab mode)."""
+
+    def __init__(self, period: float = TICK) -> None:
+        self.period = period
+        self._runners: list[SimThread] = []
+        self._lock = threading.Lock()  #: guards the list
+        self._busy = threading.Lock()  #: held while a runner ticks
+        self._halt = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.lag = 0.0  #: how far the last round ran over its period [s] (0: on time)
+
+    def add(self, runner: SimThread) -> None:
+        """Tick `runner` from now on (starts the thread on first use)."""
+        with self._lock:
+            if runner not in self._runners:
+                self._runners = [*self._runners, runner]
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="mm-lab-pacer", daemon=True)
+                self._thread.start()
+
+    def remove(self, runner: SimThread, timeout: float = 2.0) -> None:
+        """Stop ticking `runner`; returns once it is not being ticked."""
+        with self._lock:
+            self._runners = [r for r in self._runners if r is not runner]
+        if self._busy.acquire(timeout=timeout):  # a tick in progress may still be on it
+            self._busy.release()
+
+    def __len__(self) -> int:
+        return len(self._runners)
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """End the thread."""
+        self._halt.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        while not self._halt.is_set():
+            start = time.perf_counter()
+            self._round()
+            spent = time.perf_counter() - start
+            self.lag = max(0.0, spent - self.period)
+            self._halt.wait(max(0.0, self.period - spent))
+
+    def _round(self) -> None:
+        """Tick every runner once (its own function: no local keeps a removed runner alive)."""
+        for runner in self._runners:
+            with self._busy:
+                if runner._halt.is_set():
+                    continue
+                try:
+                    runner.tick_once()
+                except Exception:  # one runner must not stop the others
+                    traceback.print_exc()

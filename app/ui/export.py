@@ -1,0 +1,61 @@
+"""Downloads from the live app: the run as CSV (the schema of `mm-lab run --out`) and as a figure.
+
+The CSV is `Recording.write_csv` of the live recorder's rows (the last LIVE_LOG_SECONDS of the
+run) with the scenario as it is now, its duration set to the run's simulated time: so
+`mm-lab run --from FILE` replays the current settings from t = 0 for as long as the live run went.
+Settings changed during the live run, the drag force and the speed are not part of a scenario;
+the status line of the file says so.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import threading
+from pathlib import Path
+
+from app.sim.recorder import Recording
+from app.sim.scenario import Scenario
+from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
+
+#: matplotlib's rcParams are global: one figure is drawn at a time (a figure takes ~1 s).
+_FIGURE_LOCK = threading.Lock()
+
+
+def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
+    """The live run so far as a Recording (rows of the rolling log, the current settings)."""
+    rows = runner.sim.recorder.array()
+    snap = runner.snapshot
+    t_end = float(rows[-1, 0]) if rows.shape[0] else 0.0
+    duration = max(scenario.log_dt, math.ceil(t_end / scenario.log_dt - 1e-9) * scenario.log_dt)
+    replay = scenario.replace(duration=round(duration, 9))
+    span = f"t = {rows[0, 0]:.2f} to {t_end:.2f} s" if rows.shape[0] else "no rows yet"
+    notes = [f"live run from mm-lab serve, rows {span} (the app keeps the last {LIVE_LOG_SECONDS:g} s)"]
+    notes.append("settings as at download; live changes, the speed and drag forces are not replayed")
+    if snap.stop is None:
+        status, message = "ok", "; ".join(notes)
+    else:
+        status, message = snap.stop.status, f"{snap.stop.message}; " + "; ".join(notes)
+    return Recording(rows, replay.to_dict(), status, message)
+
+
+def csv_bytes(rec: Recording) -> bytes:
+    """The recording as `mm-lab run --out` writes it."""
+    with tempfile.TemporaryDirectory(prefix="mm-lab-") as folder:
+        path = Path(folder) / "run.csv"
+        rec.write_csv(path)
+        return path.read_bytes()
+
+
+def figure_bytes(rec: Recording) -> bytes:
+    """The recording drawn by `app.figures.figure_for_recording`, as PNG."""
+    from app.figures import figure_for_recording, figure_png
+
+    with _FIGURE_LOCK:
+        return figure_png(figure_for_recording(rec))
+
+
+def file_stem(rec: Recording) -> str:
+    """'mm-lab_adaptive_constant_t42s': controller, force and simulated time."""
+    t = float(rec.data[-1, 0]) if rec.data.shape[0] else 0.0
+    return f"mm-lab_{rec.scenario.get('controller', 'run')}_{rec.scenario.get('force', '')}_t{t:.0f}s"

@@ -1,0 +1,210 @@
+"""A seat: one control panel (status line, tabs, lessons, downloads) on one Session's simulation.
+
+Open mode has one seat in the server's GUI (every browser shares its widgets); presenter mode gives
+each browser its own seat on the shared simulation, locked until the teacher types the passcode;
+lab mode gives each browser its own seat on its own simulation. A seat re-reads the settings when
+another seat changed them (`sync`, driven by the render loop), and writes its status line.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+from app.lesson import Lesson
+from app.ui import export
+from app.ui.control import LabControl
+from app.ui.lessons_view import LessonsView
+from app.ui.lock import PASSCODE_MAX, PasscodeLock
+from app.ui.panels import Gate, Panels, build_panels, set_value
+from app.ui.sim_thread import Snapshot
+from app.ui.status import status_markdown
+
+if TYPE_CHECKING:
+    from app.ui.session import Session
+
+#: A seat is not re-synced while its own user changed something this recently [s] (no tug of war
+#: between a slider being dragged and the settings it has just sent).
+SYNC_HOLD = 1.0
+#: How long a seat's own notice stays on its status line [s].
+SEAT_NOTICE_SECONDS = 8.0
+
+LOCKED_BANNER = (
+    "🔒 **Watching the teacher's simulation.** The settings are locked; the 3D view (drag to orbit, "
+    "scroll to zoom), the plots and the downloads are yours."
+)
+UNLOCKED_BANNER = "🔓 **You have the controls.** Everyone watching sees your changes."
+LAB_BANNER = "🧪 **Your own simulation.** Nobody else sees or changes it; it ends when you close this tab."
+
+
+class LockBox:
+    """The 'Teacher' folder of a presenter-mode seat: passcode field, Unlock and Lock buttons."""
+
+    def __init__(self, gui: viser.GuiApi) -> None:
+        self.banner = gui.add_markdown(LOCKED_BANNER)
+        self.folder = gui.add_folder("Teacher: unlock the controls", expand_by_default=False)
+        with self.folder:
+            self.passcode = gui.add_text("passcode", "", hint="Printed in the terminal that runs mm-lab serve")
+            self.unlock = gui.add_button("Unlock", icon=viser.Icon.LOCK_OPEN)
+            self.lock = gui.add_button("Lock again", icon=viser.Icon.LOCK, visible=False)
+
+
+class Seat:
+    """One control panel bound to a Session; `client` is None for the server's shared panel."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        session: Session,
+        lessons: Sequence[Lesson],
+        *,
+        client: viser.ClientHandle | None = None,
+        passcode: PasscodeLock | None = None,
+        banner: str | None = None,
+        on_lock_change: Callable[[Seat, bool], None] | None = None,
+    ) -> None:
+        self.session = session
+        self.control: LabControl = session.control
+        self.client = client
+        self.locked = passcode is not None
+        self._passcode = passcode
+        self._on_lock_change = on_lock_change
+        self.touched = 0.0  #: time.monotonic() of this seat's last accepted change
+        self._shown = self.control.version
+        self._notice: tuple[str, bool, float] | None = None
+        self._exporting = threading.Lock()
+        self.closed = False
+        self.box = LockBox(gui) if passcode is not None else None
+        if banner is not None:
+            gui.add_markdown(banner)
+        gate = Gate(self._allowed, self._refused)
+        self.panels: Panels = build_panels(gui, self.control, gate)
+        with self.panels.lessons_tab:
+            self.lessons = LessonsView(gui, lessons, self.control, gate)
+        self.panels.controls += self.lessons.controls
+        self.panels.trails.on_update(self._on_trails)
+        self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
+        self.panels.download_png.on_click(lambda event: self._download(event, "png"))
+        if self.box is not None:
+            self.box.unlock.on_click(self._unlock)
+            self.box.lock.on_click(lambda _: self.set_locked(True))
+        self.panels.set_locked(self.locked)
+        self.sync(force=True)
+
+    # -- the lock --------------------------------------------------------------------------------
+    def _allowed(self) -> bool:
+        if self.locked or self.closed:
+            return False
+        self.touched = time.monotonic()
+        return True
+
+    def _refused(self) -> None:
+        self.notify("the settings are locked: the teacher drives this simulation")
+        self.sync(force=True)  # put back what a forged message may have moved
+
+    def _unlock(self, _: Any) -> None:
+        if self.box is None or self._passcode is None or not self.locked:
+            return
+        typed = self.box.passcode.value
+        set_value(self.box.passcode, "")  # never leave the passcode on screen
+        cid = self.client.client_id if self.client is not None else -1
+        typed = typed[: PASSCODE_MAX + 1] if isinstance(typed, str) else ""
+        attempt = self._passcode.attempt(cid, typed)
+        self.notify(attempt.message, warning=not attempt.granted)
+        if attempt.granted:
+            self.set_locked(False)
+
+    def set_locked(self, locked: bool) -> None:
+        """Lock (viewer) or unlock (teacher) this seat's settings."""
+        if self.box is None or locked == self.locked:
+            return
+        self.locked = locked
+        self.panels.set_locked(locked)
+        self.box.banner.content = LOCKED_BANNER if locked else UNLOCKED_BANNER
+        self.box.unlock.visible = self.box.passcode.visible = locked
+        self.box.lock.visible = not locked
+        if self._on_lock_change is not None:
+            self._on_lock_change(self, locked)
+
+    # -- notices and status ----------------------------------------------------------------------
+    def notify(self, message: str, warning: bool = True) -> None:
+        """A notice for this seat only (the shared LabControl notices go to every seat)."""
+        self._notice = (message, warning, time.monotonic())
+
+    def _current_notice(self) -> tuple[str | None, bool]:
+        shared = self.control.notice
+        own = self._notice
+        if own is not None and time.monotonic() - own[2] > SEAT_NOTICE_SECONDS:
+            own = self._notice = None
+        if own is not None and (shared is None or own[2] >= self.control.notice_time):
+            return own[0], own[1]
+        return shared, self.control.notice_is_warning
+
+    def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
+        """The status line and the Run tab's readouts."""
+        p = self.panels
+        notice, warning = self._current_notice()
+        p.status.content = status_markdown(snap, arm_limits, notice, notice_icon="⚠️" if warning else "ℹ️")
+        p.reset_now.visible = snap.stop is not None
+        set_value(p.sim_time, round(snap.t, 2))
+        set_value(p.rtf, round(snap.rtf, 2))
+        paused = self.control.runner.paused or snap.stop is not None
+        label = "Play" if paused else "Pause"
+        if p.play.label != label:
+            p.play.label = label
+            p.play.icon = viser.Icon.PLAYER_PLAY if paused else viser.Icon.PLAYER_PAUSE
+
+    # -- keeping up with the other seats ---------------------------------------------------------
+    def sync(self, force: bool = False, now: float | None = None) -> None:
+        """Show the shared settings if another seat changed them (not while this seat's user is busy)."""
+        now = time.monotonic() if now is None else now
+        version = self.control.version
+        if not force and (version == self._shown or now - self.touched < SYNC_HOLD):
+            return
+        self._shown = version
+        c = self.control
+        self.panels.show(c.scenario)
+        self.panels.show_run(c.speed, c.spring.k_s, c.spring.F_max)
+        with self.panels.muted():
+            set_value(self.panels.trails, c.show_trails)
+        self.lessons.show(c.lesson)
+
+    def _on_trails(self, event: Any) -> None:
+        if self.panels.echo.muted:
+            return
+        if not self._allowed():
+            self._refused()
+            return
+        self.control.set_trails(bool(self.panels.trails.value))
+
+    # -- downloads -------------------------------------------------------------------------------
+    def _download(self, event: Any, kind: str) -> None:
+        """Send this browser the run as CSV or PNG (one download at a time per seat)."""
+        client = getattr(event, "client", None) or self.client
+        if client is None:
+            return
+        if not self._exporting.acquire(blocking=False):
+            self.notify("still preparing your previous download", warning=False)
+            return
+        try:
+            rec = export.live_recording(self.control.runner, self.control.scenario)
+            if rec.data.shape[0] < 2:
+                self.notify("nothing to download yet: let the simulation run first", warning=False)
+                return
+            stem = export.file_stem(rec)
+            data = export.csv_bytes(rec) if kind == "csv" else export.figure_bytes(rec)
+            client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)
+            self.notify(f"sent {stem}.{kind} ({len(data) / 1e6:.1f} MB)", warning=False)
+        except Exception as exc:  # a failed export must not take the server down
+            self.notify(f"download failed: {exc!r}")
+        finally:
+            self._exporting.release()
+
+    def close(self) -> None:
+        """The browser left: ignore anything still in flight."""
+        self.closed = True

@@ -1,0 +1,193 @@
+"""A session: one simulation (SimThread + LabControl) and what shows it (scene, plots, seats).
+
+Open and presenter modes run one session in the server's scope, so every browser sees the same
+robot and plots; lab mode runs one session per browser in that client's scope. The server's render
+loop calls `render` of every session; `close` stops the simulation thread and detaches the views.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from app.model.robot import RobotModel
+from app.sim.scenario import Scenario
+from app.ui.control import LabControl
+from app.ui.panels import set_value
+from app.ui.plots import WINDOW, Plots
+from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
+from app.ui.seat import Seat
+from app.ui.sim_thread import TICK, Pacer, SimThread
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Push rates to the browser [Hz] (viser coalesces at ~60 Hz, so more only costs CPU)."""
+
+    scene: float = 30.0  #: robot, arrows, handle
+    camera: float = 30.0  #: follow camera
+    plots: float = 10.0  #: charts and trails
+    paths: float = 2.0  #: desired paths
+    status: float = 5.0  #: status line, Run-tab readouts, panels catching up with other panels
+
+
+#: Lab mode: every browser has its own scene and plots, so each is pushed less often (measured in
+#: benchmarks/bench_lab.py; a 20 Hz robot still moves smoothly).
+LAB_RATES = Rates(scene=20.0, camera=10.0, plots=4.0, paths=1.0, status=2.0)
+#: Lab mode's simulations are stepped this often [s] (all by one Pacer thread; 50 Hz keeps the
+#: drag spring responsive).
+LAB_TICK = 0.02
+
+
+class Session:
+    """One simulation and its views in `target`'s scope (the server: shared; a client: its own).
+
+    Args:
+        target: where the scene and plots live.
+        scenario: the settings it starts with.
+        robot: the robot simulated and drawn.
+        own_handle: give the scene its own drag handle (presenter mode gives it per seat instead).
+        rates: push rates of the render loop.
+        tick: the simulation thread's pacing period [s].
+        pacer: the thread that steps this simulation with others (lab mode); None: a thread of its own.
+    """
+
+    def __init__(
+        self,
+        target: Target,
+        scenario: Scenario,
+        robot: RobotModel,
+        *,
+        own_handle: bool = True,
+        rates: Rates = Rates(),
+        tick: float = TICK,
+        pacer: Pacer | None = None,
+    ) -> None:
+        self.target = target
+        self.rates = rates
+        self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
+        self.control = LabControl(self.runner, scenario)
+        self.seats: list[Seat] = []
+        self._seats_lock = threading.Lock()
+        self.closed = False
+        self.frames = 0  #: scene frames pushed (benchmarks and tests)
+        self.render_time = 0.0  #: wall time spent in render() [s]
+        self.render_failures = 0  #: render() calls in a row that raised
+        self._generation = -1
+        self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
+        events = DragEvents(self.control.guard(self.drag_start), self.control.guard(self.drag_move), self.drag_end)
+        self.scene = RobotScene(target, robot, events if own_handle else None, viewers=self.viewers)
+        plot_panel = target.gui.add_panel()
+        with plot_panel.add_tab("Plots", viser.Icon.CHART_LINE):
+            self.plots = Plots(target.gui)
+        plot_panel.dock_left()
+        plot_panel.set_width(380)
+        target.gui.main_panel.dock_right()
+        self.arm_limits = np.asarray(robot.arm_limits, dtype=float)
+
+    # -- seats -----------------------------------------------------------------------------------
+    def add_seat(self, seat: Seat) -> None:
+        with self._seats_lock:
+            self.seats = [*self.seats, seat]
+
+    def remove_seat(self, seat: Seat) -> None:
+        seat.close()
+        with self._seats_lock:
+            self.seats = [s for s in self.seats if s is not seat]
+        if seat.client is not None:
+            self.scene.forget(seat.client.client_id)
+
+    def viewers(self) -> Iterator[tuple[viser.ClientHandle, bool]]:
+        """(client, follow?) for every browser watching this session."""
+        for seat in self.seats:
+            follow = bool(seat.panels.follow.value)
+            if seat.client is not None:
+                yield seat.client, follow
+            elif isinstance(self.target, viser.ViserServer):
+                for client in self.target.get_clients().values():
+                    yield client, follow
+
+    def give_handle(self, client: viser.ClientHandle) -> None:
+        """A drag handle in this client's scene only (presenter mode: the unlocked teacher)."""
+        if client.client_id not in self.scene.extra_handles:
+            events = DragEvents(self.control.guard(self.drag_start), self.control.guard(self.drag_move), self.drag_end)
+            self.scene.extra_handles[client.client_id] = DragHandle(client.scene, self.scene.ee_height, events)
+
+    def take_handle(self, client: viser.ClientHandle) -> None:
+        """Remove the client's drag handle again."""
+        handle = self.scene.extra_handles.pop(client.client_id, None)
+        if handle is not None:
+            if handle.dragging:
+                self.drag_end()
+            handle.remove()
+
+    # -- the drag handle -------------------------------------------------------------------------
+    def drag_start(self) -> None:
+        if self.control.scenario.force != "external":
+            self.control.change(force="drag")
+            for seat in self.seats:
+                with seat.panels.muted():
+                    set_value(seat.panels.force, "drag")
+                seat.panels.bounds.remember(seat.panels.force)
+            self.control.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
+
+    def drag_move(self, position: np.ndarray) -> None:
+        self.runner.drag(position)
+
+    def drag_end(self) -> None:
+        self.runner.drag(None)
+
+    # -- life cycle ------------------------------------------------------------------------------
+    def start(self) -> Session:
+        self.runner.start()
+        return self
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Stop the simulation thread; the render loop skips this session from now on."""
+        self.closed = True
+        for seat in self.seats:
+            seat.close()
+        self.runner.stop(timeout)
+
+    # -- rendering (the server's render loop) ----------------------------------------------------
+    def render(self, now: float | None = None) -> None:
+        """One scene frame, plus plots, paths and status when they are due."""
+        if self.closed:
+            return
+        start = time.perf_counter()
+        now = start if now is None else now
+        snap = self.runner.snapshot
+        if snap.generation != self._generation:
+            self._generation = snap.generation
+            self._due = dict.fromkeys(self._due, 0.0)
+        due, rates = self._due, self.rates
+        camera = now >= due["camera"]
+        if camera:
+            due["camera"] = now + 1.0 / rates.camera
+        # One atomic block per session and frame: viser wakes its event loop once (at the end),
+        # not once per message; every wake-up costs a GIL hand-over, and with one thread per
+        # student those add up (benchmarks/bench_lab.py).
+        with self.target.atomic():
+            self.scene.update_robot(snap, follow=camera)
+            self.frames += 1
+            trails = self.control.show_trails
+            if now >= due["plots"]:
+                due["plots"] = now + 1.0 / rates.plots
+                rows = self.runner.sim.recorder.window(WINDOW)
+                self.plots.update(rows, snap.psi_true)
+                self.scene.update_trails(rows, trails)
+            if now >= due["paths"]:
+                due["paths"] = now + 1.0 / rates.paths
+                self.scene.update_paths(snap, trails)
+            if now >= due["status"]:
+                due["status"] = now + 1.0 / rates.status
+                for seat in self.seats:
+                    if not seat.closed:
+                        seat.update_status(snap, self.arm_limits)
+                        seat.sync(now=time.monotonic())
+        self.render_time += time.perf_counter() - start

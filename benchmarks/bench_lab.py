@@ -1,0 +1,214 @@
+"""Lab mode at scale: how many students run at real time on this machine.
+
+Starts `python -m app serve --lab` (the real command) in a subprocess, then connects N students:
+- raw websocket clients (tests/viser_wire.py: viser's own protocol, no rendering) for scale, in
+  this process; each reads and decodes everything a page would be sent, so the server does the full
+  work of N students while the clients cost the machine little;
+- then a few real pages (headless Chromium, SwiftShader) among the raw clients, for truth.
+
+Per N it reports the server's CPU [% of one core] and RSS, and for every student: the rate of the
+simulated clock shown in their panel (the "sim time" readout: simulated s per wall s), how often
+their robot was redrawn (scene frames/s received) and how often their plots got new data.
+
+A student "runs at real time" when their clock runs at >= 0.95x real time and their robot is
+redrawn >= 15 times per second (lab mode pushes 20 Hz; Rates in app/ui/session.py).
+
+Run: PYTHONPATH=. python benchmarks/bench_lab.py [--counts 1 10 20 25 30] [--seconds 10] [--browsers 2]
+Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from viser_wire import WireClient, WireSwarm  # noqa: E402
+
+LAUNCH_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+TICKS = os.sysconf("SC_CLK_TCK")
+#: The real-time criterion: clock rate and robot redraws per second every student must get.
+MIN_CLOCK, MIN_SCENE_HZ = 0.95, 15.0
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_for_panels(clients: list[WireClient], timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    for c in clients:
+        while True:
+            try:
+                c.watch("sim time [s]")
+                break
+            except KeyError:
+                if time.monotonic() > deadline:
+                    raise RuntimeError("a student's panel never arrived") from None
+                time.sleep(0.05)
+
+
+class Window:
+    """Measure the server and the clients over one stretch of wall time."""
+
+    def __init__(self, pid: int, clients: list[WireClient]) -> None:
+        self.pid, self.clients = pid, clients
+        self.t0, self.cpu0 = time.monotonic(), cpu_seconds(pid)
+        self.frames0 = [c.robot_frames for c in clients]
+        self.plots0 = [c.plot_updates for c in clients]
+
+    def close(self) -> dict[str, float]:
+        wall = time.monotonic() - self.t0
+        cpu = 100.0 * (cpu_seconds(self.pid) - self.cpu0) / wall
+        clocks = [c.rate("sim time [s]", self.t0) for c in self.clients]
+        scene = [(c.robot_frames - f) / wall for c, f in zip(self.clients, self.frames0, strict=True)]
+        plots = [(c.plot_updates - p) / wall / 5.0 for c, p in zip(self.clients, self.plots0, strict=True)]
+        return {
+            "cpu": cpu,
+            "rss": rss_mb(self.pid),
+            "clock_min": min(clocks),
+            "clock_med": float(np.median(clocks)),
+            "scene_min": min(scene),
+            "scene_med": float(np.median(scene)),
+            "plots_min": min(plots),
+        }
+
+
+def ok(r: dict[str, float]) -> bool:
+    return r["clock_min"] >= MIN_CLOCK and r["scene_min"] >= MIN_SCENE_HZ
+
+
+def row(n: str, r: dict[str, float]) -> str:
+    return (
+        f"{n:>9s} {r['cpu']:7.0f} {r['rss']:6.0f}   {r['clock_min']:5.3f} / {r['clock_med']:5.3f}"
+        f"   {r['scene_min']:5.1f} / {r['scene_med']:5.1f}   {r['plots_min']:5.1f}   {'yes' if ok(r) else 'no'}"
+    )
+
+
+def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) -> list[str]:
+    """n real pages among the raw clients: their clocks as read from the page."""
+    from playwright.sync_api import sync_playwright
+
+    lines = []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+        contexts = [browser.new_context(viewport={"width": 1024, "height": 700}) for _ in range(n)]
+        pages = [ctx.new_page() for ctx in contexts]
+        try:
+            for page in pages:
+                page.goto(url, timeout=60_000)
+            inputs = []
+            for page in pages:
+                label = page.locator("label", has_text="sim time [s]").first
+                label.wait_for(timeout=60_000)
+                inputs.append(page.locator(f'[id="{label.get_attribute("for")}"]'))
+            time.sleep(5.0)  # settle: the pages' first frames are expensive on SwiftShader
+            window = Window(pid, raw)
+            start = [(time.monotonic(), float(i.input_value(timeout=30_000))) for i in inputs]
+            time.sleep(seconds)
+            end = [(time.monotonic(), float(i.input_value(timeout=30_000))) for i in inputs]
+            r = window.close()
+            lines.append(row(f"{len(raw)}+{n}", r))
+            for k, ((w0, s0), (w1, s1)) in enumerate(zip(start, end, strict=True)):
+                lines.append(f"    page {k + 1}: its sim-time readout ran at {(s1 - s0) / (w1 - w0):.3f}x real time")
+        finally:
+            for ctx in contexts:
+                ctx.close()
+            browser.close()
+    return lines
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--counts", type=int, nargs="+", default=[1, 5, 10, 15, 20, 25, 30], help="students")
+    parser.add_argument("--seconds", type=float, default=10.0, help="measuring window per count [s]")
+    parser.add_argument("--browsers", type=int, default=2, help="real pages in the last run (0: none)")
+    parser.add_argument("--with-browsers-at", type=int, default=20, help="students in the run with real pages")
+    args = parser.parse_args()
+    port = free_port()
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "serve", "--lab", "--max-sims", "200", "--port", str(port)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert proc.stdout is not None
+    url = f"http://127.0.0.1:{port}"
+    swarm = WireSwarm()
+    results = []
+    try:
+        for line in proc.stdout:
+            if "open http" in line:
+                break
+        c0, w0 = cpu_seconds(proc.pid), time.monotonic()
+        time.sleep(3.0)
+        idle = 100.0 * (cpu_seconds(proc.pid) - c0) / (time.monotonic() - w0)
+        print(f"lab mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
+        print("students  CPU[%]  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")
+        for n in sorted(args.counts):
+            t_build = time.monotonic()
+            new = swarm.connect(url, n - len(swarm.clients)) if n > len(swarm.clients) else []
+            wait_for_panels(new)
+            built = time.monotonic() - t_build
+            time.sleep(4.0)  # settle
+            window = Window(proc.pid, list(swarm.clients))
+            time.sleep(args.seconds)
+            r = window.close()
+            results.append((n, r))
+            print(row(str(n), r) + (f"   ({len(new)} joined in {built:.1f} s)" if new else ""), flush=True)
+        best = max((n for n, r in results if ok(r)), default=0)
+        print(f"=> {best} students at real time (clock >= {MIN_CLOCK}x, robot redrawn >= {MIN_SCENE_HZ:g} Hz)")
+        if args.browsers:
+            keep = max(0, args.with_browsers_at - args.browsers)
+            swarm.disconnect(swarm.clients[keep:])
+            time.sleep(3.0)
+            print(f"with {args.browsers} real pages (headless Chromium on the same 2 cores) among {keep} raw clients:")
+            for line in browsers(url, args.browsers, args.seconds, proc.pid, list(swarm.clients)):
+                print(line, flush=True)
+    finally:
+        swarm.close()
+        proc.terminate()
+        proc.wait(10)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
