@@ -37,6 +37,7 @@ class Lesson:
     scenario: Scenario  #: what the app loads when the lesson is chosen
     claim: str  #: the observable result, one sentence
     check: Callable[[], Verdict] = field(repr=False)  #: runs headless and measures the claim
+    challenge_bound: float | None = None  #: the app scores |e_ee| <= this [m] while pushed (app.sim.challenge)
 
 
 def lessons_dir() -> Path:

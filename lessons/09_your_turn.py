@@ -115,7 +115,7 @@ def check() -> Verdict:
     )
 
 
-LESSON = Lesson(9, "your_turn", TITLE, TEXT, SCENARIO, CLAIM, check)
+LESSON = Lesson(9, "your_turn", TITLE, TEXT, SCENARIO, CLAIM, check, challenge_bound=DEFAULT_BOUND)
 
 if __name__ == "__main__":
     raise SystemExit(lesson_main(LESSON))

@@ -282,3 +282,28 @@ def test_serve_reports_a_busy_port() -> None:
             assert lab.port != busy  # viser moves to the next free port
         finally:
             lab.stop()
+
+
+def test_challenge_lesson_shows_a_live_score() -> None:
+    """Lesson 9's score (app.sim.challenge) appears in the Lessons tab and counts a push."""
+    from app.lesson import discover_lessons
+
+    lessons = [lesson for lesson in discover_lessons() if lesson.challenge_bound is not None]
+    assert lessons, "lesson 9 defines a challenge bound"
+    lab = LabServer(Scenario(), port=0, lessons=lessons, wait_for_client=False).start()
+    try:
+        view = lab.lessons
+        view.choose(lessons[0].slug)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and lab.runner.snapshot.scenario.force != "external":
+            time.sleep(0.05)
+        row = lab.runner.snapshot.row
+        ee = np.array([row[C["x_ee"]], row[C["y_ee"]]])
+        lab.runner.drag(ee + np.array([0.3, 0.0]))  # hold the handle 30 cm ahead: a spring push
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and "/100" not in view.score.content:
+            lab.render_once()
+            time.sleep(0.1)
+        assert "Score:" in view.score.content and "/100" in view.score.content
+    finally:
+        lab.stop()

@@ -8,10 +8,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import viser
 
 from app.errors import ConfigError
 from app.lesson import Lesson
+from app.sim.challenge import challenge_score
 from app.ui.control import LabControl
 from app.ui.panels import OPEN, Gate, set_value
 
@@ -50,6 +52,7 @@ class LessonsView:
         self.previous = gui.add_button("Previous", icon=viser.Icon.ARROW_LEFT)
         self.next = gui.add_button("Next", icon=viser.Icon.ARROW_RIGHT)
         self.text = gui.add_markdown("Choosing a lesson loads its settings and restarts the simulation at t = 0.")
+        self.score = gui.add_markdown("")  #: the live challenge score of a lesson that has one
         self.controls = [self.choice, self.previous, self.next]
         self._echo = False
 
@@ -75,6 +78,21 @@ class LessonsView:
 
         self.previous.on_click(control.guard(lambda _: step(-1)))
         self.next.on_click(control.guard(lambda _: step(+1)))
+
+    def update_score(self, rows: np.ndarray) -> None:
+        """Show the challenge score of the loaded lesson (if it has one) for the rows since it was loaded."""
+        score = getattr(self, "score", None)
+        bound = self.current.challenge_bound if self.current is not None else None
+        if score is None:
+            return
+        if bound is None:
+            text = ""
+        elif rows.ndim == 2 and rows.shape[0] > 0:
+            text = f"**{challenge_score(rows, bound).describe()}**"
+        else:
+            text = "**Score: – (push the end-effector)**"
+        if score.content != text:
+            score.content = text
 
     def index(self) -> int:
         """Position of the current lesson (-1 when none is loaded)."""

@@ -186,8 +186,12 @@ class Session:
                 self.scene.update_paths(snap, trails)
             if now >= due["status"]:
                 due["status"] = now + 1.0 / rates.status
+                lesson = self.control.lesson
+                scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
                     if not seat.closed:
                         seat.update_status(snap, self.arm_limits)
+                        if scored is not None or seat.lessons.current is not None:
+                            seat.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
                         seat.sync(now=time.monotonic())
         self.render_time += time.perf_counter() - start
