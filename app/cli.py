@@ -120,6 +120,14 @@ def load_scenario_dict(path: Path) -> dict[str, Any]:
     return dict(found)
 
 
+def _warn_if_compiling(quiet: bool = False) -> None:
+    """Say so when the first run after installing compiles the simulation kernels."""
+    from app.sim.closed_loop import kernels_cached
+
+    if not quiet and not kernels_cached():
+        print("mm-lab: compiling the simulation kernels (first run after install only, ~30 s)…", file=sys.stderr)
+
+
 def _check_writable(path: Path) -> None:
     """Fail before a long run, not after it, when an output file cannot be written."""
     try:
@@ -168,6 +176,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except MMLabError as exc:
         parser.error(str(exc))
     show = sys.stderr.isatty() and not args.quiet
+    _warn_if_compiling(args.quiet)
     rec = Simulation(scenario, robot).run(progress=_progress_bar if show else None)
     summary = summarize(rec)
     criteria = convergence(rec, tol)
@@ -232,6 +241,8 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except MMLabError as exc:
         parser.error(str(exc))
     from app.ui.server import serve
+
+    _warn_if_compiling()
 
     serve(
         scenario,
@@ -300,6 +311,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args, parser))
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `mm-lab run | head`: the reader left, nothing is wrong
+        sys.stderr.close()
+        return 0
     except MMLabError as exc:
         print(f"mm-lab: error: {exc}", file=sys.stderr)
         return 2

@@ -8,6 +8,7 @@ are (t_i, t_i + h_i/2, t_i + h_i), and refs[i, k] = (X_d, X_d_dot, X_d_ddot) at 
 
 from __future__ import annotations
 
+import os
 from typing import NamedTuple
 
 import numpy as np
@@ -176,3 +177,12 @@ def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-unt
     out[50] = np.linalg.det(planar.extended_jacobian(P))
     out[51] = 0.5 * eta_dot @ M_c @ eta_dot
     return out
+
+
+def kernels_cached() -> bool:
+    """Whether numba has a cached build of the loop (False: the first run compiles, ~30 s)."""
+    try:
+        index = rk4_steps._cache._cache_file._index_path  # type: ignore[attr-defined]  # numba internals
+    except AttributeError:
+        return True
+    return bool(os.path.exists(index))
