@@ -120,7 +120,7 @@ def test_presenter_viewers_are_locked_and_the_teacher_unlocks(swarm: WireSwarm) 
     try:
         viewer, teacher = connected(lab, swarm, 2)
         fx_v, fx_t = viewer.find("F_x [N]"), teacher.find("F_x [N]")
-        assert viewer.disabled(fx_v) and teacher.disabled(fx_t)
+        wait_for(lambda: viewer.disabled(fx_v) and teacher.disabled(fx_t), what="both panels locked")
         assert not viewer.disabled(viewer.find("follow robot"))  # the camera stays theirs
         assert not viewer.disabled(viewer.find("Download CSV"))
         assert "Watching the teacher" in viewer.markdown_text()
@@ -288,13 +288,15 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
         (c,) = swarm.connect(lab.urls()[0], 1)
         wait_for(lambda: "The lab is full" in c.markdown_text(), what="the lab-full message")
         assert "at most **2**" in c.markdown_text() and "number 1" in c.markdown_text()
-        assert len(lab.sessions) == 2 and sim_threads() == threads0 + 2
+        # lab mode steps every simulation from one pacer thread: count the simulations it ticks
+        assert lab.pacer is not None
+        assert len(lab.sessions) == 2 and len(lab.pacer) == 2 and sim_threads() == threads0
         refs = [weakref.ref(s) for s in lab.sessions.values()]
         swarm.disconnect([a])
         wait_for(lambda: _has(c, "F_x [N]"), what="the waiting browser to get its simulation")
         assert len(lab.sessions) == 2
         swarm.disconnect([b, c])
-        wait_for(lambda: not lab.sessions and sim_threads() == threads0, what="every session freed")
+        wait_for(lambda: not lab.sessions and len(lab.pacer) == 0, what="every session freed")
         gc.collect()
         assert all(r() is None for r in refs), "a closed session is still referenced"
     finally:
