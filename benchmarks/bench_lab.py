@@ -47,6 +47,10 @@ LAUNCH_ARGS = [
     "--enable-unsafe-swiftshader",
 ]
 TICKS = os.sysconf("SC_CLK_TCK")
+#: Animation frames the page draws per second, over 3 s.
+RAF_FPS = """() => new Promise(resolve => { let n = 0; const t0 = performance.now();
+  const f = () => { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);
+    else resolve(1000 * n / (performance.now() - t0)); }; requestAnimationFrame(f); })"""
 #: The real-time criterion: clock rate and robot redraws per second every student must get.
 MIN_CLOCK, MIN_SCENE_HZ = 0.95, 15.0
 
@@ -88,18 +92,20 @@ class Window:
 
     def __init__(self, pid: int, clients: list[WireClient]) -> None:
         self.pid, self.clients = pid, clients
-        self.t0, self.cpu0 = time.monotonic(), cpu_seconds(pid)
+        self.t0, self.cpu0, self.own0 = time.monotonic(), cpu_seconds(pid), time.process_time()
         self.frames0 = [c.robot_frames for c in clients]
         self.plots0 = [c.plot_updates for c in clients]
 
     def close(self) -> dict[str, float]:
         wall = time.monotonic() - self.t0
         cpu = 100.0 * (cpu_seconds(self.pid) - self.cpu0) / wall
+        own = 100.0 * (time.process_time() - self.own0) / wall
         clocks = [c.rate("sim time [s]", self.t0) for c in self.clients]
         scene = [(c.robot_frames - f) / wall for c, f in zip(self.clients, self.frames0, strict=True)]
         plots = [(c.plot_updates - p) / wall / 5.0 for c, p in zip(self.clients, self.plots0, strict=True)]
         return {
             "cpu": cpu,
+            "clients_cpu": own,
             "rss": rss_mb(self.pid),
             "clock_min": min(clocks),
             "clock_med": float(np.median(clocks)),
@@ -115,7 +121,8 @@ def ok(r: dict[str, float]) -> bool:
 
 def row(n: str, r: dict[str, float]) -> str:
     return (
-        f"{n:>9s} {r['cpu']:7.0f} {r['rss']:6.0f}   {r['clock_min']:5.3f} / {r['clock_med']:5.3f}"
+        f"{n:>9s} {r['cpu']:7.0f} {r['clients_cpu']:8.0f} {r['rss']:6.0f}"
+        f"   {r['clock_min']:5.3f} / {r['clock_med']:5.3f}"
         f"   {r['scene_min']:5.1f} / {r['scene_med']:5.1f}   {r['plots_min']:5.1f}   {'yes' if ok(r) else 'no'}"
     )
 
@@ -139,13 +146,19 @@ def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) 
                 inputs.append(page.locator(f'[id="{label.get_attribute("for")}"]'))
             time.sleep(5.0)  # settle: the pages' first frames are expensive on SwiftShader
             window = Window(pid, raw)
-            start = [(time.monotonic(), float(i.input_value(timeout=30_000))) for i in inputs]
-            time.sleep(seconds)
-            end = [(time.monotonic(), float(i.input_value(timeout=30_000))) for i in inputs]
+            samples: list[list[tuple[float, float]]] = [[] for _ in pages]
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                for trace, i in zip(samples, inputs, strict=True):
+                    trace.append((time.monotonic(), float(i.input_value(timeout=30_000))))
+                time.sleep(0.5)
             r = window.close()
+            fps = [page.evaluate(RAF_FPS) for page in pages]
             lines.append(row(f"{len(raw)}+{n}", r))
-            for k, ((w0, s0), (w1, s1)) in enumerate(zip(start, end, strict=True)):
-                lines.append(f"    page {k + 1}: its sim-time readout ran at {(s1 - s0) / (w1 - w0):.3f}x real time")
+            for k, (trace, f) in enumerate(zip(samples, fps, strict=True)):
+                w, t = np.array(trace).T
+                slope = np.polyfit(w - w[0], t, 1)[0]  # the readout steps at 2 Hz: fit, do not difference
+                lines.append(f"    page {k + 1}: sim-time readout {slope:.3f}x real time, page draws {f:.1f} frames/s")
         finally:
             for ctx in contexts:
                 ctx.close()
@@ -182,7 +195,7 @@ def main() -> int:
         time.sleep(3.0)
         idle = 100.0 * (cpu_seconds(proc.pid) - c0) / (time.monotonic() - w0)
         print(f"lab mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
-        print("students  CPU[%]  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")
+        print("students  CPU[%]  clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")
         for n in sorted(args.counts):
             t_build = time.monotonic()
             new = swarm.connect(url, n - len(swarm.clients)) if n > len(swarm.clients) else []

@@ -49,8 +49,6 @@ __all__ = ["DEFAULT_MAX_SIMS", "LabServer", "Rates", "serve"]
 
 #: Lab mode: simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
-#: Largest fraction of wall time the render loop may spend rendering (see `_render_loop`).
-RENDER_BUSY = float(__import__("os").environ.get("RB", "0.6"))
 #: A session whose render fails this many times in a row is no longer rendered.
 RENDER_FAILURES = 10
 
@@ -407,11 +405,7 @@ class LabServer:
                 self.render_errors += 1
                 if self.render_errors <= 5:
                     traceback.print_exc()
-            spent = time.perf_counter() - start
-            # Leave the GIL to the websocket thread at least (1 - RENDER_BUSY) of the time: when
-            # the render loop saturates, frames queue faster than viser can send them and the
-            # push rate collapses for everyone; this way it degrades evenly instead.
-            self._halt.wait(max(period - spent, spent * (1.0 / RENDER_BUSY - 1.0)))
+            self._halt.wait(max(0.0, period - (time.perf_counter() - start)))
 
     def _render_round(self, now: float) -> None:
         """Render every session once (a function of its own: no local outlives the round and keeps

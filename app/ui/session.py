@@ -38,10 +38,11 @@ class Rates:
 
 #: Lab mode: every browser has its own scene and plots, so each is pushed less often (measured in
 #: benchmarks/bench_lab.py; a 20 Hz robot still moves smoothly).
-LAB_RATES = Rates(scene=20.0, camera=10.0, plots=4.0, paths=1.0, status=2.0)
-#: Lab mode's simulations are stepped this often [s] (all by one Pacer thread; 50 Hz keeps the
-#: drag spring responsive).
-LAB_TICK = 0.02
+LAB_RATES = Rates(scene=20.0, camera=5.0, plots=3.0, paths=0.5, status=2.0)
+#: Lab mode's simulations are stepped this often [s], all by one Pacer thread (measured in
+#: benchmarks/bench_lab.py: 25 ms gave the render loop more room than 20 ms; the drag spring is
+#: still re-evaluated every 10 ms of simulated time while the handle is held).
+LAB_TICK = 0.025
 
 
 class Session:
