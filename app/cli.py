@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from app.errors import MMLabError
+from app.lesson import Lesson, report
 
 SCENARIO_FLAGS: dict[str, str] = {
     "controller": "controller",
@@ -254,6 +255,23 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         max_sims=args.max_sims,
         robot=robot,
     )
+    return 0
+
+
+def lesson_main(lesson: Lesson, argv: Sequence[str] | None = None) -> int:
+    """Entry point of a lesson file: --headless checks the claim, otherwise the app opens on it."""
+    parser = argparse.ArgumentParser(description=f"Lesson {lesson.number}: {lesson.title}")
+    parser.add_argument("--headless", action="store_true", help="measure and assert the claim, no browser")
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=8080)
+    args = parser.parse_args(argv)
+    if args.headless:
+        verdict = lesson.check()
+        print(report(lesson, verdict))
+        return 0 if verdict.passed else 1
+    from app.ui.server import serve
+
+    serve(lesson.scenario, host=args.host, port=args.port, lesson=lesson.slug)
     return 0
 
 

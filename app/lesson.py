@@ -1,16 +1,15 @@
 """Lesson: a piece of the paper a student runs — text, the scenario it loads, and a checked claim.
 
 A lesson file in `lessons/` defines `LESSON = Lesson(...)` and ends with
-`if __name__ == "__main__": raise SystemExit(lesson_main(LESSON))`. Run headless
+`if __name__ == "__main__": raise SystemExit(lesson_main(LESSON))` (`app.cli.lesson_main`). Run headless
 (`python lessons/<file>.py --headless`) it measures its claim, prints the numbers and exits
 non-zero if the claim fails; without `--headless` it opens the live app on that lesson.
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,20 +71,3 @@ def report(lesson: Lesson, verdict: Verdict) -> str:
     lines += [f"  {k} = {v:.6g}" for k, v in verdict.measured.items()]
     lines.append(f"{'PASS' if verdict.passed else 'FAIL'}: {verdict.explanation}")
     return "\n".join(lines)
-
-
-def lesson_main(lesson: Lesson, argv: Sequence[str] | None = None) -> int:
-    """Entry point of a lesson file: --headless checks the claim, otherwise the app opens on it."""
-    parser = argparse.ArgumentParser(description=f"Lesson {lesson.number}: {lesson.title}")
-    parser.add_argument("--headless", action="store_true", help="measure and assert the claim, no browser")
-    parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=8080)
-    args = parser.parse_args(argv)
-    if args.headless:
-        verdict = lesson.check()
-        print(report(lesson, verdict))
-        return 0 if verdict.passed else 1
-    from app.ui.server import serve
-
-    serve(lesson.scenario, host=args.host, port=args.port, lesson=lesson.slug)
-    return 0

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.lesson import Lesson, Verdict, lesson_main
+from app.cli import lesson_main
+from app.lesson import Lesson, Verdict
 from app.model.robot import load_robot
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.lesson import Lesson, Verdict, lesson_main
+from app.cli import lesson_main
+from app.lesson import Lesson, Verdict
 from app.sim.scenario import Scenario
 from lessons._common import run, verdict
 

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.cli import lesson_main
 from app.control.references import make_reference
-from app.lesson import Lesson, Verdict, lesson_main
+from app.lesson import Lesson, Verdict
 from app.model.dynamics import plant_model
 from app.model.parameters import PSI_NAMES, psi_from_model
 from app.model.robot import load_robot

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.lesson import Lesson, Verdict, discover_lessons, lesson_main, lessons_dir, report
+from app.cli import lesson_main
+from app.lesson import Lesson, Verdict, discover_lessons, lessons_dir, report
 from app.sim.challenge import ChallengeScore, challenge_score
 from app.sim.recorder import COLUMN_INDEX, COLUMNS, Recording
 from app.sim.scenario import Scenario
