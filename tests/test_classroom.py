@@ -368,9 +368,10 @@ SOAK_SECONDS = float(os.environ.get("MM_LAB_SOAK_SECONDS", "70"))
 #: not Python objects: their count is checked separately); one leaked lab session per client would
 #: add ~3 MB each, hundreds of MB over a soak.
 SOAK_RSS_BOUND = 40.0
-#: Allowed growth of the number of Python objects over the same stretch: a single leaked lab
-#: session is ~3000 objects (its scene, panel, plots, simulation).
-SOAK_OBJECT_BOUND = 2000
+#: Allowed growth of the number of Python objects over the same stretch: a leaked lab session is
+#: ~3000 objects, so a per-client leak over the soak's ~240 clients would add ~700 000; the bound
+#: leaves room for a few sessions caught mid-teardown on a loaded machine (+6000 seen once).
+SOAK_OBJECT_BOUND = 10000
 
 
 @pytest.mark.slow
