@@ -14,6 +14,7 @@ A student "runs at real time" when their clock runs at >= 0.95x real time and th
 redrawn >= 15 times per second (lab mode pushes 20 Hz; Rates in app/ui/session.py).
 
 Run: PYTHONPATH=. python benchmarks/bench_lab.py [--counts 1 10 20 25 30] [--seconds 10] [--browsers 2]
+     (--presenter: the same for presenter mode, where everyone watches one simulation)
 Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
 """
 
@@ -144,10 +145,12 @@ def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) 
                 label = page.locator("label", has_text="sim time [s]").first
                 label.wait_for(timeout=60_000)
                 inputs.append(page.locator(f'[id="{label.get_attribute("for")}"]'))
-            time.sleep(5.0)  # settle: the pages' first frames are expensive on SwiftShader
+            # Settle: on SwiftShader a fresh page first works through a backlog of messages (its
+            # readout then runs ahead of real time while it catches up).
+            time.sleep(15.0)
             window = Window(pid, raw)
             samples: list[list[tuple[float, float]]] = [[] for _ in pages]
-            end = time.monotonic() + seconds
+            end = time.monotonic() + max(seconds, 20.0)
             while time.monotonic() < end:
                 for trace, i in zip(samples, inputs, strict=True):
                     trace.append((time.monotonic(), float(i.input_value(timeout=30_000))))
@@ -172,11 +175,15 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=10.0, help="measuring window per count [s]")
     parser.add_argument("--browsers", type=int, default=2, help="real pages in the last run (0: none)")
     parser.add_argument("--with-browsers-at", type=int, default=20, help="students in the run with real pages")
+    parser.add_argument(
+        "--presenter", action="store_true", help="presenter mode instead (one shared simulation, a panel each)"
+    )
     args = parser.parse_args()
+    mode = ["--presenter", "--passcode", "bench-only"] if args.presenter else ["--lab", "--max-sims", "200"]
     port = free_port()
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app", "serve", "--lab", "--max-sims", "200", "--port", str(port)],
+        [sys.executable, "-m", "app", "serve", *mode, "--port", str(port)],
         cwd=ROOT,
         env=env,
         stdout=subprocess.PIPE,
@@ -194,7 +201,8 @@ def main() -> int:
         c0, w0 = cpu_seconds(proc.pid), time.monotonic()
         time.sleep(3.0)
         idle = 100.0 * (cpu_seconds(proc.pid) - c0) / (time.monotonic() - w0)
-        print(f"lab mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
+        name = "presenter" if args.presenter else "lab"
+        print(f"{name} mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
         print("students  CPU[%]  clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")
         for n in sorted(args.counts):
             t_build = time.monotonic()

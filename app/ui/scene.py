@@ -34,9 +34,11 @@ TRAIL_SECONDS, PATH_AHEAD = 10.0, 10.0
 CAMERA_OFFSET = np.array([-0.25, -1.6, 1.15])
 #: Follow camera: time constant of its approach to the robot [s] (smooths the arm's swing).
 FOLLOW_TAU = 1.1
-#: A new client's camera is placed at CAMERA_OFFSET until it reports that view, at most this long [s]
-#: (its first reports can predate the placement).
-FRAMING_SECONDS = 5.0
+#: A new client's camera is placed at CAMERA_OFFSET until it reports that view, at most this long [s];
+#: reports in the first FRAMING_SETTLE seconds do not count (they can predate the placement: the
+#: server's copy of the camera matches at once, then a late report of the page's default view
+#: arrives and would be kept).
+FRAMING_SECONDS, FRAMING_SETTLE = 5.0, 1.0
 #: At most this many points per trail or path.
 TRAIL_POINTS = 200
 
@@ -247,7 +249,7 @@ class RobotScene:
         self._look: np.ndarray | None = None  #: the smoothed point the follow camera looks at
         self._look_generation = -1
         self._look_time = 0.0
-        self._framing: dict[int, float] = {}  #: client id -> until when its camera is placed
+        self._framing: dict[int, tuple[float, float]] = {}  #: client id -> (settled after, until) [s]
         self._reference_name = ""
         self._reference = make_reference("paper")
 
@@ -313,7 +315,8 @@ class RobotScene:
         self._look_time = now
         for client, wants in self._viewers():
             cid = client.client_id
-            framing = self._framing.get(cid, 0.0) > now
+            settle, until = self._framing.get(cid, (0.0, 0.0))
+            framing = until > now
             if not framing:
                 self._framing.pop(cid, None)
             if not (wants or framing):
@@ -321,7 +324,7 @@ class RobotScene:
             try:
                 camera = client.camera
                 offset = camera.position - camera.look_at
-                if framing and np.allclose(offset, CAMERA_OFFSET, atol=0.05):
+                if framing and now > settle and np.allclose(offset, CAMERA_OFFSET, atol=0.05):
                     del self._framing[cid]  # the client reports the framed view: done
                 elif framing:
                     offset = CAMERA_OFFSET
@@ -334,7 +337,8 @@ class RobotScene:
 
     def frame_robot(self, client: viser.ClientHandle) -> None:
         """Point a new client's camera at the robot (until it reports that view, FRAMING_SECONDS at most)."""
-        self._framing[client.client_id] = time.monotonic() + FRAMING_SECONDS
+        now = time.monotonic()
+        self._framing[client.client_id] = (now + FRAMING_SETTLE, now + FRAMING_SECONDS)
 
     def forget(self, client_id: int) -> None:
         """A client left: drop what the scene keeps for it."""

@@ -35,11 +35,11 @@ SYNC_HOLD = 1.0
 SEAT_NOTICE_SECONDS = 8.0
 
 LOCKED_BANNER = (
-    "🔒 **Watching the teacher's simulation.** The settings are locked; the 3D view (drag to orbit, "
+    "**Watching the teacher's simulation.** The settings are locked; the 3D view (drag to orbit, "
     "scroll to zoom), the plots and the downloads are yours."
 )
-UNLOCKED_BANNER = "🔓 **You have the controls.** Everyone watching sees your changes."
-LAB_BANNER = "🧪 **Your own simulation.** Nobody else sees or changes it; it ends when you close this tab."
+UNLOCKED_BANNER = "**You have the controls.** Everyone watching sees your changes; *Lock again* hands them back."
+LAB_BANNER = "**Your own simulation.** Nobody else sees or changes it; it ends when you close this tab."
 
 
 class LockBox:
