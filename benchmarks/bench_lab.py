@@ -33,20 +33,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from chromium import launch_chromium  # noqa: E402
 from viser_wire import WireClient, WireSwarm  # noqa: E402
 
-LAUNCH_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
 TICKS = os.sysconf("SC_CLK_TCK")
 #: Animation frames the page draws per second, over 3 s.
 RAF_FPS = """() => new Promise(resolve => { let n = 0; const t0 = performance.now();
@@ -134,7 +123,7 @@ def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) 
 
     lines = []
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+        browser = launch_chromium(pw)
         contexts = [browser.new_context(viewport={"width": 1024, "height": 700}) for _ in range(n)]
         pages = [ctx.new_page() for ctx in contexts]
         try:

@@ -27,18 +27,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-LAUNCH_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from chromium import launch_chromium  # noqa: E402
+
 TICKS = os.sysconf("SC_CLK_TCK")
 
 
@@ -74,13 +66,13 @@ def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float,
     with sync_playwright() as pw:
         for _ in range(trials):
             # A fresh browser per page: reusing one after a page ran made the next load seconds slower.
-            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+            browser = launch_chromium(pw)
             lab = LabServer(Scenario(), port=0, lessons=[]).start()
             context = browser.new_context(viewport={"width": 1280, "height": 720})
             page = context.new_page()
             t0 = time.monotonic()
             page.goto(lab.urls()[0], timeout=30_000)
-            while not lab.server.get_clients():
+            while not lab.clients():
                 time.sleep(0.005)
             connected = time.monotonic() - t0
             while not (lab.frames > 0 and lab.runner.snapshot.t > 0):
@@ -126,7 +118,7 @@ def main() -> int:
         url = f"http://127.0.0.1:{port}"
         idle = cpu_percent(proc.pid, 5.0)
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=LAUNCH_ARGS)
+            browser = launch_chromium(pw)
             context = browser.new_context(viewport={"width": 1280, "height": 720})
             page = context.new_page()
             page.goto(url, timeout=30_000)

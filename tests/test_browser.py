@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from chromium import launch_chromium, require_chromium
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
@@ -27,24 +27,8 @@ from app.ui.server import LabServer, Rates
 pytestmark = pytest.mark.browser
 
 playwright_api = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-if not Path(CHROMIUM).exists():
-    if os.environ.get("CI"):  # CI installs chromium (.ci/run): never let the browser tests vanish there
-        raise RuntimeError("CI=true but Debian's chromium is not installed")
-    pytest.skip("Debian's chromium is not installed", allow_module_level=True)
+require_chromium()
 
-LAUNCH_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
 VIEWPORT = {"width": 1280, "height": 720}
 TIMEOUT = 20.0  # [s] SwiftShader's first interactions can take 4-6 s
 SCREENSHOT = os.environ.get("MM_LAB_SCREENSHOT")
@@ -69,7 +53,7 @@ class App:
 
     @property
     def client(self) -> Any:
-        return next(iter(self.lab.server.get_clients().values()))
+        return next(iter(self.lab.clients().values()))
 
     def row(self, *names: str) -> np.ndarray:
         return self.lab.runner.snapshot.row[[C[n] for n in names]]
@@ -103,14 +87,14 @@ def app() -> Iterator[App]:
     lab.start()
     errors: list[str] = []
     with playwright_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        browser = launch_chromium(pw)
         context = browser.new_context(viewport=VIEWPORT)
         page = context.new_page()
         page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
         page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
         try:
             page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
-            wait_for(lambda: lab.server.get_clients(), what="the page to connect")
+            wait_for(lambda: lab.clients(), what="the page to connect")
             page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
             wait_for(lambda: _camera_ready(lab), what="the client camera")
             yield App(lab, page, errors)
@@ -121,7 +105,7 @@ def app() -> Iterator[App]:
 
 
 def _camera_ready(lab: LabServer) -> bool:
-    clients = list(lab.server.get_clients().values())
+    clients = list(lab.clients().values())
     return bool(clients) and clients[0].camera._state.update_timestamp > 0
 
 
@@ -156,7 +140,8 @@ def test_plots_receive_data(app: App) -> None:
     wait_for(lambda: charts.count() == 5, what="five uPlot charts")
     data = app.lab.plots.handles[0].data
     assert len(data[0]) > 20 and data[0][-1] > 1.0
-    assert app.lab.plots.handles[0].scales["x"]["time"] is False  # simulation seconds, not clock time
+    scales = app.lab.plots.handles[0].scales
+    assert scales is not None and scales["x"]["time"] is False  # simulation seconds, not clock time
     assert "F̂_x" in charts.first.inner_text(timeout=TIMEOUT * 1000)  # its legend
     img = _image(charts.first.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
     red = (img[..., 0] > 180) & (img[..., 1] < 90) & (img[..., 2] < 90)  # the F_x line

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from chromium import launch_chromium, require_chromium
 
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
@@ -24,7 +25,7 @@ from app.ui.server import LabServer, Rates
 pytestmark = pytest.mark.browser
 
 playwright_api = pytest.importorskip("playwright.sync_api")
-from test_browser import CHROMIUM, LAUNCH_ARGS  # noqa: E402  (same browser, same flags)
+require_chromium()
 
 VIEWPORT = {"width": 1280, "height": 720}
 TIMEOUT = 30.0  # [s]
@@ -45,7 +46,7 @@ def wait_for(predicate: Callable[[], Any], timeout: float = TIMEOUT, what: str =
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     with playwright_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        browser = launch_chromium(pw)
         try:
             yield browser
         finally:
@@ -94,7 +95,7 @@ def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> 
         wait_for(lambda: len(lab.sessions) == 2, what="two sessions")
         for page in pages:
             page.get_by_text("Your own simulation").wait_for(timeout=TIMEOUT * 1000)
-            wait_for(lambda page=page: sim_time(page) > 1.0, what="each page's clock running")
+            wait_for(lambda: sim_time(page) > 1.0, what="each page's clock running")  # noqa: B023 (called at once)
         # student 1 pauses: only their clock stops
         pages[0].get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
         wait_for(lambda: sum(s.runner.paused for s in lab.sessions.values()) == 1, what="one session paused")

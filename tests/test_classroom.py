@@ -8,6 +8,7 @@ every load is bounded in count and time.
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import shutil
@@ -74,7 +75,7 @@ def connected(lab: LabServer, swarm: WireSwarm, n: int = 1, label: str = "F_x [N
     """n clients whose panel (the widget `label`) has arrived."""
     clients = swarm.connect(lab.urls()[0], n)
     for c in clients:
-        wait_for(lambda c=c: _has(c, label), what=f"the panel ({label}) on a client")
+        wait_for(functools.partial(_has, c, label), what=f"the panel ({label}) on a client")
     return clients
 
 
@@ -162,7 +163,7 @@ def test_thirty_clients_keep_receiving_updates(swarm: WireSwarm) -> None:
         clients = swarm.connect(lab.urls()[0], 30)
         wait_for(lambda: len(lab.seats) == 30, timeout=30.0, what="30 seats")
         for c in clients:
-            wait_for(lambda c=c: _has(c, "sim time [s]"), timeout=30.0, what="every panel")
+            wait_for(functools.partial(_has, c, "sim time [s]"), timeout=30.0, what="every panel")
         sim_time = [c.find("sim time [s]") for c in clients]
         time.sleep(1.0)
         before = [(c.frames, c.values[u]) for c, u in zip(clients, sim_time, strict=True)]
@@ -296,7 +297,7 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
         wait_for(lambda: _has(c, "F_x [N]"), what="the waiting browser to get its simulation")
         assert len(lab.sessions) == 2
         swarm.disconnect([b, c])
-        wait_for(lambda: not lab.sessions and len(lab.pacer) == 0, what="every session freed")
+        wait_for(lambda: not lab.sessions and lab.pacer is not None and len(lab.pacer) == 0, what="every session freed")
         gc.collect()
         assert all(r() is None for r in refs), "a closed session is still referenced"
     finally:
@@ -381,7 +382,7 @@ def test_soak_clients_come_and_go(swarm: WireSwarm, capfd: pytest.CaptureFixture
     lab = serving(mode="lab", max_sims=6)
     errors: list[BaseException] = []
     hook = threading.excepthook
-    threading.excepthook = lambda args: errors.append(args.exc_value)  # type: ignore[assignment,misc]
+    threading.excepthook = lambda args: errors.append(args.exc_value or RuntimeError(args.exc_type))
 
     def quiet_objects() -> int:
         """Python objects once only the staying student is left."""

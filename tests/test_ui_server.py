@@ -26,6 +26,7 @@ from app.lesson import Lesson, Verdict
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
+from app.ui.panels import set_value
 from app.ui.server import LabServer
 from app.ui.sim_thread import SimThread, Spring
 from app.ui.status import status_markdown
@@ -105,24 +106,24 @@ def test_runs_at_real_time(lab: LabServer) -> None:
 
 def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
     p = lab.panels
-    p.Kf.handle.value = -2.0  # log10 K_f
+    set_value(p.Kf.handle, -2.0)  # log10 K_f
     wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.Kf), 1e-2), what="K_f = 1e-2 in the sim")
     assert p.Kf.handle.label == "K_f = 0.01"
-    p.controller.value = "estimated"
+    set_value(p.controller, "estimated")
     wait_for(lambda: lab.runner.query(lambda s: not s.law.adapts), what="non-adaptive controller")
-    p.force.value = "sine"
+    set_value(p.force, "sine")
     wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "sine", what="sine force")
-    p.payload.value = 2.0
+    set_value(p.payload, 2.0)
     wait_for(lambda: lab.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
-    p.speed.value = 2.0
+    set_value(p.speed, 2.0)
     assert lab.runner.speed == 2.0
     assert lab.control.scenario.Kf == (1e-2,) and lab.control.scenario.controller == "estimated"
 
 
 def test_paper_defaults_button_restores_gains(lab: LabServer) -> None:
-    lab.panels.K.handle.value = 1.5
+    set_value(lab.panels.K.handle, 1.5)
     wait_for(lambda: lab.control.scenario.K == (10**1.5,), what="K changed")
-    lab.panels.paper_gains.value = True  # a click
+    set_value(lab.panels.paper_gains, True)  # a click
     wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 100.0), what="K = 100 again")
     assert lab.panels.K.handle.value == 2.0
 
@@ -130,13 +131,13 @@ def test_paper_defaults_button_restores_gains(lab: LabServer) -> None:
 def test_reset_and_pause(lab: LabServer) -> None:
     wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
     generation = lab.runner.snapshot.generation
-    lab.panels.reset.value = True
+    set_value(lab.panels.reset, True)
     wait_for(lambda: lab.runner.snapshot.generation > generation, what="reset")
     assert lab.runner.snapshot.t < 0.3
-    lab.panels.play.value = True  # pause
+    set_value(lab.panels.play, True)  # pause
     wait_for(lambda: lab.runner.snapshot.paused, what="paused")
     t = lab.runner.snapshot.t
-    lab.panels.step.value = True
+    set_value(lab.panels.step, True)
     wait_for(lambda: lab.runner.snapshot.t >= t + 0.099, what="one 0.1 s step")
     time.sleep(0.2)
     assert lab.runner.snapshot.t == pytest.approx(t + 0.1, abs=1e-9)
@@ -146,14 +147,14 @@ def test_choosing_a_lesson_loads_its_scenario(lab: LabServer) -> None:
     lesson = lab.lessons.lessons[0]
     wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
     assert lab.lessons.choice is not None
-    lab.lessons.choice.value = "7. A demo lesson"
+    set_value(lab.lessons.choice, "7. A demo lesson")
     wait_for(lambda: lab.runner.snapshot.scenario == lesson.scenario, what="lesson scenario in the sim")
     assert lab.runner.snapshot.t < 0.3  # update + reset
     assert lab.control.scenario == lesson.scenario
     assert lab.panels.controller.value == "estimated" and lab.panels.force.value == "sine"
     assert math.isclose(lab.panels.Kf.value, 1e-2, rel_tol=1e-6)
     assert "A demo lesson" in lab.lessons.text.content and "F̂ follows F." in lab.lessons.text.content
-    lab.lessons.next.value = True  # already the last lesson: stays
+    set_value(lab.lessons.next, True)  # already the last lesson: stays
     assert lab.lessons.current is lesson
 
 

@@ -59,16 +59,23 @@ def element(root: ET.Element, tag: str, name: str) -> ET.Element:
     return found[0]
 
 
+def child(parent: ET.Element, tag: str) -> ET.Element:
+    """The parent's one <tag> child (fails the test when it is missing)."""
+    found = parent.find(tag)
+    assert found is not None, f"<{parent.tag} name={parent.get('name')!r}> has no <{tag}>"
+    return found
+
+
 # -- numbers ------------------------------------------------------------------------------------
 def test_link_inertias_are_table_2(urdf):
     """Masses and inertias exactly as printed; every inertia not in the paper is 0 (planar motion)."""
     for link, (mass, inertia, axis, com_x) in INERTIAL_LINKS.items():
         inertial = element(urdf, "link", link).find("inertial")
         assert inertial is not None, link
-        assert float(inertial.find("mass").get("value")) == TABLE_2[mass], link
-        tensor = {k: float(inertial.find("inertia").get(k)) for k in INERTIA_KEYS}
+        assert float(child(inertial, "mass").get("value", "nan")) == TABLE_2[mass], link
+        tensor = {k: float(child(inertial, "inertia").get(k, "nan")) for k in INERTIA_KEYS}
         assert tensor == {k: (TABLE_2[inertia] if k == axis else 0.0) for k in INERTIA_KEYS}, link
-        origin = inertial.find("origin")
+        origin = child(inertial, "origin")
         assert floats(origin.get("xyz")) == [com_x, 0.0, 0.0], link
         assert floats(origin.get("rpy")) == [0.0, 0.0, 0.0], link
 
@@ -112,12 +119,12 @@ def test_joints_frames_and_axes(urdf):
     for name, (kind, parent, axis, (x, y)) in JOINTS.items():
         joint = element(urdf, "joint", name)
         assert joint.get("type") == kind, name
-        assert joint.find("parent").get("link") == parent, name
-        origin = joint.find("origin")
+        assert child(joint, "parent").get("link") == parent, name
+        origin = child(joint, "origin")
         assert floats(origin.get("xyz"))[:2] == [x, y], name
         assert floats(origin.get("rpy")) == [0.0, 0.0, 0.0], name  # no hidden frame rotations
         if axis is not None:
-            assert floats(joint.find("axis").get("xyz")) == axis, name
+            assert floats(child(joint, "axis").get("xyz")) == axis, name
 
 
 def test_angle_conventions(robot, plant):
@@ -148,7 +155,7 @@ def test_heights_are_irrelevant_to_the_planar_dynamics(robot, plant, states, tmp
     """Joint heights are chosen for looks: moving them changes neither h(q) nor M(q)."""
     root = ET.parse(URDF_PATH).getroot()
     for name, z in (("base_yaw", 0.3), ("arm_joint_1", 0.5), ("arm_joint_2", -0.2), ("wheel_left_joint", 0.01)):
-        origin = element(root, "joint", name).find("origin")
+        origin = child(element(root, "joint", name), "origin")
         x, y, _ = floats(origin.get("xyz"))
         origin.set("xyz", f"{x!r} {y!r} {z!r}")
     path = tmp_path / "tall.urdf"
@@ -218,7 +225,7 @@ def test_dangling_link_is_refused(tmp_path):
 def test_wrong_joint_axis_is_refused(tmp_path):
     """A wheel spinning about x is another kind of joint for pinocchio; the message names the allowed ones."""
     path = write_variant(
-        tmp_path, lambda root: element(root, "joint", "wheel_left_joint").find("axis").set("xyz", "1 0 0")
+        tmp_path, lambda root: child(element(root, "joint", "wheel_left_joint"), "axis").set("xyz", "1 0 0")
     )
     with pytest.raises(URDFError, match=r"'wheel_left_joint' is JointModelRUBX, expected one of .*JointModelRUBY"):
         load_robot(path)
@@ -226,7 +233,7 @@ def test_wrong_joint_axis_is_refused(tmp_path):
 
 def test_asymmetric_wheels_are_refused(tmp_path):
     path = write_variant(
-        tmp_path, lambda root: element(root, "joint", "wheel_left_joint").find("origin").set("xyz", "-0.116 0.2 0")
+        tmp_path, lambda root: child(element(root, "joint", "wheel_left_joint"), "origin").set("xyz", "-0.116 0.2 0")
     )
     with pytest.raises(URDFError, match="symmetrically"):
         load_robot(path)

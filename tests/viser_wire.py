@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 import msgspec
 import websockets
 import zstandard
+from websockets.typing import Subprotocol
 
 T = TypeVar("T")
 
@@ -100,8 +101,8 @@ class WireClient:
 
     async def connect(self, timeout: float = 10.0) -> None:
         self._ws = await asyncio.wait_for(
-            websockets.connect(self.url, subprotocols=[SUBPROTOCOL], max_size=64 * 1024 * 1024),
-            timeout,  # type: ignore[list-item]
+            websockets.connect(self.url, subprotocols=[Subprotocol(SUBPROTOCOL)], max_size=64 * 1024 * 1024),
+            timeout,
         )
         await self.send(CAMERA)  # viser registers the client on its first camera report
 

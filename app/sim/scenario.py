@@ -18,6 +18,7 @@ from app.control.controllers import CONTROLLERS, controller_spec
 from app.control.gains import Gains
 from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
+from app.model.dynamics import SINGULAR_SIN_THETA2
 from app.sim.forces import FORCE_TYPES
 
 #: q(0) of section 5: [x_c, y_c, phi, theta_r, theta_l, theta_1, theta_2].
@@ -63,7 +64,7 @@ class Scenario:
     torque_limit: float = math.inf  #: per-motor torque limit [N m]; inf = none
     q0: tuple[float, ...] = PAPER_Q0  #: initial configuration
     psi_hat0: tuple[float, ...] | None = None  #: initial Psi_hat (adaptive); None = zeros
-    singular_sin: float = 1e-3  #: stop when |sin(theta_2)| drops below this
+    singular_sin: float = SINGULAR_SIN_THETA2  #: stop when |sin(theta_2)| drops below this
     seed: int = 0  #: sensor-noise seed
     extra: dict[str, Any] = field(default_factory=dict)  #: free-form notes carried into outputs
 

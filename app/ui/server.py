@@ -176,6 +176,11 @@ class LabServer:
         assert self.server is not None, "start() first"
         return int(self.server.get_port())
 
+    def clients(self) -> dict[int, viser.ClientHandle]:
+        """The browsers connected now, by client id."""
+        assert self.server is not None, "start() first"
+        return self.server.get_clients()
+
     def urls(self) -> list[str]:
         """Addresses to open in a browser."""
         everywhere = self.host in ("0.0.0.0", "::", "")
