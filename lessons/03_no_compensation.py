@@ -45,6 +45,8 @@ this value and it wobbles.
   with F/(ΛK) = [50, 20]/200 m.
 - Switch the trajectory to `hold`, then double K; then halve Λ as well.
 - Set Λ = 4, K = 50: same product as the paper's gains. Same offset? Same transient?
+- Controller tab, *compare with* `estimated`: a translucent orange twin runs Theorem 2 under the
+  same force, and a chart above the others plots both end-effector errors.
 
 **Questions**
 1. Why does the platform point stay on target although the robot is pushed?

@@ -51,6 +51,7 @@ that happens is the estimator meeting the paper's F = [50, 20] N at t = 0.
 - Watch F̂ against F with K_f = 5·10⁻³ (the paper's), then 10⁻³, then 10⁻⁴.
 - Watch the end-effector error at the same time: which K_f disturbs the tracking least?
 - Try K_f = 10⁻⁷. What happens, and why? (Lesson 8.)
+- *Compare with* `none` (Controller tab): the orange twin has no F̂ and gives way by F/(ΛK).
 
 **Questions**
 1. From m s̈ + K ṡ + s/K_f = 0, derive the critical K_f. Which m applies in x and which in y, and

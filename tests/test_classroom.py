@@ -28,9 +28,12 @@ from app.model.robot import load_robot
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
 from app.ui.lock import COOLDOWN, TRIES_PER_CLIENT, TRIES_PER_MINUTE, PasscodeLock, default_mode, is_loopback
+from app.ui.plots import CHARTS
 from app.ui.server import LabServer, Rates
 
 #: Lighter push rates for tests (the features are the same; CI has 2 cores).
+#: uPlot charts every panel gets: the live charts and the (hidden) comparison chart.
+CHARTS_SENT = len(CHARTS) + 1
 TEST_RATES = Rates(scene=15.0, camera=5.0, plots=4.0, paths=1.0, status=4.0)
 
 
@@ -149,7 +152,7 @@ def test_presenter_viewers_are_locked_and_the_teacher_unlocks(swarm: WireSwarm) 
         # only the teacher gets a drag handle; viewers still get the scene and the plots
         wait_for(lambda: teacher.types["TransformControlsMessage"] == 1, what="the teacher's drag handle")
         assert viewer.types["TransformControlsMessage"] == 0
-        assert viewer.types["GuiUplotMessage"] == 5 and viewer.types["GlbMessage"] > 0
+        assert viewer.types["GuiUplotMessage"] == CHARTS_SENT and viewer.types["GlbMessage"] > 0
         swarm.set_value(teacher, teacher.find("Lock again"), True)
         wait_for(lambda: teacher.disabled(fx_t), what="locked again")
     finally:
@@ -259,7 +262,7 @@ def test_lab_mode_gives_each_browser_its_own_simulation(swarm: WireSwarm) -> Non
         mine, theirs = (lab.sessions[cid] for cid in sorted(lab.sessions))
         assert mine.runner is not theirs.runner and mine.scene is not theirs.scene
         assert "Your own simulation" in a.markdown_text()
-        assert a.types["GlbMessage"] > 0 and a.types["GuiUplotMessage"] == 5  # its own robot and plots
+        assert a.types["GlbMessage"] > 0 and a.types["GuiUplotMessage"] == CHARTS_SENT  # its own robot and plots
         # which client is which session: change F_x from a, see it in exactly one simulation
         swarm.set_value(a, a.find("F_x [N]"), -40.0)
         wait_for(

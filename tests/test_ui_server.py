@@ -1,6 +1,6 @@
 """The live app without a browser: server life cycle, GUI -> simulation, reset, lessons, drag spring.
 
-GUI values are set on the server side (`handle.value = ...`), which runs the same callbacks a
+GUI values are set on the server side (`set_value(handle, ...)`), which runs the same callbacks a
 browser's change runs; the simulation's state is read in its own thread with `runner.query`.
 """
 
@@ -118,6 +118,58 @@ def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
     set_value(p.speed, 2.0)
     assert lab.runner.speed == 2.0
     assert lab.control.scenario.Kf == (1e-2,) and lab.control.scenario.controller == "estimated"
+
+
+def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
+    """'compare with' restarts both runs; the twin feels the same force, is drawn, plotted and reported."""
+    wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
+    set_value(lab.panels.compare, "none")
+    wait_for(lambda: lab.runner.snapshot.twin is not None, what="the twin")
+    assert lab.runner.snapshot.t < 1.0  # restarted with the twin
+    snap = wait_for(lambda: (s := lab.runner.snapshot).t > 4.0 and s, what="t > 4 s")
+    twin = snap.twin
+    assert twin is not None and twin.controller == "none" and twin.stop is None
+    assert twin.row[0] == snap.row[0]  # lockstep
+    assert twin.row[C["f_x"]] == snap.row[C["f_x"]] == 50.0 and twin.row[C["f_x_hat"]] == 0.0
+    e_twin = math.hypot(twin.row[C["e_x_ee"]], twin.row[C["e_y_ee"]])
+    e_run = math.hypot(snap.row[C["e_x_ee"]], snap.row[C["e_y_ee"]])
+    assert e_twin > 0.2 > 0.02 > e_run  # F/(ΛK) = 0.27 m without compensation; Theorem 3 rejects it
+    lab.render_once()  # no browser here, so no render loop: one frame by hand (plots and status due)
+    assert lab.scene.twin is not None and lab.scene.twin.visible and lab.plots.compare.visible
+    assert lab.plots.compare.title == "‖e_ee‖ [m]: adaptive (this run) vs none (twin)"
+    t, mine, theirs = lab.plots.compare.data
+    assert t[-1] > 4.0 and theirs[-1] > 0.2 > 0.02 > mine[-1]
+    assert "Twin (none" in lab.panels.status.content
+    set_value(lab.panels.controller, "estimated")  # a live change reaches the run, not the twin
+    wait_for(lambda: lab.runner.snapshot.scenario.controller == "estimated", what="controller changed")
+    twin = lab.runner.snapshot.twin
+    assert twin is not None and twin.controller == "none"
+    set_value(lab.panels.compare, "off")
+    wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin gone")
+    lab.render_once()
+    assert lab.scene.twin is not None and not lab.scene.twin.visible and not lab.plots.compare.visible
+
+
+def test_compare_twin_feels_the_drag_force() -> None:
+    """With the drag force, the spring pulls on the run's end-effector and the same force pushes the twin."""
+    runner = SimThread(Scenario(force="external", controller="estimated"))
+    runner.compare("none")
+    runner.paused = True
+    runner.tick_once()
+    runner.drag(np.array([1.0, 0.5]))
+    runner.step(1.0)
+    runner.tick_once()
+    snap = runner.snapshot
+    assert snap.twin is not None
+    assert np.hypot(snap.row[C["f_x"]], snap.row[C["f_y"]]) > 1.0
+    assert snap.twin.row[C["f_x"]] == snap.row[C["f_x"]] and snap.twin.row[C["f_y"]] == snap.row[C["f_y"]]
+    assert snap.twin.row[C["f_x_hat"]] == 0.0 != snap.row[C["f_x_hat"]]
+
+
+def test_compare_refuses_an_unknown_controller(lab: LabServer) -> None:
+    with pytest.raises(ConfigError, match="unknown controller 'pid'"):
+        lab.control.set_compare("pid")
+    assert lab.control.compare is None
 
 
 def test_paper_defaults_button_restores_gains(lab: LabServer) -> None:

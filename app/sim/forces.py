@@ -151,6 +151,29 @@ class CallableForce:
         return _NO_BREAKS
 
 
+class SharedForce:
+    """Whatever force another simulation is pushed by, looked up at every call (it may be swapped).
+
+    A comparison twin runs on it: the same constant, sine, square or live drag force pushes both.
+    """
+
+    def __init__(self, source: Callable[[], ForceProfile]) -> None:
+        self._source = source
+
+    @property
+    def name(self) -> str:
+        """The source's name."""
+        return self._source().name
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The source's force at each time."""
+        return self._source().sample(t)
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """The source's edges."""
+        return self._source().breakpoints(t0, t1)
+
+
 FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square")
 
 

@@ -29,6 +29,11 @@ class Recorder:
         self._n = 0
         self.dropped = 0  #: rows dropped from the front (rolling logs only)
 
+    @property
+    def max_rows(self) -> int | None:
+        """The rolling log's size, or None (keeps every row)."""
+        return self._max_rows
+
     def clear(self) -> None:
         """Forget every row."""
         with self._lock:

@@ -15,7 +15,8 @@ import traceback
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from app.errors import MMLabError
+from app.control.controllers import CONTROLLERS
+from app.errors import ConfigError, MMLabError
 from app.sim.scenario import Scenario
 from app.ui.sim_thread import SimThread, Spring
 
@@ -52,6 +53,7 @@ class LabControl:
         self.version = 0  #: +1 at every change of settings, speed, spring or lesson
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
+        self._compare: str | None = None
 
     @property
     def scenario(self) -> Scenario:
@@ -118,6 +120,21 @@ class LabControl:
         self.runner.load(scenario)
         for listener in self.listeners:
             listener(scenario)
+
+    @property
+    def compare(self) -> str | None:
+        """The comparison twin's controller, or None."""
+        return self._compare
+
+    def set_compare(self, controller: str | None) -> None:
+        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin)."""
+        if controller is not None and controller not in CONTROLLERS:
+            raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
+        with self._lock:
+            self._compare = controller
+            self.version += 1
+        self.runner.compare(controller)
+        self.runner.paused = False
 
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:

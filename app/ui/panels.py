@@ -47,6 +47,11 @@ SCENE_LEGEND = (
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
+#: "compare with": no twin, or a twin under one of the four controllers.
+COMPARE_OFF = "off"
+COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
+
+
 def _fmt(value: float) -> str:
     """Three significant digits, scientific below 0.01."""
     return f"{value:.2g}" if abs(value) < 0.01 else f"{value:.3g}"
@@ -209,6 +214,7 @@ class Panels:
     # Controller
     controller: viser.GuiDropdownHandle[str]
     controller_info: viser.GuiMarkdownHandle
+    compare: viser.GuiDropdownHandle[str]
     lam: LogSlider
     K: LogSlider
     Kf: LogSlider
@@ -258,6 +264,12 @@ class Panels:
             set_value(self.F_max, float(min(max(F_max, F_MAX_RANGE[0]), F_MAX_RANGE[1])))
         for handle in (self.speed, self.F_max):
             self.bounds.remember(handle)
+
+    def show_compare(self, controller: str | None) -> None:
+        """Write the comparison twin's controller (or off) into its dropdown."""
+        with self.muted():
+            set_value(self.compare, controller or COMPARE_OFF)
+        self.bounds.remember(self.compare)
 
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
@@ -339,6 +351,13 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
     with tabs.add_tab("Controller"):
         controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
         controller_info = gui.add_markdown(controller_markdown(sc.controller))
+        compare = gui.add_dropdown(
+            "compare with",
+            COMPARE_CHOICES,
+            initial_value=control.compare or COMPARE_OFF,
+            hint="A translucent orange twin runs the same scenario and force under this controller "
+            "(the plots get a chart of both errors); choosing restarts both at t = 0",
+        )
         lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
         K = LogSlider(gui, "K", 10.0, 1000.0, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
         Kf = LogSlider(gui, "K_f", 1e-4, 1e-1, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f.", bounds)
@@ -383,6 +402,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         bounds.range(handle, lo, hi)
     bounds.choice(trajectory, tuple(TRAJECTORIES))
     bounds.choice(controller, tuple(CONTROLLERS))
+    bounds.choice(compare, COMPARE_CHOICES)
     bounds.choice(force, GUI_FORCE_TYPES)
 
     panels = Panels(
@@ -400,6 +420,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         trails=trails,
         controller=controller,
         controller_info=controller_info,
+        compare=compare,
         lam=lam,
         K=K,
         Kf=Kf,
@@ -430,6 +451,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         trajectory,
         trails,
         controller,
+        compare,
         lam.handle,
         K.handle,
         Kf.handle,
@@ -513,6 +535,9 @@ def _wire(p: Panels, control: LabControl) -> None:
         control.change(controller=p.controller.value)
 
     p.controller.on_update(live(on_controller))
+    p.compare.on_update(
+        live(lambda _: control.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+    )
     p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log)
     p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log)
     p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log)

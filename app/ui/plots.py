@@ -19,6 +19,8 @@ MAX_POINTS = 400
 
 _PSI_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 _TORQUE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
+#: The comparison chart: this run's end-effector error (as in "Tracking errors") and the twin's.
+_THIS_RUN, _TWIN = "#9467bd", "#e8741c"
 
 
 @dataclass(frozen=True)
@@ -89,11 +91,41 @@ def chart_data(chart: Chart, rows: np.ndarray, psi_true: np.ndarray) -> tuple[np
     return (rows[:, 0].astype(float), *ys)
 
 
+def compare_data(rows: np.ndarray, twin_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, ‖e_ee‖ of this run, ‖e_ee‖ of the twin at the same times; held after the twin stopped)."""
+    t = rows[:, 0].astype(float)
+    mine = _norm(rows, "e_x_ee", "e_y_ee")
+    if twin_rows.shape[0] == 0:
+        return t, mine, np.zeros_like(t)
+    twin = np.interp(t, twin_rows[:, 0], _norm(twin_rows, "e_x_ee", "e_y_ee"))
+    return t, mine, np.nan_to_num(twin, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def compare_title(controller: str, twin_controller: str) -> str:
+    """The comparison chart's title, naming both controllers."""
+    return f"‖e_ee‖ [m]: {controller} (this run) vs {twin_controller} (twin)"
+
+
 class Plots:
     """The live charts; `update` sends the newest window."""
 
     def __init__(self, gui: viser.GuiApi, height: int = 150) -> None:
         empty = np.zeros(2)
+        #: Shown (first) while a comparison twin runs.
+        self.compare = gui.add_uplot(
+            data=(empty, empty, empty),
+            series=(
+                up.Series(label="t [s]"),
+                up.Series(label="this run", stroke=_THIS_RUN, width=1.5),
+                up.Series(label="twin", stroke=_TWIN, width=2.0, dash=(6.0, 3.0)),
+            ),
+            title=compare_title("this run", "twin"),
+            scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True)},
+            axes=(up.Axis(label="t [s]", size=30, labelSize=14), up.Axis(size=52)),
+            legend=up.Legend(show=True, live=False),
+            height=height,
+            visible=False,
+        )
         self.handles: list[viser.GuiUplotHandle] = []
         for chart in CHARTS:
             series = (
@@ -116,11 +148,21 @@ class Plots:
             )
         self.updates = 0  #: how many times data was sent (tests)
 
-    def update(self, rows: np.ndarray, psi_true: np.ndarray) -> None:
-        """Show the last WINDOW seconds of `rows` (recorder rows)."""
+    def update(self, rows: np.ndarray, psi_true: np.ndarray, twin: tuple[str, str, np.ndarray] | None = None) -> None:
+        """Show the last WINDOW seconds of `rows` (recorder rows); twin: (controller, twin's controller, its rows)."""
+        if twin is None and self.compare.visible:
+            self.compare.visible = False
         if rows.shape[0] < 2:
             return
         rows = decimate(rows[rows[:, 0] >= rows[-1, 0] - WINDOW])
         for chart, handle in zip(CHARTS, self.handles, strict=True):
             handle.data = chart_data(chart, rows, psi_true)
+        if twin is not None:
+            controller, twin_controller, twin_rows = twin
+            title = compare_title(controller, twin_controller)
+            if self.compare.title != title:
+                self.compare.title = title
+            self.compare.data = compare_data(rows, twin_rows)
+            if not self.compare.visible:
+                self.compare.visible = True
         self.updates += 1

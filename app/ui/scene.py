@@ -24,7 +24,7 @@ from viser.extras import ViserUrdf
 from app.control.references import make_reference
 from app.model.robot import PAPER_JOINTS, RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
-from app.ui.sim_thread import Snapshot
+from app.ui.sim_thread import Snapshot, TwinSnapshot
 
 #: Force arrows: metres of arrow per newton (10 cm = 10 N).
 ARROW_SCALE = 0.01
@@ -46,6 +46,8 @@ RED, BLUE = (220, 40, 40), (30, 90, 220)
 EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
 BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
 SPRING = (240, 180, 0)
+#: The comparison twin: translucent orange, RGBA in 0-1 (drawn through, so the real robot stays in front).
+TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 
 # The render loop may write to a tab that closed a moment ago (its session is torn down right
 # after); viser drops those messages and warns once per connection.
@@ -148,6 +150,48 @@ class JointFrames:
         self._last = np.array(cfg, dtype=float)
 
 
+class TwinRobot:
+    """The comparison twin: a translucent copy of the robot and its end-effector trail.
+
+    Made on first use and then only hidden or shown (under one root frame): a class toggling the
+    comparison does not re-send the meshes, and no scene nodes pile up.
+    """
+
+    def __init__(self, target: Target, robot: RobotModel, cfg_order: list[int], ee_height: float) -> None:
+        self.root = target.scene.add_frame("/twin", show_axes=False)
+        self.urdf = ViserUrdf(target, robot.urdf_path, root_node_name="/twin", mesh_color_override=TWIN_COLOR)
+        self._cfg_order = cfg_order
+        self.ee_height = ee_height
+        self.urdf.update_cfg(np.zeros(len(cfg_order)))
+        self.joints = JointFrames(self.urdf)
+        self.trail = target.scene.add_line_segments(
+            "/twin_trail/ee", np.zeros((1, 2, 3)), TWIN_TRAIL, thickness=3.0, thickness_units="screen"
+        )
+
+    def update(self, row: np.ndarray) -> None:
+        """Pose from the twin's newest recorder row."""
+        self.joints.update(row[_Q_COLUMNS][self._cfg_order])
+
+    def update_trail(self, rows: np.ndarray, show: bool) -> None:
+        """The twin end-effector's last TRAIL_SECONDS."""
+        self.trail.visible = show
+        if show and rows.shape[0] >= 2:
+            rows = rows[rows[:, 0] >= rows[-1, 0] - TRAIL_SECONDS]
+            self.trail.points = _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height))
+
+    @property
+    def visible(self) -> bool:
+        """Whether the twin is drawn."""
+        return bool(self.root.visible)
+
+    @visible.setter
+    def visible(self, show: bool) -> None:
+        if self.root.visible != show:
+            self.root.visible = show
+        if not show and self.trail.visible:
+            self.trail.visible = False
+
+
 class DragHandle:
     """The gizmo at the end-effector: drag it and a spring pulls; release and it snaps back."""
 
@@ -222,6 +266,7 @@ class RobotScene:
             fade_distance=25.0,
             shadow_opacity=0.2,
         )
+        self.robot = robot
         self.urdf = ViserUrdf(target, robot.urdf_path, root_node_name="/robot")
         names = self.urdf.get_actuated_joint_names()
         self._cfg_order = [PAPER_JOINTS.index(name) for name in names]
@@ -246,6 +291,7 @@ class RobotScene:
         self.spring.visible = False
         self.drag_handle = None if drag is None else DragHandle(scene, self.ee_height, drag)
         self.extra_handles: dict[int, DragHandle] = {}  #: client id -> a client-scoped handle (presenter)
+        self.twin: TwinRobot | None = None  #: the comparison twin's nodes, once one has run
         self._look: np.ndarray | None = None  #: the smoothed point the follow camera looks at
         self._look_generation = -1
         self._look_time = 0.0
@@ -286,6 +332,17 @@ class RobotScene:
                 handle.update(p_ee)
         if follow:
             self.follow(snap)
+
+    def update_twin(self, twin: TwinSnapshot | None) -> None:
+        """The comparison twin's pose; it is shown while a twin runs."""
+        if twin is None:
+            if self.twin is not None:
+                self.twin.visible = False
+            return
+        if self.twin is None:
+            self.twin = TwinRobot(self.target, self.robot, self._cfg_order, self.ee_height)
+        self.twin.visible = True
+        self.twin.update(twin.row)
 
     def _arrow(self, node: viser.ArrowsHandle, origin: np.ndarray, fx: float, fy: float, dz: float) -> None:
         vec = ARROW_SCALE * np.array([fx, fy, 0.0])

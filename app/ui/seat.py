@@ -170,6 +170,7 @@ class Seat:
         c = self.control
         self.panels.show(c.scenario)
         self.panels.show_run(c.speed, c.spring.k_s, c.spring.F_max)
+        self.panels.show_compare(c.compare)
         with self.panels.muted():
             set_value(self.panels.trails, c.show_trails)
         self.lessons.show(c.lesson)

@@ -175,13 +175,21 @@ class Session:
         # student those add up (benchmarks/bench_lab.py).
         with self.target.atomic():
             self.scene.update_robot(snap, follow=camera)
+            self.scene.update_twin(snap.twin)
             self.frames += 1
             trails = self.control.show_trails
             if now >= due["plots"]:
                 due["plots"] = now + 1.0 / rates.plots
                 rows = self.runner.sim.recorder.window(WINDOW)
-                self.plots.update(rows, snap.psi_true)
+                twin = None if snap.twin is None else self.runner.twin
+                twin_rows = None if twin is None else twin.recorder.window(WINDOW)
+                compared = None
+                if snap.twin is not None and twin_rows is not None:
+                    compared = (snap.scenario.controller, snap.twin.controller, twin_rows)
+                self.plots.update(rows, snap.psi_true, compared)
                 self.scene.update_trails(rows, trails)
+                if self.scene.twin is not None and twin_rows is not None:
+                    self.scene.twin.update_trail(twin_rows, trails)
             if now >= due["paths"]:
                 due["paths"] = now + 1.0 / rates.paths
                 self.scene.update_paths(snap, trails)

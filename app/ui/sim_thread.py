@@ -28,7 +28,7 @@ import numpy as np
 
 from app.errors import MMLabError
 from app.model.robot import RobotModel
-from app.sim.forces import ExternalForce
+from app.sim.forces import ExternalForce, SharedForce
 from app.sim.recorder import COLUMN_INDEX
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation, StopReason
@@ -68,6 +68,15 @@ class Spring:
 
 
 @dataclass(frozen=True)
+class TwinSnapshot:
+    """The comparison twin: the same scenario and force under another controller."""
+
+    controller: str
+    row: np.ndarray  #: its newest recorder row (COLUMNS)
+    stop: StopReason | None  #: why it stopped, or None
+
+
+@dataclass(frozen=True)
 class Snapshot:
     """What the render loop needs of the simulation, published after every tick."""
 
@@ -82,6 +91,7 @@ class Snapshot:
     psi_true: np.ndarray  #: the plant's Psi (for the Psi_hat / Psi plot)
     drag_handle: np.ndarray | None  #: where the handle is held (x, y), or None
     error: str | None  #: the last command that failed, for the status line
+    twin: TwinSnapshot | None = None  #: the comparison twin, when one runs
 
 
 class SimThread:
@@ -91,6 +101,9 @@ class SimThread:
         self, scenario: Scenario, *, tick: float = TICK, robot: RobotModel | None = None, pacer: Pacer | None = None
     ) -> None:
         self.sim = Simulation(scenario, robot, max_rows=round(LIVE_LOG_SECONDS / scenario.log_dt))
+        #: A second closed loop under another controller, stepped in lockstep with `sim` and pushed by
+        #: the same force (so a class sees, say, no compensation beside Theorem 3); None: no twin.
+        self.twin: Simulation | None = None
         self.tick = tick
         self._paused = False
         self._waiting = False
@@ -186,13 +199,13 @@ class SimThread:
 
     def update(self, scenario: Scenario) -> None:
         """New settings from now on, state kept (gains, controller, force, plant)."""
-        self.post(lambda: self.sim.update(scenario))
+        self.post(lambda: self._configure(scenario))
 
     def load(self, scenario: Scenario) -> None:
         """New settings and back to their initial state (a lesson)."""
 
         def run() -> None:
-            self.sim.update(scenario)
+            self._configure(scenario)
             self._reset()
 
         self.post(run)
@@ -205,9 +218,33 @@ class SimThread:
         """Advance `seconds` of simulated time now (used while paused)."""
         self.post(lambda: self._advance(max(1, round(seconds / self.sim.scenario.dt))))
 
+    def compare(self, controller: str | None) -> None:
+        """Run a twin under `controller` beside this simulation, both from t = 0; None removes it."""
+
+        def run() -> None:
+            self.twin = None if controller is None else self._make_twin(controller)
+            self._reset()
+
+        self.post(run)
+
     # -- the thread ----------------------------------------------------------------------------
+    def _make_twin(self, controller: str) -> Simulation:
+        sim = self.sim
+        scenario = sim.scenario.replace(controller=controller)
+        return Simulation(
+            scenario, sim.robot, force=SharedForce(lambda: self.sim.force), max_rows=sim.recorder.max_rows
+        )
+
+    def _configure(self, scenario: Scenario) -> None:
+        self.sim.update(scenario)
+        twin = self.twin
+        if twin is not None:
+            twin.update(scenario.replace(controller=twin.scenario.controller))
+
     def _reset(self) -> None:
         self.sim.reset()
+        if self.twin is not None:
+            self.twin.reset()
         self._generation += 1
         self._history.clear()
         if isinstance(self.sim.force, ExternalForce):
@@ -237,6 +274,9 @@ class SimThread:
             did = self.sim.advance(min(chunk, n_steps - done))
             if did == 0:
                 break
+            twin = self.twin
+            if twin is not None and twin.running:
+                twin.advance(did)  # after `sim`: a drag force set for this chunk pushes both
             done += did
 
     def _drain_commands(self) -> None:
@@ -308,6 +348,18 @@ class SimThread:
             psi_true=sim.plant.psi.copy(),
             drag_handle=None if self._drag is None else self._drag.copy(),
             error=self._error,
+            twin=self._twin_snapshot(),
+        )
+
+    def _twin_snapshot(self) -> TwinSnapshot | None:
+        twin = self.twin
+        if twin is None:
+            return None
+        row = twin.recorder.last()
+        return TwinSnapshot(
+            controller=twin.scenario.controller,
+            row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
+            stop=twin.stop,
         )
 
 

@@ -39,6 +39,27 @@ def warnings_for(snapshot: Snapshot, arm_limits: np.ndarray) -> list[str]:
     return out
 
 
+def _ee_error(row: np.ndarray) -> float:
+    return float(np.hypot(row[COLUMN_INDEX["e_x_ee"]], row[COLUMN_INDEX["e_y_ee"]]))
+
+
+def _metres(value: float) -> str:
+    return f"{1000 * value:.1f} mm" if value < 0.1 else f"{value:.3f} m"
+
+
+def twin_line(snapshot: Snapshot) -> str:
+    """The comparison twin against this run: |e_ee| of each (or why the twin stopped)."""
+    twin = snapshot.twin
+    assert twin is not None
+    label = f"Twin ({html.escape(twin.controller)}, translucent orange)"
+    if twin.stop is not None:
+        return f"{label} stopped at t = {twin.stop.t:.2f} s: {html.escape(twin.stop.message)}"
+    return (
+        f"{label}: |e_ee| = {_metres(_ee_error(twin.row))} · this run "
+        f"({html.escape(snapshot.scenario.controller)}): {_metres(_ee_error(snapshot.row))}"
+    )
+
+
 def status_markdown(
     snapshot: Snapshot, arm_limits: np.ndarray, notice: str | None = None, notice_icon: str = "⚠️"
 ) -> str:
@@ -50,6 +71,8 @@ def status_markdown(
     else:
         head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
     lines = [head]
+    if snapshot.twin is not None:
+        lines.append(twin_line(snapshot))
     lines += [f"⚠️ {w}" for w in warnings_for(snapshot, arm_limits)]
     if snapshot.error:
         lines.append(f"⚠️ {html.escape(snapshot.error)}")
