@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import socket
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,6 +36,8 @@ SCENARIO_FLAGS: dict[str, str] = {
     "seed": "seed",
     "psi_hat0": "psi_hat0",
 }
+#: Option strings whose dest is not the flag's name with '-' for '_'.
+_OPTION_OF_DEST: dict[str, str] = {"lam": "--lambda", "from_file": "--from"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,8 +69,19 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--ku", type=float, nargs="+", metavar="KU", help="K_u: 1 or 8 values, default 2")
     g.add_argument("--payload", type=float, metavar="KG", help="unknown end-effector payload [kg], default 0")
     g.add_argument("--param-scale", type=float, metavar="X", help="plant masses/inertias x X, default 1")
-    g.add_argument("--sensor-noise", type=float, metavar="N", help="force sensor noise sigma [N] (measured)")
-    g.add_argument("--sensor-bias", type=float, nargs=2, metavar=("FX", "FY"), help="force sensor bias [N]")
+    g.add_argument(
+        "--sensor-noise",
+        type=float,
+        metavar="N",
+        help="force sensor noise sigma per axis [N], default 0; only the measured controller reads the sensor",
+    )
+    g.add_argument(
+        "--sensor-bias",
+        type=float,
+        nargs=2,
+        metavar=("FX", "FY"),
+        help="force sensor bias [N], default 0 0; only the measured controller reads the sensor",
+    )
     g.add_argument("--torque-limit", type=float, metavar="NM", help="per-motor torque limit [N m], default none")
     g.add_argument("--seed", type=int, help="sensor-noise seed, default 0")
     g.add_argument(
@@ -179,6 +193,9 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     show = sys.stderr.isatty() and not args.quiet
     _warn_if_compiling(args.quiet)
     rec = Simulation(scenario, robot).run(progress=_progress_bar if show else None)
+    stopped = rec.status != "ok"
+    if show and stopped:
+        sys.stderr.write("\n")  # the progress bar stopped short of 100 %
     summary = summarize(rec)
     criteria = convergence(rec, tol)
     summary["claims"] = [c.__dict__ for c in criteria]
@@ -189,13 +206,15 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         Path(args.summary).write_text(json.dumps(summary, indent=2, sort_keys=True, default=_json_default))
     if not args.quiet:
         _print_summary(summary, criteria)
+    if stopped:  # after the outputs are written: nothing of the run is lost
+        print(f"mm-lab: run stopped early ({rec.status}): {rec.message}", file=sys.stderr)
     if args.assert_converged:
         failed = [c for c in criteria if not c.passed]
         if failed:
             for c in failed:
                 print(f"not converged: {c.describe()}", file=sys.stderr)
             return 1
-    return 0
+    return 1 if stopped else 0
 
 
 def _json_default(value: Any) -> Any:
@@ -220,25 +239,78 @@ def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
     return 0
 
 
+def check_serve_options(
+    host: str, port: int, mode: str | None = None, max_sims: int | None = None, passcode: str | None = None
+) -> str | None:
+    """The checks of serve's options, shared by mm-lab serve and lesson_main; returns the mode."""
+    from app.ui.lock import check_passcode
+
+    if not 0 <= port <= 65535:
+        raise MMLabError(f"--port must be 0-65535 (0: any free port), got {port}")
+    _check_host(host)
+    if max_sims is not None and not 1 <= max_sims <= 200:
+        raise MMLabError(f"--max-sims must be 1-200, got {max_sims}")
+    if max_sims is not None and mode != "lab":
+        raise MMLabError("--max-sims applies to --lab only")
+    if passcode is not None:
+        if mode in ("open", "lab"):
+            raise MMLabError(f"--passcode applies to presenter mode, not --{mode}")
+        check_passcode(passcode)
+        mode = "presenter"
+    return mode
+
+
+def _check_host(host: str) -> None:
+    """Fail at once on an address this machine cannot bind (viser would fail in its own thread and hang)."""
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind, proto) as probe:
+            probe.bind(address)
+    except OSError as exc:
+        raise MMLabError(f"--host: cannot bind {host!r}: {exc.strerror or exc}") from None
+
+
+def resolve_lesson(name: str) -> str:
+    """The slug of the lesson a --lesson value names: its slug, number or file stem (03_no_compensation)."""
+    from app.lesson import discover_lessons
+
+    try:
+        lessons = discover_lessons()
+    except Exception as exc:  # a broken lesson file: say so rather than 'unknown lesson'
+        raise MMLabError(f"--lesson: the lessons cannot be loaded: {exc}") from None
+    key = Path(name).stem  # lessons/03_no_compensation.py works too
+    for lesson in lessons:
+        number = key.isdigit() and int(key) == lesson.number
+        if number or key in (lesson.slug, f"{lesson.number:02d}_{lesson.slug}"):
+            return lesson.slug
+    raise MMLabError(
+        f"--lesson: unknown lesson {name!r}; choose one of {[lesson.slug for lesson in lessons]} "
+        "(or its number or file name, e.g. 3 or 03_no_compensation)"
+    )
+
+
+def _scenario_flags_given(args: argparse.Namespace) -> list[str]:
+    """The scenario flags on the command line (their defaults are None), as typed; --urdf is not one."""
+    dests = [*SCENARIO_FLAGS, "from_file"]
+    return [_OPTION_OF_DEST.get(d, "--" + d.replace("_", "-")) for d in dests if getattr(args, d, None) is not None]
+
+
 def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab serve."""
     from app.model.robot import load_robot
-    from app.ui.lock import check_passcode
 
     try:
+        if args.lesson is not None:
+            given = _scenario_flags_given(args)
+            if given:
+                raise MMLabError(
+                    f"--lesson loads the lesson's own scenario, so {' '.join(given)} would be ignored; "
+                    "drop --lesson or those flags"
+                )
+            args.lesson = resolve_lesson(args.lesson)
         scenario = scenario_from_args(args)
         robot = load_robot(args.urdf)
-        if not 0 <= args.port <= 65535:
-            raise MMLabError(f"--port must be 0-65535 (0: any free port), got {args.port}")
-        if args.max_sims is not None and not 1 <= args.max_sims <= 200:
-            raise MMLabError(f"--max-sims must be 1-200, got {args.max_sims}")
-        if args.max_sims is not None and args.mode != "lab":
-            raise MMLabError("--max-sims applies to --lab only")
-        if args.passcode is not None:
-            if args.mode in ("open", "lab"):
-                raise MMLabError(f"--passcode applies to presenter mode, not --{args.mode}")
-            check_passcode(args.passcode)
-            args.mode = "presenter"
+        args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:
         parser.error(str(exc))
     from app.ui.server import serve
@@ -260,18 +332,22 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 def lesson_main(lesson: Lesson, argv: Sequence[str] | None = None) -> int:
     """Entry point of a lesson file: --headless checks the claim, otherwise the app opens on it."""
-    parser = argparse.ArgumentParser(description=f"Lesson {lesson.number}: {lesson.title}")
+    parser = _Parser(description=f"Lesson {lesson.number}: {lesson.title}")
     parser.add_argument("--headless", action="store_true", help="measure and assert the claim, no browser")
-    parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=8080)
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind (0.0.0.0 for a classroom)")
+    parser.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     args = parser.parse_args(argv)
     if args.headless:
         verdict = lesson.check()
         print(report(lesson, verdict))
         return 0 if verdict.passed else 1
-    from app.ui.server import serve
+    try:
+        check_serve_options(args.host, args.port)
+        from app.ui.server import serve
 
-    serve(lesson.scenario, host=args.host, port=args.port, lesson=lesson.slug)
+        serve(lesson.scenario, host=args.host, port=args.port, lesson=lesson.slug)
+    except MMLabError as exc:
+        parser.error(str(exc))
     return 0
 
 
@@ -294,7 +370,12 @@ def build_parser() -> argparse.ArgumentParser:
     srv = sub.add_parser("serve", help="the live browser app (the paper's scenario by default)")
     srv.add_argument("--host", default="127.0.0.1", help="address to bind (0.0.0.0 for a classroom)")
     srv.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-    srv.add_argument("--lesson", metavar="SLUG", help="open on this lesson (see lessons/)")
+    srv.add_argument(
+        "--lesson",
+        metavar="LESSON",
+        help="open on this lesson, by number, slug or file name (3, no_compensation, 03_no_compensation; "
+        "see lessons/); it sets the scenario, so no scenario flags with it",
+    )
     cls = srv.add_argument_group("classroom (default: open on 127.0.0.1, presenter on any other --host)")
     modes = cls.add_mutually_exclusive_group()
     modes.add_argument(

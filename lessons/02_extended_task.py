@@ -46,12 +46,14 @@ constant push F = [100, 40] N. The force stretches the arm toward θ₂ = 0 (eve
 [50, 20] N brings it close, Fig. 3); watch det J_e, |sin θ₂| and the torques.
 
 **Try in the app**
-- Plot det J_e and θ₂. Note when |sin θ₂| gets small and what the arm and the torques do then.
+- Watch the chart *Arm: sin θ₂* (det J_e is proportional to it) beside the torques. Note when
+  |sin θ₂| gets small and what the arm and the torques do then.
 - Switch the controller to `estimated` with the same force: the arm stays bent.
 - Lower the force to the paper's [50, 20] N with no compensation: how close to θ₂ = 0 does it get?
 
 **Questions**
-1. Compute det J_e for the paper's q(0) (θ₂ = −π/4) from the formula and compare with the plot.
+1. Compute det J_e for the paper's q(0) (θ₂ = −π/4) from the formula and compare with the
+   `det_J_e` column of *Download CSV* (Run tab) at t = 0.
 2. Why does the platform's position not appear in det J_e, and why does φ not either?
 3. The arm is singular at θ₂ = 0 and at θ₂ = π. Which one can an outward push cause, and which an
    inward one?

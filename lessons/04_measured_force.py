@@ -39,7 +39,7 @@ chatter (the spread of τ's change from one 10 ms sample to the next) after the 
 
 **Try in the app**
 - Compare the torque plots with `sensor_noise` = 0 and 5 N. Then look at the end-effector error.
-- Set a bias of 10 N in x and predict the offset before you look.
+- Plant tab, *sensor bias x* = 10 N: predict the offset before you look.
 - Switch to the `estimated` controller (no sensor at all, lesson 5): are the torques smooth?
 
 **Questions**

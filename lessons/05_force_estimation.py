@@ -48,7 +48,8 @@ The scenario holds the robot still at X_d(0) and starts it at rest on target, so
 that happens is the estimator meeting the paper's F = [50, 20] N at t = 0.
 
 **Try in the app**
-- Watch F̂ against F with K_f = 5·10⁻³ (the paper's), then 10⁻³, then 10⁻⁴.
+- Watch F̂ against F with K_f = 5·10⁻³ (the paper's), then 10⁻³, then 10⁻⁴, pressing Reset after
+  each change (once F̂ has converged, a new K_f has nothing left to show).
 - Watch the end-effector error at the same time: which K_f disturbs the tracking least?
 - Try K_f = 10⁻⁷. What happens, and why? (Lesson 8.)
 - *Compare with* `none` (Controller tab): the orange twin has no F̂ and gives way by F/(ΛK).

@@ -49,7 +49,8 @@ Three ways to break "V decreases":
 - **A tiny K_f** does the same through the estimator's frequency 1/√(m K_f) (lesson 5).
 
 **Try in the app**
-- Plot V with the scenario (constant force): it only goes down. Use a log scale.
+- Watch V with the scenario (constant force): it only goes down. *Download CSV* and plot the `V`
+  column on a log scale: what does a straight line tell you?
 - Set the force to sine with a 1 s period: V goes up and down.
 - Set K = 3000, then K_f = 10⁻⁷. Read the status line. Which dt would rescue each?
 

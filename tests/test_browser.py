@@ -22,6 +22,7 @@ from chromium import launch_chromium, require_chromium
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
+from app.ui.plots import CHARTS
 from app.ui.server import LabServer, Rates
 
 pytestmark = pytest.mark.browser
@@ -137,7 +138,7 @@ def test_page_connects_and_canvas_renders(app: App) -> None:
 def test_plots_receive_data(app: App) -> None:
     wait_for(lambda: app.lab.plots.updates > 3, what="plot updates")
     charts = app.page.locator(".uplot")
-    wait_for(lambda: charts.count() == 5, what="five uPlot charts")
+    wait_for(lambda: charts.count() == len(CHARTS), what="every live chart")
     data = app.lab.plots.handles[0].data
     assert len(data[0]) > 20 and data[0][-1] > 1.0
     scales = app.lab.plots.handles[0].scales

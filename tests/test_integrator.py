@@ -86,6 +86,19 @@ def test_divergent_gain_stops_with_a_reason_and_no_nan_rows() -> None:
     assert rec.column("t")[-1] < 2.0
 
 
+def test_divergence_from_a_stretched_arm_blames_the_arm_not_the_gains() -> None:
+    rec = Simulation(Scenario(controller="none", force_x=150.0, force_y=150.0, duration=12.0)).run()
+    assert rec.status == "diverged", rec.message
+    assert "nearly singular" in rec.message and "too stiff" not in rec.message
+
+
+def test_divergence_with_a_tiny_estimator_gain_says_raise_it() -> None:
+    rec = Simulation(Scenario(controller="estimated", Kf=(1e-9,), duration=1.0)).run()
+    assert rec.status == "diverged"
+    assert "K_f = 1e-09" in rec.message and "too small: raise it" in rec.message
+    assert "K_u" not in rec.message  # Theorem 2 does not adapt Psi
+
+
 def test_singular_pose_is_refused_at_reset_and_named_in_a_run() -> None:
     with pytest.raises(ConfigError, match="singular"):
         Simulation(Scenario(q0=(0, 0, np.pi / 2, 0, 0, np.pi / 4, 0.0)))

@@ -115,6 +115,10 @@ def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
     wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "sine", what="sine force")
     set_value(p.payload, 2.0)
     wait_for(lambda: lab.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
+    set_value(p.bias_x, 10.0)
+    wait_for(lambda: lab.runner.query(lambda s: s.scenario.sensor_bias) == (10.0, 0.0), what="sensor bias")
+    set_value(p.K.handle, math.log10(3000.0))  # lesson 8: a K too stiff for RK4 at dt = 1 ms
+    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")
     set_value(p.speed, 2.0)
     assert lab.runner.speed == 2.0
     assert lab.control.scenario.Kf == (1e-2,) and lab.control.scenario.controller == "estimated"

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.control.controllers import controller_spec
-from app.control.laws import LawParams
+from app.control.laws import FORCE_ESTIMATE, LawParams
 from app.control.references import Reference, make_reference
 from app.errors import ConfigError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
@@ -24,6 +24,14 @@ from app.sim.scenario import Scenario
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
+#: |sin(theta_2)| below which the arm counts as near-singular (det J_e ∝ sin theta_2): the status
+#: line warns, and a divergence from such a pose is blamed on the arm rather than on the gains.
+NEAR_SINGULAR_SIN = 0.2
+
+
+def _gain(values: tuple[float, ...]) -> str:
+    """A scalar gain as a number, a diagonal as a list."""
+    return f"{values[0]:g}" if len(values) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
 @dataclass(frozen=True)
@@ -213,6 +221,30 @@ class Simulation:
     def _record(self) -> None:
         self.recorder.append(self.t, self.outputs())
 
+    def _divergence_cause(self) -> str:
+        """The likeliest reason for a blow-up, from the last good state and the gains."""
+        sc = self.scenario
+        sin_2 = math.sin(float(self.y[cl.Q][6]))
+        if abs(sin_2) < NEAR_SINGULAR_SIN:
+            return (
+                f"The arm was nearly singular (|sin theta_2| = {abs(sin_2):.3f} at the last good state): "
+                "the force or the trajectory stretched or folded it, and J_e^-1 asked for unbounded "
+                "joint rates; a smaller force, compensation (F_hat) or a reference that keeps the arm "
+                f"bent avoids it (dt = {sc.dt} s is not the cause)"
+            )
+        estimators = []
+        if self.law.force_source == FORCE_ESTIMATE:
+            estimators.append(f"K_f = {_gain(sc.Kf)} (F_hat moves at a rate ∝ 1/K_f)")
+        if self.law.adapts:
+            estimators.append(f"K_u = {_gain(sc.Ku)} (Psi_hat moves at a rate ∝ 1/K_u)")
+        cause = (
+            f"The gains Lambda = {_gain(sc.lam)}, K = {_gain(sc.K)} may be too stiff for dt = {sc.dt} s: "
+            "lower them or reduce dt"
+        )
+        if estimators:
+            cause += f"; or {' and '.join(estimators)} too small: raise {'them' if len(estimators) > 1 else 'it'}"
+        return cause
+
     def _stopped(self, status: int, t_fail: float, y_rejected: np.ndarray) -> None:
         name = cl.STATUS_NAMES[status]
         q = y_rejected[cl.Q]  # the state the failing step reached, which the message is about
@@ -220,9 +252,7 @@ class Simulation:
         if status == cl.STATUS_NONFINITE:
             msg = (
                 f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
-                f"{cl.MAX_RATE:g} rad/s). The gains "
-                f"(Lambda={sc.lam}, K={sc.K}, K_f={sc.Kf}, K_u={sc.Ku}) may be too stiff for "
-                f"dt = {sc.dt} s, or the force too large; lower them or reduce dt"
+                f"{cl.MAX_RATE:g} rad/s). {self._divergence_cause()}"
             )
         elif status == cl.STATUS_SINGULAR:
             pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"

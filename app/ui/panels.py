@@ -52,6 +52,16 @@ COMPARE_OFF = "off"
 COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
 
 
+#: Force sensor bias sliders [N].
+BIAS_RANGE = (-20.0, 20.0)
+#: Log-slider ranges wide enough for lesson 8's "too stiff for RK4" (K ≈ 1800 at dt = 1 ms) and K_f = 1e-7.
+K_RANGE, KF_RANGE = (10.0, 1e4), (1e-8, 1e-1)
+
+
+def _clip(value: float, bounds: tuple[float, float]) -> float:
+    return float(min(max(value, bounds[0]), bounds[1]))
+
+
 def _fmt(value: float) -> str:
     """Three significant digits, scientific below 0.01."""
     return f"{value:.2g}" if abs(value) < 0.01 else f"{value:.3g}"
@@ -231,6 +241,8 @@ class Panels:
     payload: viser.GuiSliderHandle[float]
     param_scale: viser.GuiSliderHandle[float]
     sensor_noise: viser.GuiSliderHandle[float]
+    bias_x: viser.GuiSliderHandle[float]
+    bias_y: viser.GuiSliderHandle[float]
     lessons_tab: viser.GuiTabHandle
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
@@ -288,6 +300,8 @@ class Panels:
             set_value(self.payload, float(min(sc.payload, 10.0)))
             set_value(self.param_scale, float(min(max(sc.param_scale, 0.25), 3.0)))
             set_value(self.sensor_noise, float(min(sc.sensor_noise, 20.0)))
+            set_value(self.bias_x, _clip(sc.sensor_bias[0], BIAS_RANGE))
+            set_value(self.bias_y, _clip(sc.sensor_bias[1], BIAS_RANGE))
         for handle in (
             self.trajectory,
             self.controller,
@@ -298,6 +312,8 @@ class Panels:
             self.payload,
             self.param_scale,
             self.sensor_noise,
+            self.bias_x,
+            self.bias_y,
         ):
             self.bounds.remember(handle)
 
@@ -359,9 +375,13 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
             "(the plots get a chart of both errors); choosing restarts both at t = 0",
         )
         lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
-        K = LogSlider(gui, "K", 10.0, 1000.0, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
-        Kf = LogSlider(gui, "K_f", 1e-4, 1e-1, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f.", bounds)
-        Ku = LogSlider(gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): parameter adaptation gain.", bounds)
+        K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
+        Kf = LogSlider(
+            gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
+        )
+        Ku = LogSlider(
+            gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
+        )
         paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
 
     with tabs.add_tab("Force"):
@@ -382,9 +402,12 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
         param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
         sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
+        bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
+        bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
         gui.add_markdown(
             "payload: point mass at the end-effector · mass ×: every mass and inertia · "
-            "sensor σ: noise of the force sensor (controller `measured`)."
+            "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
+            "controller reads."
         )
 
     lessons_tab = tabs.add_tab("Lessons")
@@ -398,6 +421,8 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         (payload, 0.0, 10.0),
         (param_scale, 0.25, 3.0),
         (sensor_noise, 0.0, 20.0),
+        (bias_x, *BIAS_RANGE),
+        (bias_y, *BIAS_RANGE),
     ):
         bounds.range(handle, lo, hi)
     bounds.choice(trajectory, tuple(TRAJECTORIES))
@@ -435,6 +460,8 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         payload=payload,
         param_scale=param_scale,
         sensor_noise=sensor_noise,
+        bias_x=bias_x,
+        bias_y=bias_y,
         lessons_tab=lessons_tab,
         download_csv=download_csv,
         download_png=download_png,
@@ -466,6 +493,8 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         payload,
         param_scale,
         sensor_noise,
+        bias_x,
+        bias_y,
     ]
     _wire(panels, control)
     return panels
@@ -561,3 +590,9 @@ def _wire(p: Panels, control: LabControl) -> None:
     p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
     p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))
     p.sensor_noise.on_update(live(lambda _: control.change(sensor_noise=float(p.sensor_noise.value))))
+
+    def on_bias(_: Any) -> None:
+        control.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
+
+    p.bias_x.on_update(live(on_bias))
+    p.bias_y.on_update(live(on_bias))

@@ -32,6 +32,8 @@ class Chart:
     values: Callable[[np.ndarray, np.ndarray], list[np.ndarray]]  #: (rows, psi_true) -> y arrays
     y_label: str
     y_scale: up.Scale | None = None  #: default: linear, auto range
+    y_splits: tuple[float, ...] | None = None  #: fixed y ticks (default: uPlot's own)
+    height: float = 1.0  #: x the panel's chart height
 
 
 def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
@@ -46,17 +48,29 @@ CHARTS: tuple[Chart, ...] = (
         "N",
     ),
     Chart(
-        "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; axis clipped to −1…3)",
+        # arcsinh axis: linear around the true value 1, logarithmic beyond, so estimates that end
+        # 26x or -73x off (Theorem 3 on the paper's trajectory) stay on screen beside those near 1.
+        "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; arcsinh axis)",
         tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
         lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
         "ratio",
-        up.Scale(auto=False, range=(-1.0, 3.0)),
+        up.Scale(auto=False, range=(-300.0, 300.0), distr=4, asinh=1.0),
+        (-100.0, -10.0, -1.0, 0.0, 1.0, 10.0, 100.0),
+        1.5,
     ),
     Chart(
         "Tracking errors [m]",
         (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
         lambda r, _: [_norm(r, "e_x_ee", "e_y_ee"), _norm(r, "e_x_p", "e_y_p")],
         "m",
+    ),
+    Chart(
+        "Arm: sin θ₂ (det J_e ∝ sin θ₂; J_e singular at 0)",
+        (("sin θ₂", "#8c564b", False),),
+        lambda r, _: [np.sin(r[:, C["theta_2"]])],
+        "",
+        up.Scale(auto=False, range=(-1.1, 1.1)),
+        (-1.0, -0.5, 0.0, 0.5, 1.0),
     ),
     Chart(
         "Torques τ [N m]",
@@ -141,9 +155,12 @@ class Plots:
                     series=series,
                     title=chart.title,
                     scales={"x": up.Scale(time=False, auto=True), "y": chart.y_scale or up.Scale(auto=True)},
-                    axes=(up.Axis(label="t [s]", size=30, labelSize=14), up.Axis(size=52)),
+                    axes=(
+                        up.Axis(label="t [s]", size=30, labelSize=14),
+                        up.Axis(size=52, **({"splits": chart.y_splits} if chart.y_splits else {})),
+                    ),
                     legend=up.Legend(show=True, live=False),
-                    height=height,
+                    height=round(height * chart.height),
                 )
             )
         self.updates = 0  #: how many times data was sent (tests)

@@ -11,10 +11,9 @@ import math
 import numpy as np
 
 from app.sim.recorder import COLUMN_INDEX
+from app.sim.simulation import NEAR_SINGULAR_SIN
 from app.ui.sim_thread import Snapshot
 
-#: Warn when |sin theta_2| falls below this: J_e (and det J_e, proportional to sin theta_2) -> 0.
-NEAR_SINGULAR_SIN = 0.2
 #: Warn when an arm joint comes this close to its URDF limit [rad].
 LIMIT_MARGIN = 0.25
 
