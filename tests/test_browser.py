@@ -222,3 +222,21 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
         what="the handle to snap back",
     )
     assert not app.errors, app.errors
+
+
+def test_compare_with_shows_a_twin_and_its_chart(app: App) -> None:
+    lab = app.lab
+    app.tab("Controller")
+    app.input_for("compare with").click()
+    app.page.get_by_role("option", name="none", exact=True).click(timeout=TIMEOUT * 1000)
+    wait_for(lambda: lab.runner.snapshot.twin is not None, what="the twin in the simulation")
+    wait_for(lambda: lab.runner.snapshot.t > 2.0, what="2 s of the twin")
+    charts = app.page.locator(".uplot")
+    wait_for(lambda: charts.count() == len(CHARTS) + 1, what="the comparison chart in the page")
+    assert "(twin)" in charts.first.inner_text(timeout=TIMEOUT * 1000)
+    wait_for(lambda: "Twin (none" in app.page.locator("body").inner_text(), what="the twin on the status line")
+    app.input_for("compare with").click()
+    app.page.get_by_role("option", name="off", exact=True).click(timeout=TIMEOUT * 1000)
+    wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin to go")
+    wait_for(lambda: charts.count() == len(CHARTS), what="the comparison chart to hide")
+    assert not app.errors, app.errors
