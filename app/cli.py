@@ -278,7 +278,7 @@ def resolve_lesson(name: str) -> str:
         lessons = discover_lessons()
     except Exception as exc:  # a broken lesson file: say so rather than 'unknown lesson'
         raise MMLabError(f"--lesson: the lessons cannot be loaded: {exc}") from None
-    key = Path(name).stem  # lessons/03_no_compensation.py works too
+    key = Path(name).name.removesuffix(".py")  # lessons/03_no_compensation.py works too; 3.9 does not
     for lesson in lessons:
         number = key.isdigit() and int(key) == lesson.number
         if number or key in (lesson.slug, f"{lesson.number:02d}_{lesson.slug}"):

@@ -11,10 +11,12 @@ import numpy as np
 
 from app.cli import lesson_main
 from app.lesson import Lesson, Verdict
-from app.model.dynamics import plant_model
+from app.model.parameters import PlantModification
 from app.model.robot import load_robot
+from app.sim import stiffness
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
+from app.sim.stiffness import smallest_task_inertia
 from lessons._common import run, verdict
 
 TITLE = "The Lyapunov function: V(t) decreases, and what breaks it"
@@ -68,8 +70,6 @@ CLAIM = (
 )
 
 SCENARIO = Scenario(controller="estimated", trajectory="paper", force="constant")
-#: RK4 is stable on y' = −λy, λ > 0, while λ·dt < 2.785 (its stability region on the real axis).
-RK4_REAL_LIMIT = 2.785
 
 
 def rises(V: np.ndarray) -> float:
@@ -79,8 +79,9 @@ def rises(V: np.ndarray) -> float:
 
 def rk4_gain_limit(scenario: Scenario) -> float:
     """2.785 m/dt: the K at which RK4 stops resolving ṡ = −K M_x⁻¹ s, m = smallest eigenvalue of M_x(q(0))."""
-    M_x = plant_model(load_robot()).task_space_dynamics(np.asarray(scenario.q0), np.zeros(4)).M_x
-    return float(RK4_REAL_LIMIT * np.linalg.eigvalsh(M_x)[0] / scenario.dt)
+    return stiffness.rk4_gain_limit(
+        smallest_task_inertia(load_robot(), PlantModification(), np.asarray(scenario.q0)), scenario.dt
+    )
 
 
 def energy_balance(rec: Recording, after: float = 2.0) -> tuple[float, float, float]:

@@ -240,7 +240,7 @@ def test_serve_lesson_by_number_slug_or_file_name(name: str, served: dict[str, A
     assert served["lesson"] == "no_compensation"
 
 
-@pytest.mark.parametrize("name", ["42", "0", "nope", "04_no_compensation"])
+@pytest.mark.parametrize("name", ["42", "0", "nope", "04_no_compensation", "3.9", "no_compensation.txt"])
 def test_serve_unknown_lesson_lists_the_slugs(
     name: str, served: dict[str, Any], capsys: pytest.CaptureFixture[str]
 ) -> None:

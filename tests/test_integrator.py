@@ -92,11 +92,25 @@ def test_divergence_from_a_stretched_arm_blames_the_arm_not_the_gains() -> None:
     assert "nearly singular" in rec.message and "too stiff" not in rec.message
 
 
-def test_divergence_with_a_tiny_estimator_gain_says_raise_it() -> None:
-    rec = Simulation(Scenario(controller="estimated", Kf=(1e-9,), duration=1.0)).run()
+def test_divergence_with_a_tiny_estimator_gain_blames_k_f() -> None:
+    rec = Simulation(Scenario(controller="estimated", Kf=(1e-7,), duration=1.0)).run()
     assert rec.status == "diverged"
-    assert "K_f = 1e-09" in rec.message and "too small: raise it" in rec.message
-    assert "K_u" not in rec.message  # Theorem 2 does not adapt Psi
+    assert "K_f = 1e-07 is too small" in rec.message and "raise K_f above 2e-07" in rec.message
+    assert "K = 100 " not in rec.message and "K_u" not in rec.message
+
+
+def test_divergence_with_a_stiff_k_names_rk4s_limit_only() -> None:
+    """Lesson 8's K = 3000: K is named with the limit that lesson measures; the estimators are not blamed."""
+    rec = Simulation(Scenario(K=(3000.0,), duration=1.0)).run()
+    assert rec.status == "diverged"
+    assert "K = 3000 is too stiff" in rec.message and "lower K below 1824" in rec.message
+    assert "K_f" not in rec.message and "K_u" not in rec.message
+
+
+def test_divergence_with_no_stiff_gain_says_so() -> None:
+    rec = Simulation(Scenario(Ku=(1e-6,), duration=1.0)).run()
+    assert rec.status == "diverged"
+    assert "No gain is beyond what RK4 can follow" in rec.message and "K_u = 1e-06" in rec.message
 
 
 def test_singular_pose_is_refused_at_reset_and_named_in_a_run() -> None:

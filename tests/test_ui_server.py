@@ -144,9 +144,31 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     t, mine, theirs = lab.plots.compare.data
     assert t[-1] > 4.0 and theirs[-1] > 0.2 > 0.02 > mine[-1]
     assert "Twin (none" in lab.panels.status.content
-    set_value(lab.panels.controller, "estimated")  # a live change reaches the run, not the twin
+    set_value(lab.panels.controller, "estimated")  # a live change of controller reaches the run, not the twin
     wait_for(lambda: lab.runner.snapshot.scenario.controller == "estimated", what="controller changed")
     twin = lab.runner.snapshot.twin
+    assert twin is not None and twin.controller == "none"
+    # every other live change reaches both: a gain, the force
+    set_value(lab.panels.K.handle, 2.5)
+    set_value(lab.panels.force, "sine")
+    runner = lab.runner
+
+    def run_and_twin(sim: Any) -> tuple[Any, ...]:  # in the sim thread: no step in between
+        twin = runner.twin
+        assert twin is not None
+        return sim.law.K[0], sim.force.name, sim.t, twin.law.K[0], twin.force.name, twin.t
+
+    K, force, t, K_twin, force_twin, t_twin = runner.query(run_and_twin)
+    assert K == K_twin == pytest.approx(10**2.5) and force == force_twin == "sine" and t == t_twin
+    set_value(lab.panels.reset, True)  # Reset restarts both
+    wait_for(lambda: runner.snapshot.t < 0.5 and runner.snapshot.twin is not None, what="reset")
+    _, _, t, _, _, t_twin = runner.query(run_and_twin)
+    assert t == t_twin < 0.5
+    set_value(lab.lessons.choice, "7. A demo lesson")  # a lesson load restarts both, the twin keeps its controller
+    wait_for(lambda: runner.snapshot.scenario == demo_lesson().scenario, what="the lesson")
+    K, force, t, K_twin, force_twin, t_twin = runner.query(run_and_twin)
+    assert force == force_twin == "sine" and t == t_twin < 0.5
+    twin = runner.snapshot.twin
     assert twin is not None and twin.controller == "none"
     set_value(lab.panels.compare, "off")
     wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin gone")

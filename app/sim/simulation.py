@@ -18,6 +18,7 @@ from app.sim import closed_loop as cl
 from app.sim.forces import ExternalForce, ForceProfile, make_force
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
+from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
@@ -27,6 +28,8 @@ _MAX_CHUNK = 1000
 #: |sin(theta_2)| below which the arm counts as near-singular (det J_e ∝ sin theta_2): the status
 #: line warns, and a divergence from such a pose is blamed on the arm rather than on the gains.
 NEAR_SINGULAR_SIN = 0.2
+#: A divergence is blamed on a gain when it sets a rate this close to RK4's step limit (or beyond).
+STIFF_RATIO = 0.8
 
 
 def _gain(values: tuple[float, ...]) -> str:
@@ -222,28 +225,50 @@ class Simulation:
         self.recorder.append(self.t, self.outputs())
 
     def _divergence_cause(self) -> str:
-        """The likeliest reason for a blow-up, from the last good state and the gains."""
+        """The likeliest reason for a blow-up: a gain RK4 cannot follow at dt, the arm, or neither."""
         sc = self.scenario
-        sin_2 = math.sin(float(self.y[cl.Q][6]))
+        q = self.y[cl.Q]  # the last good state
+        Kf = min(sc.Kf) if self.law.force_source == FORCE_ESTIMATE else None
+        try:
+            m_min = smallest_task_inertia(self.robot, PlantModification(sc.payload, sc.param_scale), q)
+        except (ConfigError, np.linalg.LinAlgError):  # J_e singular there: the arm is the cause
+            m_min = math.nan
+        stiff = closed_loop_stiffness(m_min, max(sc.K), Kf) if math.isfinite(m_min) else None
+        if stiff is not None and stiff.step_ratio(sc.dt) > STIFF_RATIO:
+            dt_max = RK4_REAL_LIMIT / stiff.rate
+            if stiff.by_kf and Kf is not None:
+                return (
+                    f"K_f = {_gain(sc.Kf)} is too small for dt = {sc.dt} s: the force estimate rings at "
+                    f"sqrt(1/(m K_f)) = {stiff.rate:.0f} 1/s (m = {m_min:.2f} kg, the lightest task-space "
+                    f"inertia) and RK4 needs rate·dt < {RK4_REAL_LIMIT}; raise K_f above "
+                    f"{1.0 / (m_min * (RK4_REAL_LIMIT / sc.dt) ** 2):.1g} or reduce dt below {dt_max:.2g} s"
+                )
+            return (
+                f"K = {_gain(sc.K)} is too stiff for dt = {sc.dt} s: s decays at K/m = {stiff.rate:.0f} 1/s "
+                f"(m = {m_min:.2f} kg, the lightest task-space inertia) and RK4 needs rate·dt < "
+                f"{RK4_REAL_LIMIT}; lower K below {rk4_gain_limit(m_min, sc.dt):.0f} or reduce dt below "
+                f"{dt_max:.2g} s"
+            )
+        if max(sc.lam) * sc.dt > STIFF_RATIO * RK4_REAL_LIMIT:
+            return f"Lambda = {_gain(sc.lam)} is too stiff for dt = {sc.dt} s; lower it or reduce dt"
+        sin_2 = math.sin(float(q[6]))
         if abs(sin_2) < NEAR_SINGULAR_SIN:
             return (
                 f"The arm was nearly singular (|sin theta_2| = {abs(sin_2):.3f} at the last good state): "
                 "the force or the trajectory stretched or folded it, and J_e^-1 asked for unbounded "
                 "joint rates; a smaller force, compensation (F_hat) or a reference that keeps the arm "
-                f"bent avoids it (dt = {sc.dt} s is not the cause)"
+                "bent avoids it"
             )
-        estimators = []
-        if self.law.force_source == FORCE_ESTIMATE:
-            estimators.append(f"K_f = {_gain(sc.Kf)} (F_hat moves at a rate ∝ 1/K_f)")
-        if self.law.adapts:
-            estimators.append(f"K_u = {_gain(sc.Ku)} (Psi_hat moves at a rate ∝ 1/K_u)")
-        cause = (
-            f"The gains Lambda = {_gain(sc.lam)}, K = {_gain(sc.K)} may be too stiff for dt = {sc.dt} s: "
-            "lower them or reduce dt"
+        adaptation = (
+            f"the parameter adaptation (K_u = {_gain(sc.Ku)}: Psi_hat moves at a rate ∝ 1/K_u), "
+            if self.law.adapts
+            else ""
         )
-        if estimators:
-            cause += f"; or {' and '.join(estimators)} too small: raise {'them' if len(estimators) > 1 else 'it'}"
-        return cause
+        ratio = "" if stiff is None else f" (fastest rate·dt = {stiff.rate * sc.dt:.2f} < {RK4_REAL_LIMIT})"
+        return (
+            f"No gain is beyond what RK4 can follow at dt = {sc.dt} s{ratio}; what grew is likely "
+            f"{adaptation}a force too large for the motors or a plant far from the model"
+        )
 
     def _stopped(self, status: int, t_fail: float, y_rejected: np.ndarray) -> None:
         name = cl.STATUS_NAMES[status]

@@ -108,7 +108,7 @@ class LabControl:
             scenario = self._scenario.replace(**fields)
             self._scenario = scenario
             self.version += 1
-        self.runner.update(scenario)
+            self.runner.update(scenario)  # under the lock: two quick changes reach the sim in order
         return scenario
 
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
@@ -117,7 +117,7 @@ class LabControl:
             self._scenario = scenario
             self.lesson = lesson
             self.version += 1
-        self.runner.load(scenario)
+            self.runner.load(scenario)
         for listener in self.listeners:
             listener(scenario)
 
@@ -133,7 +133,7 @@ class LabControl:
         with self._lock:
             self._compare = controller
             self.version += 1
-        self.runner.compare(controller)
+            self.runner.compare(controller)
         self.runner.paused = False
 
     # -- run control -----------------------------------------------------------------------------

@@ -181,8 +181,7 @@ class Session:
             if now >= due["plots"]:
                 due["plots"] = now + 1.0 / rates.plots
                 rows = self.runner.sim.recorder.window(WINDOW)
-                twin = None if snap.twin is None else self.runner.twin
-                twin_rows = None if twin is None else twin.recorder.window(WINDOW)
+                twin_rows = None if snap.twin is None else snap.twin.recorder.window(WINDOW)
                 compared = None
                 if snap.twin is not None and twin_rows is not None:
                     compared = (snap.scenario.controller, snap.twin.controller, twin_rows)

@@ -29,7 +29,7 @@ import numpy as np
 from app.errors import MMLabError
 from app.model.robot import RobotModel
 from app.sim.forces import ExternalForce, SharedForce
-from app.sim.recorder import COLUMN_INDEX
+from app.sim.recorder import COLUMN_INDEX, Recorder
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation, StopReason
 
@@ -74,6 +74,7 @@ class TwinSnapshot:
     controller: str
     row: np.ndarray  #: its newest recorder row (COLUMNS)
     stop: StopReason | None  #: why it stopped, or None
+    recorder: Recorder  #: its rolling log (thread-safe reads), for trails and the comparison chart
 
 
 @dataclass(frozen=True)
@@ -360,6 +361,7 @@ class SimThread:
             controller=twin.scenario.controller,
             row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
             stop=twin.stop,
+            recorder=twin.recorder,
         )
 
 

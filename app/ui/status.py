@@ -53,8 +53,9 @@ def twin_line(snapshot: Snapshot) -> str:
     label = f"Twin ({html.escape(twin.controller)}, translucent orange)"
     if twin.stop is not None:
         return f"{label} stopped at t = {twin.stop.t:.2f} s: {html.escape(twin.stop.message)}"
+    frozen = " (frozen with the stopped run)" if snapshot.stop is not None else ""
     return (
-        f"{label}: |e_ee| = {_metres(_ee_error(twin.row))} · this run "
+        f"{label}{frozen}: |e_ee| = {_metres(_ee_error(twin.row))} · this run "
         f"({html.escape(snapshot.scenario.controller)}): {_metres(_ee_error(snapshot.row))}"
     )
 
