@@ -26,6 +26,7 @@ from app.lesson import Lesson, Verdict
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
+from app.ui import export
 from app.ui.panels import set_value
 from app.ui.server import LabServer
 from app.ui.sim_thread import SimThread, Spring
@@ -170,6 +171,14 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     assert force == force_twin == "sine" and t == t_twin < 0.5
     twin = runner.snapshot.twin
     assert twin is not None and twin.controller == "none"
+    run, twin_run = (
+        export.live_recording(runner, lab.control.scenario),
+        export.twin_recording(runner, lab.control.scenario),
+    )
+    assert twin_run is not None and twin_run.scenario["controller"] == "none"
+    assert twin_run.scenario["force"] == run.scenario["force"] and "comparison twin" in twin_run.message
+    png = export.figure_bytes(run, twin_run)  # the two side by side, like the paper's Fig. 3
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
     set_value(lab.panels.compare, "off")
     wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin gone")
     lab.render_once()

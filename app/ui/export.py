@@ -4,7 +4,8 @@ The CSV is `Recording.write_csv` of the live recorder's rows (the last LIVE_LOG_
 run) with the scenario as it is now, its duration set to the run's simulated time: so
 `mm-lab run --from FILE` replays the current settings from t = 0 for as long as the live run went.
 Settings changed during the live run, the drag force and the speed are not part of a scenario;
-the status line of the file says so.
+the status line of the file says so. While a comparison twin runs, the figure shows the run and
+the twin side by side (the layout of the paper's Fig. 3); the CSV holds the run only.
 """
 
 from __future__ import annotations
@@ -14,29 +15,45 @@ import tempfile
 import threading
 from pathlib import Path
 
+import numpy as np
+
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
+from app.sim.simulation import StopReason
 from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
 
 #: matplotlib's rcParams are global: one figure is drawn at a time (a figure takes ~1 s).
 _FIGURE_LOCK = threading.Lock()
 
 
-def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
-    """The live run so far as a Recording (rows of the rolling log, the current settings)."""
-    rows = runner.sim.recorder.array()
-    snap = runner.snapshot
+def _recording(rows: np.ndarray, scenario: Scenario, stop: StopReason | None, what: str) -> Recording:
+    """Rows of a rolling log as a Recording whose scenario replays the current settings from t = 0."""
     t_end = float(rows[-1, 0]) if rows.shape[0] else 0.0
     duration = max(scenario.log_dt, math.ceil(t_end / scenario.log_dt - 1e-9) * scenario.log_dt)
     replay = scenario.replace(duration=round(duration, 9))
     span = f"t = {rows[0, 0]:.2f} to {t_end:.2f} s" if rows.shape[0] else "no rows yet"
-    notes = [f"live run from mm-lab serve, rows {span} (the app keeps the last {LIVE_LOG_SECONDS:g} s)"]
+    notes = [f"{what} from mm-lab serve, rows {span} (the app keeps the last {LIVE_LOG_SECONDS:g} s)"]
     notes.append("settings as at download; live changes, the speed and drag forces are not replayed")
-    if snap.stop is None:
+    if stop is None:
         status, message = "ok", "; ".join(notes)
     else:
-        status, message = snap.stop.status, f"{snap.stop.message}; " + "; ".join(notes)
+        status, message = stop.status, f"{stop.message}; " + "; ".join(notes)
     return Recording(rows, replay.to_dict(), status, message)
+
+
+def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
+    """The live run so far as a Recording (rows of the rolling log, the current settings)."""
+    return _recording(runner.sim.recorder.array(), scenario, runner.snapshot.stop, "live run")
+
+
+def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
+    """The comparison twin's run so far (the same settings, its own controller), or None without one."""
+    twin = runner.snapshot.twin
+    if twin is None:
+        return None
+    return _recording(
+        twin.recorder.array(), scenario.replace(controller=twin.controller), twin.stop, "comparison twin of a live run"
+    )
 
 
 def csv_bytes(rec: Recording) -> bytes:
@@ -47,12 +64,15 @@ def csv_bytes(rec: Recording) -> bytes:
         return path.read_bytes()
 
 
-def figure_bytes(rec: Recording) -> bytes:
-    """The recording drawn by `app.figures.figure_for_recording`, as PNG."""
-    from app.figures import figure_for_recording, figure_png
+def figure_bytes(rec: Recording, twin: Recording | None = None) -> bytes:
+    """The recording as PNG: `figure_for_recording`, or beside its twin like the paper's Fig. 3."""
+    from app.figures import comparison_figure, figure_for_recording, figure_png, force_description
 
     with _FIGURE_LOCK:
-        return figure_png(figure_for_recording(rec))
+        if twin is None or twin.data.shape[0] < 2:
+            return figure_png(figure_for_recording(rec))
+        title = f"This run (left) vs its comparison twin (right): {force_description(rec.scenario)}"
+        return figure_png(comparison_figure(rec, twin, title))
 
 
 def file_stem(rec: Recording) -> str:

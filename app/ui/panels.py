@@ -361,7 +361,9 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
             "`mm-lab run --from FILE` replays it",
         )
         download_png = gui.add_button(
-            "Download figure", icon=viser.Icon.PHOTO, hint="This run drawn like the paper's figures (PNG)"
+            "Download figure",
+            icon=viser.Icon.PHOTO,
+            hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
         )
 
     with tabs.add_tab("Controller"):

@@ -198,7 +198,10 @@ class Seat:
                 self.notify("nothing to download yet: let the simulation run first", warning=False)
                 return
             stem = export.file_stem(rec)
-            data = export.csv_bytes(rec) if kind == "csv" else export.figure_bytes(rec)
+            if kind == "csv":
+                data = export.csv_bytes(rec)
+            else:
+                data = export.figure_bytes(rec, export.twin_recording(self.control.runner, self.control.scenario))
             client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)
             self.notify(f"sent {stem}.{kind} ({len(data) / 1e6:.1f} MB)", warning=False)
         except Exception as exc:  # a failed export must not take the server down
