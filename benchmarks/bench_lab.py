@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -34,34 +32,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from chromium import launch_chromium  # noqa: E402
+from serving import cpu_percent, cpu_seconds, rss_mb, start_serve  # noqa: E402
 from viser_wire import WireClient, WireSwarm  # noqa: E402
 
-TICKS = os.sysconf("SC_CLK_TCK")
 #: Animation frames the page draws per second, over 3 s.
 RAF_FPS = """() => new Promise(resolve => { let n = 0; const t0 = performance.now();
   const f = () => { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);
     else resolve(1000 * n / (performance.now() - t0)); }; requestAnimationFrame(f); })"""
 #: The real-time criterion: clock rate and robot redraws per second every student must get.
 MIN_CLOCK, MIN_SCENE_HZ = 0.95, 15.0
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process [s]."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
-
-
-def rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def wait_for_panels(clients: list[WireClient], timeout: float = 60.0) -> None:
@@ -169,16 +148,7 @@ def main() -> int:
     )
     args = parser.parse_args()
     mode = ["--presenter", "--passcode", "bench-only"] if args.presenter else ["--lab", "--max-sims", "200"]
-    port = free_port()
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "app", "serve", *mode, "--port", str(port)],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    proc, port = start_serve(*mode)
     assert proc.stdout is not None
     url = f"http://127.0.0.1:{port}"
     swarm = WireSwarm()
@@ -187,9 +157,7 @@ def main() -> int:
         for line in proc.stdout:
             if "open http" in line:
                 break
-        c0, w0 = cpu_seconds(proc.pid), time.monotonic()
-        time.sleep(3.0)
-        idle = 100.0 * (cpu_seconds(proc.pid) - c0) / (time.monotonic() - w0)
+        idle = cpu_percent(proc.pid, 3.0)
         name = "presenter" if args.presenter else "lab"
         print(f"{name} mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
         print("students  CPU[%]  clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")

@@ -47,7 +47,9 @@ central differences of x_c, y_c, φ, θ_r, θ_l, then A(q) q̇.
 **Try in the app**
 - Drag the end-effector sideways to the platform's heading. The platform cannot slide: it turns
   and rolls, and the arm takes up the rest.
-- Watch φ and the wheel rates: turning needs θ̇_r ≠ θ̇_l, since φ̇ = r(θ̇_r − θ̇_l)/(2b).
+- Watch the stripes on the wheels while the platform turns: turning needs θ̇_r ≠ θ̇_l, since
+  φ̇ = r(θ̇_r − θ̇_l)/(2b). *Download CSV* (Run tab) has `phi` and the wheel rates `theta_r_dot`, `theta_l_dot`
+  to check it.
 
 **Questions**
 1. Why does the centre of mass move sideways when the platform turns, although no wheel slides?

@@ -9,14 +9,16 @@ Set MM_LAB_SCREENSHOT=docs/screenshot.png to save the README's screenshot (1600x
 
 from __future__ import annotations
 
+import functools
 import io
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import polling
 import pytest
 from chromium import launch_chromium, require_chromium
 
@@ -35,15 +37,7 @@ TIMEOUT = 20.0  # [s] SwiftShader's first interactions can take 4-6 s
 SCREENSHOT = os.environ.get("MM_LAB_SCREENSHOT")
 
 
-def wait_for(predicate: Callable[[], Any], timeout: float = TIMEOUT, what: str = "condition") -> Any:
-    """Poll until predicate() is truthy; return its value."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 
 
 class App:

@@ -9,12 +9,14 @@ Set MM_LAB_SCREENSHOT_DIR=docs to save the screenshots (lab.png, viewer.png) on 
 
 from __future__ import annotations
 
+import functools
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import polling
 import pytest
 from chromium import launch_chromium, require_chromium
 
@@ -33,14 +35,7 @@ RATES = Rates(scene=10.0, camera=5.0, plots=3.0, paths=1.0, status=3.0)
 SHOTS = os.environ.get("MM_LAB_SCREENSHOT_DIR")
 
 
-def wait_for(predicate: Callable[[], Any], timeout: float = TIMEOUT, what: str = "condition") -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 
 
 @pytest.fixture(scope="module")

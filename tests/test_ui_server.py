@@ -6,6 +6,7 @@ browser's change runs; the simulation's state is read in its own thread with `ru
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -14,11 +15,12 @@ import subprocess
 import sys
 import time
 import urllib.request
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import polling
 import pytest
 
 from app.errors import ConfigError
@@ -35,15 +37,7 @@ from app.ui.status import status_markdown
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def wait_for(predicate: Callable[[], Any], timeout: float = 10.0, what: str = "condition") -> Any:
-    """Poll until predicate() is truthy; return its value."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.02)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+wait_for = functools.partial(polling.wait_for, timeout=10.0)
 
 
 def demo_lesson(**changes: Any) -> Lesson:
