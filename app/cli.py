@@ -140,7 +140,7 @@ def _warn_if_compiling(quiet: bool = False) -> None:
     from app.sim.closed_loop import kernels_cached
 
     if not quiet and not kernels_cached():
-        print("mm-lab: compiling the simulation kernels (first run after install only, ~30 s)…", file=sys.stderr)
+        print("mm-lab: compiling the simulation kernels (first run after install only, 10-30 s)…", file=sys.stderr)
 
 
 def _check_writable(path: Path) -> None:
@@ -161,7 +161,7 @@ def _progress_bar(fraction: float) -> None:
     sys.stderr.flush()
 
 
-def _print_summary(summary: dict[str, Any], criteria: Sequence[Any]) -> None:
+def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: float) -> None:
     print(f"status: {summary['status']} ({summary['message']})")
     print(f"end-effector error: final {summary['final_e_ee']:.3e} m, RMS {summary['rms_e_ee']:.3e} m")
     print(f"platform error:     final {summary['final_e_p']:.3e} m, RMS {summary['rms_e_p']:.3e} m")
@@ -169,6 +169,7 @@ def _print_summary(summary: dict[str, Any], criteria: Sequence[Any]) -> None:
     print(f"force used F_hat:   [{fx:.3f}, {fy:.3f}] N, final |F - F_hat| {summary['final_force_error']:.3e} N")
     psi = ", ".join(f"{k}={v:.4g}" for k, v in summary["final_psi_hat"].items())
     print(f"model Psi:          {psi}")
+    print(f"the controller's claims, judged on the last {window:g} s (--assert-converged: exit 1 on a FAIL):")
     for c in criteria:
         print(f"claim: {c.describe()}")
 
@@ -205,7 +206,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2, sort_keys=True, default=_json_default))
     if not args.quiet:
-        _print_summary(summary, criteria)
+        _print_summary(summary, criteria, tol.window)
     if stopped:  # after the outputs are written: nothing of the run is lost
         print(f"mm-lab: run stopped early ({rec.status}): {rec.message}", file=sys.stderr)
     if args.assert_converged:

@@ -24,6 +24,7 @@ from chromium import launch_chromium, require_chromium
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
+from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
 from app.ui.server import LabServer, Rates
 
@@ -227,10 +228,10 @@ def test_compare_with_shows_a_twin_and_its_chart(app: App) -> None:
     wait_for(lambda: lab.runner.snapshot.t > 2.0, what="2 s of the twin")
     charts = app.page.locator(".uplot")
     wait_for(lambda: charts.count() == len(CHARTS) + 1, what="the comparison chart in the page")
-    assert "(twin)" in charts.first.inner_text(timeout=TIMEOUT * 1000)
+    assert "its twin" in charts.first.inner_text(timeout=TIMEOUT * 1000)
     wait_for(lambda: "Twin (none" in app.page.locator("body").inner_text(), what="the twin on the status line")
     app.input_for("compare with").click()
-    app.page.get_by_role("option", name="off", exact=True).click(timeout=TIMEOUT * 1000)
+    app.page.get_by_role("option", name=COMPARE_OFF, exact=True).click(timeout=TIMEOUT * 1000)
     wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin to go")
     wait_for(lambda: charts.count() == len(CHARTS), what="the comparison chart to hide")
     assert not app.errors, app.errors

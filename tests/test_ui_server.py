@@ -29,7 +29,8 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
 from app.ui import export
-from app.ui.panels import set_value
+from app.ui.panels import COMPARE_OFF, set_value
+from app.ui.plots import COMPARE_TITLE
 from app.ui.server import LabServer
 from app.ui.sim_thread import SimThread, Spring
 from app.ui.status import status_markdown
@@ -135,10 +136,10 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     assert e_twin > 0.2 > 0.02 > e_run  # F/(ΛK) = 0.27 m without compensation; Theorem 3 rejects it
     lab.render_once()  # no browser here, so no render loop: one frame by hand (plots and status due)
     assert lab.scene.twin is not None and lab.scene.twin.visible and lab.plots.compare.visible
-    assert lab.plots.compare.title == "‖e_ee‖ [m]: adaptive (this run) vs none (twin)"
+    assert lab.plots.compare.title == COMPARE_TITLE  # never changed: the page's x axis would stop following
     t, mine, theirs = lab.plots.compare.data
     assert t[-1] > 4.0 and theirs[-1] > 0.2 > 0.02 > mine[-1]
-    assert "Twin (none" in lab.panels.status.content
+    assert "Twin (none" in lab.panels.status.content and "this run (adaptive)" in lab.panels.status.content
     set_value(lab.panels.controller, "estimated")  # a live change of controller reaches the run, not the twin
     wait_for(lambda: lab.runner.snapshot.scenario.controller == "estimated", what="controller changed")
     twin = lab.runner.snapshot.twin
@@ -173,7 +174,7 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     assert twin_run.scenario["force"] == run.scenario["force"] and "comparison twin" in twin_run.message
     png = export.figure_bytes(run, twin_run)  # the two side by side, like the paper's Fig. 3
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
-    set_value(lab.panels.compare, "off")
+    set_value(lab.panels.compare, COMPARE_OFF)
     wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin gone")
     lab.render_once()
     assert lab.scene.twin is not None and not lab.scene.twin.visible and not lab.plots.compare.visible

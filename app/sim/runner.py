@@ -29,10 +29,14 @@ class Criterion:
     value: float
     tolerance: float
     passed: bool
+    yes_no: bool = False  #: a check without a number (value 0 or 1)
 
     def describe(self) -> str:
-        """'name = value (<= tol): PASS'."""
-        return f"{self.name} = {self.value:.3g} (<= {self.tolerance:g}): {'PASS' if self.passed else 'FAIL'}"
+        """'name = value (<= tol): PASS', or 'name: PASS' for a yes/no check."""
+        verdict = "PASS" if self.passed else "FAIL"
+        if self.yes_no:
+            return f"{self.name}: {verdict}"
+        return f"{self.name} = {self.value:.3g} (<= {self.tolerance:g}): {verdict}"
 
 
 def _norms(rec: Recording, x: str, y: str) -> np.ndarray:
@@ -84,7 +88,9 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     sc = rec.scenario
     t = rec.column("t")
     last = t >= t[-1] - tol.window
-    out = [Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok")]
+    out = [
+        Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok", yes_no=True)
+    ]
     steady = sc["force"] in ("none", "constant")
     exact_force = (
         sc["controller"] == "measured" and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)

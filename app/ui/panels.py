@@ -48,7 +48,7 @@ _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 #: "compare with": no twin, or a twin under one of the four controllers.
-COMPARE_OFF = "off"
+COMPARE_OFF = "no twin"
 COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
 
 

@@ -115,9 +115,9 @@ def compare_data(rows: np.ndarray, twin_rows: np.ndarray) -> tuple[np.ndarray, n
     return t, mine, np.nan_to_num(twin, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def compare_title(controller: str, twin_controller: str) -> str:
-    """The comparison chart's title, naming both controllers."""
-    return f"‖e_ee‖ [m]: {controller} (this run) vs {twin_controller} (twin)"
+#: The comparison chart's title. Fixed: changing a uPlot's props in viser 1.1.1 rebuilds the chart in
+#: the page, whose x axis then stops following the data (the status line names both controllers).
+COMPARE_TITLE = "‖e_ee‖ [m]: this run (purple) vs its twin (orange, dashed)"
 
 
 class Plots:
@@ -133,7 +133,7 @@ class Plots:
                 up.Series(label="this run", stroke=_THIS_RUN, width=1.5),
                 up.Series(label="twin", stroke=_TWIN, width=2.0, dash=(6.0, 3.0)),
             ),
-            title=compare_title("this run", "twin"),
+            title=COMPARE_TITLE,
             scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True)},
             axes=(up.Axis(label="t [s]", size=30, labelSize=14), up.Axis(size=52)),
             legend=up.Legend(show=True, live=False),
@@ -165,20 +165,16 @@ class Plots:
             )
         self.updates = 0  #: how many times data was sent (tests)
 
-    def update(self, rows: np.ndarray, psi_true: np.ndarray, twin: tuple[str, str, np.ndarray] | None = None) -> None:
-        """Show the last WINDOW seconds of `rows` (recorder rows); twin: (controller, twin's controller, its rows)."""
-        if twin is None and self.compare.visible:
+    def update(self, rows: np.ndarray, psi_true: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
+        """Show the last WINDOW seconds of `rows` (recorder rows), and of the twin's rows while one runs."""
+        if twin_rows is None and self.compare.visible:
             self.compare.visible = False
         if rows.shape[0] < 2:
             return
         rows = decimate(rows[rows[:, 0] >= rows[-1, 0] - WINDOW])
         for chart, handle in zip(CHARTS, self.handles, strict=True):
             handle.data = chart_data(chart, rows, psi_true)
-        if twin is not None:
-            controller, twin_controller, twin_rows = twin
-            title = compare_title(controller, twin_controller)
-            if self.compare.title != title:
-                self.compare.title = title
+        if twin_rows is not None:
             self.compare.data = compare_data(rows, twin_rows)
             if not self.compare.visible:
                 self.compare.visible = True

@@ -182,10 +182,7 @@ class Session:
                 due["plots"] = now + 1.0 / rates.plots
                 rows = self.runner.sim.recorder.window(WINDOW)
                 twin_rows = None if snap.twin is None else snap.twin.recorder.window(WINDOW)
-                compared = None
-                if snap.twin is not None and twin_rows is not None:
-                    compared = (snap.scenario.controller, snap.twin.controller, twin_rows)
-                self.plots.update(rows, snap.psi_true, compared)
+                self.plots.update(rows, snap.psi_true, twin_rows)
                 self.scene.update_trails(rows, trails)
                 if self.scene.twin is not None and twin_rows is not None:
                     self.scene.twin.update_trail(twin_rows, trails)
