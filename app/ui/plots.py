@@ -115,8 +115,8 @@ def compare_data(rows: np.ndarray, twin_rows: np.ndarray) -> tuple[np.ndarray, n
     return t, mine, np.nan_to_num(twin, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-#: The comparison chart's title. Fixed: changing a uPlot's props in viser 1.1.1 rebuilds the chart in
-#: the page, whose x axis then stops following the data (the status line names both controllers).
+#: The comparison chart's title. Fixed: after a uPlot's title changes (viser 1.1.1), the chart in the
+#: page stops moving its x axis with new data (the status line names both controllers instead).
 COMPARE_TITLE = "‖e_ee‖ [m]: this run (purple) vs its twin (orange, dashed)"
 
 
