@@ -157,7 +157,12 @@ class LogSlider:
         self.bounds = bounds
         e_lo, e_hi = math.log10(lo), math.log10(hi)
         decades = range(math.ceil(e_lo - 1e-9), math.floor(e_hi + 1e-9) + 1)
-        marks = tuple((float(d), f"10{str(d).translate(_SUPERSCRIPT)}") for d in decades)
+        # Past 5 decades every other one is labelled: the labels would overlap (K_f spans 7).
+        every = 2 if len(decades) > 5 else 1
+        marks = tuple(
+            (float(d), f"10{str(d).translate(_SUPERSCRIPT)}") if (d - decades[0]) % every == 0 else float(d)
+            for d in decades
+        )
         self.handle = gui.add_slider(
             self._label(value),
             min=round(e_lo, 2),
