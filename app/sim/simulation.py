@@ -236,7 +236,7 @@ class Simulation:
         stiff = closed_loop_stiffness(m_min, max(sc.K), Kf) if math.isfinite(m_min) else None
         if stiff is not None and stiff.step_ratio(sc.dt) > STIFF_RATIO:
             dt_max = RK4_REAL_LIMIT / stiff.rate
-            if stiff.by_kf and Kf is not None:
+            if stiff.by_kf:
                 return (
                     f"K_f = {_gain(sc.Kf)} is too small for dt = {sc.dt} s: the force estimate rings at "
                     f"sqrt(1/(m K_f)) = {stiff.rate:.0f} 1/s (m = {m_min:.2f} kg, the lightest task-space "

@@ -24,9 +24,8 @@ RK4_REAL_LIMIT = 2.785
 
 @dataclass(frozen=True)
 class Stiffness:
-    """The closed loop's fastest rates at one state, and which gain sets the fastest."""
+    """The closed loop's fastest rate at one state, and which gain sets it."""
 
-    m_min: float  #: smallest eigenvalue of M_x [kg]
     rate: float  #: fastest |λ| of m λ² + K λ + 1/K_f (K/m without the estimator) [1/s]
     by_kf: bool  #: the estimator's sqrt(1/(m K_f)) is what makes it fast (else K/m)
 
@@ -49,6 +48,6 @@ def rk4_gain_limit(m_min: float, dt: float) -> float:
 def closed_loop_stiffness(m_min: float, K: float, Kf: float | None) -> Stiffness:
     """The fastest rate of m s̈ + K ṡ + s/K_f = 0 (Kf None: ṡ = −(K/m) s)."""
     if Kf is None:
-        return Stiffness(m_min, K / m_min, by_kf=False)
+        return Stiffness(K / m_min, by_kf=False)
     rate = float(np.max(np.abs(np.roots([m_min, K, 1.0 / Kf]))))
-    return Stiffness(m_min, rate, by_kf=1.0 / np.sqrt(m_min * Kf) > K / m_min)
+    return Stiffness(rate, by_kf=1.0 / np.sqrt(m_min * Kf) > K / m_min)
