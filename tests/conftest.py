@@ -6,12 +6,21 @@ that task-space quantities are well conditioned and tolerances can stay tight.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from app.model.dynamics import DynamicsModel, plant_model
 from app.model.parameters import PlantModification, beta_from_model
 from app.model.robot import RobotModel, load_robot
+
+# Hypothesis draws the same examples on every run (a green main never turns red by chance);
+# HYPOTHESIS_PROFILE=explore draws new ones, to hunt for failures on purpose.
+settings.register_profile("deterministic", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 #: The modified plant the planar kernel is also checked on (payload moves link 2's centre of mass).
 MODIFICATION = PlantModification(payload=2.0, scale=1.3)

@@ -11,7 +11,7 @@ import itertools
 import json
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from app.sim.forces import SquareForce
@@ -60,6 +60,9 @@ def test_scenario_survives_its_json_round_trip(
 
 @settings(max_examples=200, deadline=None)
 @given(P=period, t0=st.floats(min_value=0.0, max_value=100.0), span=st.floats(min_value=1e-3, max_value=20.0))
+@example(P=0.05, t0=0.05, span=0.1)  # 0.05 + 0.1 == 3 * 0.025 after rounding: the edge is t1 itself
+@example(P=0.05, t0=1e-12, span=1.0)  # 1.0 mod 0.05 = 0.04999…: t mod P jumped an ulp after the edge 40 * 0.025
+@example(P=0.05000000000000001, t0=1.0, span=1.0)  # the first edge is one ulp after t0
 def test_square_force_reports_every_jump_and_is_constant_between(P: float, t0: float, span: float) -> None:
     f = SquareForce((3.0, -1.0), P)
     t1 = t0 + span
@@ -67,8 +70,9 @@ def test_square_force_reports_every_jump_and_is_constant_between(P: float, t0: f
     assert np.all((edges > t0) & (edges < t1)) and np.all(np.diff(edges) > 0)
     nodes = np.concatenate([[t0], edges, [t1]])
     for a, b in itertools.pairwise(nodes):
-        inner = a + (b - a) * np.array([1e-6, 0.25, 0.5, 0.75, 1 - 1e-6])
-        values = f.sample(inner)
+        # F is right-continuous: [a, b) is one piece, its edge a included (points that round up to b are not).
+        inner = a + (b - a) * np.array([0.0, 1e-6, 0.25, 0.5, 0.75, 1 - 1e-6])
+        values = f.sample(inner[inner < b])
         assert np.all(values == values[0]), f"F jumps inside ({a}, {b}) without a breakpoint"
 
 

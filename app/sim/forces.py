@@ -92,15 +92,21 @@ class SquareForce:
     def sample(self, t: np.ndarray) -> np.ndarray:
         """+-F_0 by half period."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        phase = np.mod(t, self.period)
-        sign = np.where(phase < 0.5 * self.period, 1.0, -1.0)
+        half = 0.5 * self.period
+        # The piece index k with k * half <= t < (k + 1) * half in floating point, so F jumps exactly at
+        # the edges `breakpoints` reports (t mod P would jump up to an ulp away from them).
+        k = np.floor(t / half)
+        k -= k * half > t
+        k += (k + 1) * half <= t
+        sign = np.where(np.mod(k, 2) == 0, 1.0, -1.0)
         return sign[:, None] * np.asarray(self.F0, dtype=float)
 
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """Multiples of P/2 strictly inside (t0, t1)."""
         half = 0.5 * self.period
-        k0, k1 = np.floor(t0 / half) + 1, np.ceil(t1 / half) - 1
-        return np.arange(k0, k1 + 1) * half if k1 >= k0 else _NO_BREAKS
+        # k * half is rounded, so the candidates are filtered on the products, not on k (3 * 0.05 == t1).
+        edges = np.arange(np.floor(t0 / half), np.ceil(t1 / half) + 1) * half
+        return edges[(edges > t0) & (edges < t1)]
 
 
 class ExternalForce:

@@ -1,0 +1,87 @@
+"""`mm-lab run`: one scenario headless; CSV, summary and the controller's claim."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from app.cli.common import check_writable, json_default, progress_bar, warn_if_compiling
+from app.cli.scenario_options import add_scenario_options, scenario_from_args
+from app.errors import MMLabError
+
+
+def register(sub: Any) -> None:
+    """Add `run` to the subcommands."""
+    run = sub.add_parser("run", help="run one scenario headless; CSV, summary, convergence check")
+    add_scenario_options(run)
+    out = run.add_argument_group("output")
+    out.add_argument("--out", metavar="FILE.csv", help="write every signal, one row per log_dt")
+    out.add_argument("--summary", metavar="FILE.json", help="write the summary and scenario as JSON")
+    out.add_argument("--assert-converged", action="store_true", help="exit 1 if the controller's claim fails")
+    out.add_argument("--tol-position", type=float, default=5e-3, metavar="M", help="position tolerance [m]")
+    out.add_argument("--tol-force", type=float, default=1.0, metavar="N", help="force-estimate tolerance [N]")
+    out.add_argument("--tol-psi-rate", type=float, default=0.05, metavar="R", help="max |dPsi_hat/dt|")
+    out.add_argument("--tol-window", type=float, default=2.0, metavar="S", help="final window judged [s]")
+    out.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    run.set_defaults(func=cmd_run)
+
+
+def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: float) -> None:
+    print(f"status: {summary['status']} ({summary['message']})")
+    print(f"end-effector error: final {summary['final_e_ee']:.3e} m, RMS {summary['rms_e_ee']:.3e} m")
+    print(f"platform error:     final {summary['final_e_p']:.3e} m, RMS {summary['rms_e_p']:.3e} m")
+    fx, fy = summary["final_f_hat"]
+    print(f"force used F_hat:   [{fx:.3f}, {fy:.3f}] N, final |F - F_hat| {summary['final_force_error']:.3e} N")
+    psi = ", ".join(f"{k}={v:.4g}" for k, v in summary["final_psi_hat"].items())
+    print(f"model Psi:          {psi}")
+    print(f"the controller's claims, judged on the last {window:g} s (--assert-converged: exit 1 on a FAIL):")
+    for c in criteria:
+        print(f"claim: {c.describe()}")
+
+
+def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab run."""
+    from app.model.robot import load_robot
+    from app.sim.runner import Tolerances, convergence, summarize
+    from app.sim.simulation import Simulation
+
+    try:
+        scenario = scenario_from_args(args)
+        robot = load_robot(args.urdf)
+        for out_path in (args.out, args.summary):
+            if out_path:
+                check_writable(Path(out_path))
+        tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
+        if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
+            raise MMLabError("tolerances must be > 0")
+    except MMLabError as exc:
+        parser.error(str(exc))
+    show = sys.stderr.isatty() and not args.quiet
+    warn_if_compiling(args.quiet)
+    rec = Simulation(scenario, robot).run(progress=progress_bar if show else None)
+    stopped = rec.status != "ok"
+    if show and stopped:
+        sys.stderr.write("\n")  # the progress bar stopped short of 100 %
+    summary = summarize(rec)
+    criteria = convergence(rec, tol)
+    summary["claims"] = [c.__dict__ for c in criteria]
+    summary["scenario"] = rec.scenario
+    if args.out:
+        rec.write_csv(args.out)
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(summary, indent=2, sort_keys=True, default=json_default))
+    if not args.quiet:
+        _print_summary(summary, criteria, tol.window)
+    if stopped:  # after the outputs are written: nothing of the run is lost
+        print(f"mm-lab: run stopped early ({rec.status}): {rec.message}", file=sys.stderr)
+    if args.assert_converged:
+        failed = [c for c in criteria if not c.passed]
+        if failed:
+            for c in failed:
+                print(f"not converged: {c.describe()}", file=sys.stderr)
+            return 1
+    return 1 if stopped else 0

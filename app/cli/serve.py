@@ -1,0 +1,129 @@
+"""`mm-lab serve`: the live browser app, its classroom modes and the checks of their options."""
+
+from __future__ import annotations
+
+import argparse
+import socket
+from pathlib import Path
+from typing import Any
+
+from app.cli.common import warn_if_compiling
+from app.cli.scenario_options import add_scenario_options, scenario_flags_given, scenario_from_args
+from app.errors import MMLabError
+
+
+def register(sub: Any) -> None:
+    """Add `serve` to the subcommands."""
+    srv = sub.add_parser("serve", help="the live browser app (the paper's scenario by default)")
+    srv.add_argument("--host", default="127.0.0.1", help="address to bind (0.0.0.0 for a classroom)")
+    srv.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    srv.add_argument(
+        "--lesson",
+        metavar="LESSON",
+        help="open on this lesson, by number, slug or file name (3, no_compensation, 03_no_compensation; "
+        "see lessons/); it sets the scenario, so no scenario flags with it",
+    )
+    cls = srv.add_argument_group("classroom (default: open on 127.0.0.1, presenter on any other --host)")
+    modes = cls.add_mutually_exclusive_group()
+    modes.add_argument(
+        "--open", dest="mode", action="store_const", const="open", help="anyone may drive the one simulation"
+    )
+    modes.add_argument(
+        "--presenter",
+        dest="mode",
+        action="store_const",
+        const="presenter",
+        help="one simulation everyone watches; controls locked until the teacher types the passcode",
+    )
+    modes.add_argument(
+        "--lab", dest="mode", action="store_const", const="lab", help="every browser gets its own simulation"
+    )
+    cls.add_argument("--passcode", metavar="CODE", help="presenter mode's passcode (default: random, printed)")
+    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
+    add_scenario_options(srv)
+    srv.set_defaults(func=cmd_serve)
+
+
+def check_serve_options(
+    host: str, port: int, mode: str | None = None, max_sims: int | None = None, passcode: str | None = None
+) -> str | None:
+    """The checks of serve's options, shared by mm-lab serve and lesson_main; returns the mode."""
+    from app.ui.lock import check_passcode
+
+    if not 0 <= port <= 65535:
+        raise MMLabError(f"--port must be 0-65535 (0: any free port), got {port}")
+    _check_host(host)
+    if max_sims is not None and not 1 <= max_sims <= 200:
+        raise MMLabError(f"--max-sims must be 1-200, got {max_sims}")
+    if max_sims is not None and mode != "lab":
+        raise MMLabError("--max-sims applies to --lab only")
+    if passcode is not None:
+        if mode in ("open", "lab"):
+            raise MMLabError(f"--passcode applies to presenter mode, not --{mode}")
+        check_passcode(passcode)
+        mode = "presenter"
+    return mode
+
+
+def _check_host(host: str) -> None:
+    """Fail at once on an address this machine cannot bind (viser would fail in its own thread and hang)."""
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind, proto) as probe:
+            probe.bind(address)
+    except OSError as exc:
+        raise MMLabError(f"--host: cannot bind {host!r}: {exc.strerror or exc}") from None
+
+
+def resolve_lesson(name: str) -> str:
+    """The slug of the lesson a --lesson value names: its slug, number or file stem (03_no_compensation)."""
+    from app.lesson import discover_lessons
+
+    try:
+        lessons = discover_lessons()
+    except Exception as exc:  # a broken lesson file: say so rather than 'unknown lesson'
+        raise MMLabError(f"--lesson: the lessons cannot be loaded: {exc}") from None
+    key = Path(name).name.removesuffix(".py")  # lessons/03_no_compensation.py works too; 3.9 does not
+    for lesson in lessons:
+        number = key.isdigit() and int(key) == lesson.number
+        if number or key in (lesson.slug, f"{lesson.number:02d}_{lesson.slug}"):
+            return lesson.slug
+    raise MMLabError(
+        f"--lesson: unknown lesson {name!r}; choose one of {[lesson.slug for lesson in lessons]} "
+        "(or its number or file name, e.g. 3 or 03_no_compensation)"
+    )
+
+
+def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab serve."""
+    from app.model.robot import load_robot
+
+    try:
+        if args.lesson is not None:
+            given = scenario_flags_given(args)
+            if given:
+                raise MMLabError(
+                    f"--lesson loads the lesson's own scenario, so {' '.join(given)} would be ignored; "
+                    "drop --lesson or those flags"
+                )
+            args.lesson = resolve_lesson(args.lesson)
+        scenario = scenario_from_args(args)
+        robot = load_robot(args.urdf)
+        args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
+    except MMLabError as exc:
+        parser.error(str(exc))
+    from app.ui.server import serve
+
+    warn_if_compiling()
+
+    serve(
+        scenario,
+        host=args.host,
+        port=args.port,
+        lesson=args.lesson,
+        mode=args.mode,
+        passcode=args.passcode,
+        max_sims=args.max_sims,
+        robot=robot,
+    )
+    return 0
