@@ -2,7 +2,7 @@
 
 `write_paper_figures` runs the eight section-5 scenarios once each (Fig. 3 compares two
 controllers, Figs. 4-9 show one each), draws fig3.png ... fig9.png and writes report.md with the
-numbers of `app.sim.runner.summarize` for every run. `figure_for_recording` draws the same panels
+numbers of `app.sim.claims.summarize` for every run. `figure_for_recording` draws the same panels
 for any single Recording (the live app's "Download figure").
 
 Only `matplotlib.figure.Figure` with the Agg canvas is used (no pyplot and its figure manager;
@@ -25,10 +25,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure, SubFigure
 
-from app.control.controllers import controller_spec
+from app.control.controllers import ForceSource, controller_spec
 from app.model.parameters import PSI_NAMES, PSI_UNITS
+from app.sim.claims import summarize
 from app.sim.recorder import Recording
-from app.sim.runner import summarize
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 
@@ -53,7 +53,8 @@ FORCE_TITLES: dict[str, str] = {
     "constant": "constant force F = [{fx:g}, {fy:g}] N",
     "sine": "sinusoidal force F = [{fx:g}, {fy:g}] sin(2πt/{p:g} s) N",
     "square": "square force ±[{fx:g}, {fy:g}] N, period {p:g} s",
-    "external": "force applied live (drag handle)",
+    "drag": "force applied live (drag handle)",
+    "external": "force applied live (drag handle)",  # the name of the drag in older files
 }
 
 
@@ -130,10 +131,13 @@ def _psi_nominal() -> np.ndarray:
 
 
 def true_psi(rec: Recording) -> np.ndarray:
-    """The plant's Psi [kg, kg m^2]: the URDF's (Table 2) times the scenario's param_scale.
+    """The plant's Psi [kg, kg m^2]: the one the recording carries (its robot's URDF x param_scale).
 
-    A payload changes link 2's centre of mass, which Psi cannot describe; it is not included.
+    Recordings without one (older CSVs) fall back to the shipped URDF x param_scale. A payload
+    changes link 2's centre of mass, which Psi cannot describe; it is not included.
     """
+    if rec.psi_true is not None:
+        return np.asarray(rec.psi_true, dtype=float)
     return _psi_nominal() * float(rec.scenario.get("param_scale", 1.0))
 
 
@@ -238,10 +242,15 @@ def plot_force_error(ax: Axes, rec: Recording) -> None:
     ax.legend(loc="best")
 
 
+_FORCE_HAT_LABELS = {
+    ForceSource.NONE: r"$\hat F = 0$ (not compensated)",
+    ForceSource.SENSOR: "sensor reading",
+    ForceSource.ESTIMATE: r"$\hat F$ (estimated)",
+}
+
+
 def _force_hat_label(controller: str) -> str:
-    return {"none": r"$\hat F = 0$ (not compensated)", "measured": "sensor reading"}.get(
-        controller, r"$\hat F$ (estimated)"
-    )
+    return _FORCE_HAT_LABELS[controller_spec(controller).force_source]
 
 
 def plot_force(ax: Axes, rec: Recording, axis: str) -> None:
@@ -432,7 +441,7 @@ def _report_header(duration: float) -> str:
         "q(0) = [0, 0, π/2, 0, 0, π/4, −π/4], F̂(0) = 0, Ψ̂(0) = 0. The paper does not state its "
         f"time-varying forces; mm-lab uses F_0 sin(2πt/P) and ±F_0 by half period, F_0 = "
         f"[{sc.force_x:g}, {sc.force_y:g}] N, P = {sc.force_period:g} s. Numbers are "
-        "`app.sim.runner.summarize` of the very run drawn; |·| is the Euclidean norm, 'final' the "
+        "`app.sim.claims.summarize` of the very run drawn; |·| is the Euclidean norm, 'final' the "
         "last logged sample, RMS over the whole run. Regenerate with `mm-lab figures --out DIR`.\n\n"
     )
 

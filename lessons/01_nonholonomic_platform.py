@@ -65,7 +65,7 @@ CLAIM = (
     "(at d φ̇) when the platform turns."
 )
 
-SCENARIO = Scenario(controller="estimated", trajectory="paper", force="external", duration=20.0)
+SCENARIO = Scenario(controller="estimated", trajectory="paper", force="drag", duration=20.0)
 
 
 def sideways_push(t: float) -> tuple[float, float]:

@@ -58,7 +58,7 @@ CLAIM = (
 )
 
 Q0 = q0_on_reference("hold")
-SCENARIO = Scenario(controller="estimated", trajectory="hold", force="external", q0=Q0, duration=120.0)
+SCENARIO = Scenario(controller="estimated", trajectory="hold", force="drag", q0=Q0, duration=120.0)
 
 #: The scripted person: (start [s], ramp [s], hold [s], force [N]) of each push.
 PUSHES: tuple[tuple[float, float, float, tuple[float, float]], ...] = (

@@ -21,10 +21,12 @@ from app.figures import (
     write_paper_figures,
 )
 from app.model.parameters import PSI_NAMES
-from app.sim.runner import summarize
+from app.sim.claims import summarize
 from app.sim.simulation import Simulation
 
 REPO = Path(__file__).resolve().parents[1]
+#: Every test here draws figures of fresh runs (~15 s each on 2 cores).
+pytestmark = pytest.mark.slow
 DURATION = 3.0  #: short runs [s]: the figures' content is not what is tested here
 EXPECTED = [f"fig{n}.png" for n in range(3, 10)]
 

@@ -21,6 +21,8 @@ from app.sim.scenario import Scenario
 ROOT = Path(__file__).resolve().parents[1]
 LESSONS = discover_lessons()
 FILES = sorted(lessons_dir().glob("[0-9][0-9]_*.py"))
+#: Lessons whose claim takes long runs (lesson 7: two 60 s runs): marked slow, still run by the README's command.
+SLOW_LESSONS = {"parameter_estimation"}
 #: The paper numbers its equations (1)-(52).
 EQUATION = re.compile(r"\((\d{1,2})\)")
 
@@ -50,7 +52,11 @@ def test_lesson_file_is_well_formed(lesson: Lesson) -> None:
     assert source.rstrip().endswith('if __name__ == "__main__":\n    raise SystemExit(lesson_main(LESSON))')
 
 
-@pytest.mark.parametrize("lesson", LESSONS, ids=lambda lesson: lesson.slug)
+@pytest.mark.parametrize(
+    "lesson",
+    [pytest.param(lesson, marks=[pytest.mark.slow] if lesson.slug in SLOW_LESSONS else []) for lesson in LESSONS],
+    ids=lambda lesson: lesson.slug,
+)
 def test_lesson_claim_holds(lesson: Lesson) -> None:
     verdict = lesson.check()
     print(report(lesson, verdict))

@@ -14,10 +14,9 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from app.sim.forces import SquareForce
+from app.sim.forces import DragSpring, SquareForce
 from app.sim.scenario import CONTROLLER_NAMES, Scenario
 from app.sim.simulation import Simulation
-from app.ui.sim_thread import Spring
 
 positive = st.floats(min_value=1e-3, max_value=1e3, allow_nan=False)
 force = st.floats(min_value=-200.0, max_value=200.0, allow_nan=False)
@@ -101,7 +100,7 @@ def test_step_plan_covers_the_steps_with_a_node_at_every_jump(P: float, k0: int,
 def test_drag_spring_is_capped_and_pulls_toward_the_handle(
     k_s: float, F_max: float, handle: tuple[float, float], ee: tuple[float, float]
 ) -> None:
-    F = Spring(k_s, F_max).force(np.array(handle), np.array(ee))
+    F = DragSpring(k_s, F_max).force(np.array(handle), np.array(ee))
     pull = np.array(handle) - np.array(ee)
     assert np.hypot(*F) <= F_max * (1 + 1e-12)
     assert F @ pull >= 0.0 and abs(F[0] * pull[1] - F[1] * pull[0]) <= 1e-9 * max(1.0, np.hypot(*F) * np.hypot(*pull))

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import TABLE_2_PSI
 
 from app.model.parameters import PSI_NAMES
+from app.sim.claims import convergence, summarize
 from app.sim.recorder import Recording
-from app.sim.runner import convergence, summarize
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-
-PSI_TRUE = np.array([17.25, 0.159, 2.56, 1.07, 0.297, 0.0002, 0.148, 0.0228])
 
 
 def _run(**kw: object) -> Recording:
@@ -59,7 +58,7 @@ def test_theorem3_tracks_and_settles_but_psi_is_not_identified(runs: dict[str, R
     last = t >= t[-1] - 2.0
     assert np.abs(psi[last][-1] - psi[last][0]).max() / 2.0 < 0.01  # Psi_hat_dot -> 0
     # The honest result: Psi_hat settles far from Psi (m_c is 17.25 kg, its estimate stays near 0).
-    assert abs(psi[-1, 0] - PSI_TRUE[0]) > 0.5 * PSI_TRUE[0]
+    assert abs(psi[-1, 0] - TABLE_2_PSI[0]) > 0.5 * TABLE_2_PSI[0]
     assert np.abs(rec.columns("f_x_hat", "f_y_hat")[-1] - [50.0, 20.0]).max() < 1.0
     V = rec.column("V")  # (47)
     assert np.all(np.diff(V) <= 1e-9 * V[0])

@@ -25,6 +25,7 @@ import pytest
 
 from app.errors import ConfigError
 from app.lesson import Lesson, Verdict
+from app.sim.forces import DragSpring
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
@@ -32,7 +33,7 @@ from app.ui import export
 from app.ui.panels import COMPARE_OFF, set_value
 from app.ui.plots import COMPARE_TITLE
 from app.ui.server import LabServer
-from app.ui.sim_thread import SimThread, Spring
+from app.ui.sim_thread import SimThread
 from app.ui.status import status_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -182,7 +183,7 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
 
 def test_compare_twin_feels_the_drag_force() -> None:
     """With the drag force, the spring pulls on the run's end-effector and the same force pushes the twin."""
-    runner = SimThread(Scenario(force="external", controller="estimated"))
+    runner = SimThread(Scenario(force="drag", controller="estimated"))
     runner.compare("none")
     runner.paused = True
     runner.tick_once()
@@ -282,8 +283,8 @@ def _drag_and_release(lab: LabServer) -> None:
     row = lab.runner.snapshot.row
     p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], 0.25])
     lab._drag_start()
-    assert lab.panels.force.value == "drag" and lab.control.scenario.force == "external"
-    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "external", what="external force")
+    assert lab.panels.force.value == "drag" and lab.control.scenario.force == "drag"
+    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "drag", what="drag force")
     lab._drag_move(p_ee + np.array([0.3, 0.0, 0.0]))
     wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="handle held")
     wait_for(lambda: lab.runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
@@ -306,7 +307,7 @@ def test_render_once_without_a_browser(lab: LabServer) -> None:
 
 
 def test_spring_clips_to_F_max() -> None:
-    spring = Spring(k_s=100.0, F_max=50.0)
+    spring = DragSpring(k_s=100.0, F_max=50.0)
     assert np.allclose(spring.force(np.array([0.1, 0.0]), np.zeros(2)), [10.0, 0.0])
     F = spring.force(np.array([3.0, 4.0]), np.zeros(2))
     assert np.allclose(F, [30.0, 40.0])
@@ -378,7 +379,7 @@ def test_challenge_lesson_shows_a_live_score() -> None:
         view = lab.lessons
         view.choose(lessons[0].slug)
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and lab.runner.snapshot.scenario.force != "external":
+        while time.monotonic() < deadline and lab.runner.snapshot.scenario.force != "drag":
             time.sleep(0.05)
         row = lab.runner.snapshot.row
         ee = np.array([row[C["x_ee"]], row[C["y_ee"]]])

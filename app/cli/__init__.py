@@ -41,5 +41,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except MMLabError as exc:
-        print(f"mm-lab: error: {exc}", file=sys.stderr)
+        print(f"mm-lab {args.command}: error: {exc}", file=sys.stderr)
         return 2

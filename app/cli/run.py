@@ -12,6 +12,14 @@ from typing import Any
 from app.cli.common import check_writable, json_default, progress_bar, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_from_args
 from app.errors import MMLabError
+from app.sim.claims import Tolerances
+
+#: Say what a run will cost before it starts when it takes longer than this [s of wall time] or
+#: writes a CSV larger than this [bytes].
+WARN_SECONDS, WARN_CSV_BYTES = 60.0, 200e6
+#: Rough cost of one RK4 step of the compiled loop [s] (benchmarks/bench_closed_loop.py) and of one
+#: CSV row [bytes] (about 53 numbers of ~20 characters).
+STEP_SECONDS, CSV_ROW_BYTES = 25e-6, 1100
 
 
 def register(sub: Any) -> None:
@@ -22,12 +30,47 @@ def register(sub: Any) -> None:
     out.add_argument("--out", metavar="FILE.csv", help="write every signal, one row per log_dt")
     out.add_argument("--summary", metavar="FILE.json", help="write the summary and scenario as JSON")
     out.add_argument("--assert-converged", action="store_true", help="exit 1 if the controller's claim fails")
-    out.add_argument("--tol-position", type=float, default=5e-3, metavar="M", help="position tolerance [m]")
-    out.add_argument("--tol-force", type=float, default=1.0, metavar="N", help="force-estimate tolerance [N]")
-    out.add_argument("--tol-psi-rate", type=float, default=0.05, metavar="R", help="max |dPsi_hat/dt|")
-    out.add_argument("--tol-window", type=float, default=2.0, metavar="S", help="final window judged [s]")
+    tol = Tolerances()
+    out.add_argument(
+        "--tol-position",
+        type=float,
+        default=tol.position,
+        metavar="M",
+        help="|e_ee| and |e_p| tolerance [m]; default %(default)g",
+    )
+    out.add_argument(
+        "--tol-force", type=float, default=tol.force, metavar="N", help="|F - F_hat| tolerance [N]; default %(default)g"
+    )
+    out.add_argument(
+        "--tol-psi-rate",
+        type=float,
+        default=tol.psi_rate,
+        metavar="R",
+        help="largest |dPsi_hat/dt| [1/s]; default %(default)g",
+    )
+    out.add_argument(
+        "--tol-window",
+        type=float,
+        default=tol.window,
+        metavar="S",
+        help="the final window the claims judge [s]; default %(default)g",
+    )
     out.add_argument("--quiet", action="store_true", help="print nothing but errors")
     run.set_defaults(func=cmd_run)
+
+
+def _warn_if_large(scenario: Any, writes_csv: bool) -> None:
+    """One line on stderr when a run will take long or write a large file (the user may want to stop it)."""
+    seconds = scenario.duration / scenario.dt * STEP_SECONDS
+    csv_bytes = scenario.rows() * CSV_ROW_BYTES if writes_csv else 0.0
+    if seconds > WARN_SECONDS or csv_bytes > WARN_CSV_BYTES:
+        print(
+            f"mm-lab: this run simulates {scenario.duration:g} s in {scenario.duration / scenario.dt:.3g} steps "
+            f"(about {seconds / 60:.1f} min here), logs {scenario.rows():.3g} rows"
+            + (f" and writes ~{csv_bytes / 1e6:.0f} MB of CSV" if writes_csv else "")
+            + "; Ctrl-C stops it",
+            file=sys.stderr,
+        )
 
 
 def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: float) -> None:
@@ -46,7 +89,7 @@ def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: flo
 def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab run."""
     from app.model.robot import load_robot
-    from app.sim.runner import Tolerances, convergence, summarize
+    from app.sim.claims import convergence, summarize
     from app.sim.simulation import Simulation
 
     try:
@@ -61,6 +104,8 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except MMLabError as exc:
         parser.error(str(exc))
     show = sys.stderr.isatty() and not args.quiet
+    if not args.quiet:
+        _warn_if_large(scenario, bool(args.out))
     warn_if_compiling(args.quiet)
     rec = Simulation(scenario, robot).run(progress=progress_bar if show else None)
     stopped = rec.status != "ok"

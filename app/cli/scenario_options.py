@@ -4,96 +4,64 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from app.errors import MMLabError
+from app.sim.scenario import Scenario
+from app.sim.settings import CLI_SETTINGS, Setting
 
-SCENARIO_FLAGS: dict[str, str] = {
-    "controller": "controller",
-    "trajectory": "trajectory",
-    "force": "force",
-    "force_x": "force_x",
-    "force_y": "force_y",
-    "force_period": "force_period",
-    "duration": "duration",
-    "dt": "dt",
-    "log_dt": "log_dt",
-    "lam": "lam",
-    "k": "K",
-    "kf": "Kf",
-    "ku": "Ku",
-    "payload": "payload",
-    "param_scale": "param_scale",
-    "sensor_noise": "sensor_noise",
-    "sensor_bias": "sensor_bias",
-    "torque_limit": "torque_limit",
-    "seed": "seed",
-    "psi_hat0": "psi_hat0",
-}
-#: Option strings whose dest is not the flag's name with '-' for '_'.
-_OPTION_OF_DEST: dict[str, str] = {"lam": "--lambda", "from_file": "--from"}
+
+def _default_text(value: Any) -> str:
+    """A Scenario default as --help shows it."""
+    if isinstance(value, tuple):
+        return " ".join(f"{v:g}" for v in value)
+    if isinstance(value, float):
+        return "none" if math.isinf(value) else f"{value:g}"
+    return str(value)
+
+
+def _add_setting(group: Any, s: Setting, default: Any) -> None:
+    """One flag for one Setting: type, nargs, metavar and help (with the default) from its declaration."""
+    text = f"{s.label}{s.unit_suffix}: {s.help}"
+    if s.eq:
+        text += f", {s.eq}"
+    if s.cli_help:
+        text += f"; {s.cli_help}"
+    kw: dict[str, Any] = {"dest": s.field, "metavar": s.metavar}
+    if s.kind == "choice":
+        kw.update(choices=list((s.cli_choices or s.choices or tuple)()), metavar=None)
+    elif s.kind == "vector":
+        kw.update(type=float, nargs="+" if len(s.sizes) > 1 else s.sizes[0])
+        text += f" ({' or '.join(str(n) for n in s.sizes)} values)"
+    else:
+        kw["type"] = int if s.kind == "int" else float
+    if default is not None:
+        text += f"; default {_default_text(default)}"
+    group.add_argument(s.flag, help=text.replace("%", "%%"), **kw)
 
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
-    """The scenario flags shared by run and serve; None means 'scenario default'."""
-    from app.control.controllers import CONTROLLERS
-    from app.control.references import TRAJECTORIES
-    from app.sim.forces import FORCE_TYPES
-
+    """The scenario flags shared by run and serve, one per Setting with a flag; None means 'scenario default'."""
+    defaults = Scenario()
     g = p.add_argument_group("scenario (defaults: the paper's section 5)")
-    g.add_argument("--controller", choices=list(CONTROLLERS), help="default: adaptive (Theorem 3)")
-    g.add_argument("--trajectory", choices=list(TRAJECTORIES), help="default: paper")
-    g.add_argument("--force", choices=list(FORCE_TYPES), help="default: constant")
-    g.add_argument("--force-x", type=float, metavar="N", help="F_0 x [N], default 50")
-    g.add_argument("--force-y", type=float, metavar="N", help="F_0 y [N], default 20")
-    g.add_argument("--force-period", type=float, metavar="S", help="sine/square period [s], default 10")
-    g.add_argument("--duration", type=float, metavar="S", help="simulated time [s], default 30")
-    g.add_argument("--dt", type=float, metavar="S", help="RK4 step [s], default 0.001")
-    g.add_argument("--log-dt", type=float, metavar="S", help="CSV row period [s], default 0.01")
-    g.add_argument("--lambda", dest="lam", type=float, nargs="+", metavar="L", help="Lambda: 1 or 4 values, default 2")
-    g.add_argument("--k", type=float, nargs="+", metavar="K", help="K: 1 or 4 values, default 100")
-    g.add_argument("--kf", type=float, nargs="+", metavar="KF", help="K_f: 1 or 2 values, default 5e-3")
-    g.add_argument("--ku", type=float, nargs="+", metavar="KU", help="K_u: 1 or 8 values, default 2")
-    g.add_argument("--payload", type=float, metavar="KG", help="unknown end-effector payload [kg], default 0")
-    g.add_argument("--param-scale", type=float, metavar="X", help="plant masses/inertias x X, default 1")
-    g.add_argument(
-        "--sensor-noise",
-        type=float,
-        metavar="N",
-        help="force sensor noise sigma per axis [N], default 0; only the measured controller reads the sensor",
-    )
-    g.add_argument(
-        "--sensor-bias",
-        type=float,
-        nargs=2,
-        metavar=("FX", "FY"),
-        help="force sensor bias [N], default 0 0; only the measured controller reads the sensor",
-    )
-    g.add_argument("--torque-limit", type=float, metavar="NM", help="per-motor torque limit [N m], default none")
-    g.add_argument("--seed", type=int, help="sensor-noise seed, default 0")
-    g.add_argument(
-        "--psi-hat0", type=float, nargs=8, metavar="P", help="initial Psi_hat (adaptive), Psi order; default zeros"
-    )
+    for s in CLI_SETTINGS:
+        _add_setting(g, s, getattr(defaults, s.field))
     g.add_argument("--from", dest="from_file", metavar="FILE", help="start from the scenario of a CSV or JSON output")
     g.add_argument("--urdf", metavar="FILE", help="robot description (default: the paper's robot, shipped)")
 
 
 def scenario_from_args(args: argparse.Namespace) -> Any:
     """The Scenario the flags describe (a --from file first, explicit flags over it)."""
-    from app.sim.scenario import Scenario
-
     base: dict[str, Any] = {}
     if getattr(args, "from_file", None):
         base = load_scenario_dict(Path(args.from_file))
-    for flag, field in SCENARIO_FLAGS.items():
-        value = getattr(args, flag, None)
-        if value is None:
-            continue
-        if field in ("lam", "K", "Kf", "Ku", "sensor_bias", "psi_hat0"):
-            value = tuple(value)
-        base[field] = value
-    if base.get("force") in ("external", "callable") and getattr(args, "command", "") == "run":
+    for s in CLI_SETTINGS:
+        value = getattr(args, s.field, None)
+        if value is not None:
+            base[s.field] = tuple(value) if s.kind == "vector" else value
+    if base.get("force") in ("drag", "external", "callable") and getattr(args, "command", "") == "run":
         raise MMLabError(
             f"--from: that run was pushed by a {base['force']} force (the live drag or a script), which a "
             "headless run cannot replay; choose a force with --force"
@@ -125,5 +93,5 @@ def load_scenario_dict(path: Path) -> dict[str, Any]:
 
 def scenario_flags_given(args: argparse.Namespace) -> list[str]:
     """The scenario flags on the command line (their defaults are None), as typed; --urdf is not one."""
-    dests = [*SCENARIO_FLAGS, "from_file"]
-    return [_OPTION_OF_DEST.get(d, "--" + d.replace("_", "-")) for d in dests if getattr(args, d, None) is not None]
+    given = [s.flag for s in CLI_SETTINGS if s.flag and getattr(args, s.field, None) is not None]
+    return [*given, "--from"] if getattr(args, "from_file", None) is not None else given

@@ -46,6 +46,3 @@ class Gains:
             Kf=_diag(Kf, 2, "K_f"),  # type: ignore[arg-type]
             Ku=_diag(Ku, 8, "K_u"),  # type: ignore[arg-type]
         )
-
-
-PAPER_GAINS = Gains.make()

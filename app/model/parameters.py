@@ -23,7 +23,6 @@ from app.model.robot import RobotModel
 
 PSI_NAMES: tuple[str, ...] = ("m_c", "m_w", "m_1", "m_2", "I_c", "I_w", "I_1", "I_2")
 PSI_UNITS: tuple[str, ...] = ("kg", "kg", "kg", "kg", "kg m^2", "kg m^2", "kg m^2", "kg m^2")
-BETA_NAMES: tuple[str, ...] = ("m_c", "I_c", "m_w", "I_w", "m_1", "h_1", "J_1", "m_2", "h_2", "J_2")
 
 
 def psi_to_beta(L_c1: float, L_c2: float) -> np.ndarray:

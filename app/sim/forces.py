@@ -109,10 +109,30 @@ class SquareForce:
         return edges[(edges > t0) & (edges < t1)]
 
 
-class ExternalForce:
-    """A force set from outside while the simulation runs (the live drag handle); thread-safe."""
+@dataclass(frozen=True)
+class DragSpring:
+    """The drag handle's virtual spring: F = k_s (p_handle - p_ee), |F| clipped to F_max."""
 
-    name = "external"
+    k_s: float = 200.0  #: stiffness [N/m]
+    F_max: float = 100.0  #: largest force it applies [N]
+
+    def force(self, p_handle: np.ndarray, p_ee: np.ndarray) -> np.ndarray:
+        """The spring force on the end-effector [N] (world x, y)."""
+        F = self.k_s * (np.asarray(p_handle, dtype=float)[:2] - np.asarray(p_ee, dtype=float)[:2])
+        norm = float(np.hypot(F[0], F[1]))
+        if norm > self.F_max > 0:
+            F *= self.F_max / norm
+        return F
+
+
+class DragForce:
+    """The force of the live drag handle, set from outside while the simulation runs; thread-safe.
+
+    The live app sets it from `DragSpring.force` before each chunk of steps; a headless run has no
+    one dragging, so it is not offered there.
+    """
+
+    name = "drag"
 
     def __init__(self, F0: tuple[float, float] = (0.0, 0.0)) -> None:
         self._lock = threading.Lock()
@@ -122,7 +142,7 @@ class ExternalForce:
         """Apply F [N] from now on."""
         value = np.asarray(F, dtype=float).reshape(2)
         if not np.all(np.isfinite(value)):
-            raise ConfigError(f"external force must be finite, got {value.tolist()}")
+            raise ConfigError(f"drag force must be finite, got {value.tolist()}")
         with self._lock:
             self._value = value
 
@@ -180,7 +200,9 @@ class SharedForce:
         return self._source().breakpoints(t0, t1)
 
 
+#: The force profiles a headless run offers (the CLI's --force); the live app adds the drag handle.
 FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square")
+LIVE_FORCE_TYPES: tuple[str, ...] = (*FORCE_TYPES, DragForce.name)
 
 
 def make_force(kind: str, F0: tuple[float, float] = (50.0, 20.0), period: float = 10.0) -> ForceProfile:
@@ -195,6 +217,6 @@ def make_force(kind: str, F0: tuple[float, float] = (50.0, 20.0), period: float 
         return SineForce(F0, period)
     if kind == "square":
         return SquareForce(F0, period)
-    if kind == "external":
-        return ExternalForce()
-    raise ConfigError(f"unknown force {kind!r}; choose one of {list(FORCE_TYPES)}")
+    if kind == DragForce.name:
+        return DragForce()
+    raise ConfigError(f"unknown force {kind!r}; choose one of {list(LIVE_FORCE_TYPES)}")

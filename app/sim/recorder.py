@@ -88,6 +88,9 @@ class Recording:
     scenario: dict[str, Any]
     status: str
     message: str
+    #: the plant's true Psi (m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2) as simulated, so a figure of a
+    #: run on another URDF (serve --urdf) compares Psi_hat with that robot's, not the shipped one's
+    psi_true: tuple[float, ...] | None = None
 
     def column(self, name: str) -> np.ndarray:
         """One signal by its CSV name."""
@@ -106,6 +109,8 @@ class Recording:
             "# scenario: " + json.dumps(self.scenario, sort_keys=True),
             f"# status: {self.status}: {self.message}",
         ]
+        if self.psi_true is not None:
+            comments.insert(2, "# plant: " + json.dumps({"psi": list(self.psi_true)}))
         with path.open("w") as fh:
             fh.write("\n".join(comments) + "\n" + header + "\n")
             np.savetxt(fh, self.data, delimiter=",", fmt="%.10g")
@@ -116,6 +121,7 @@ def read_csv(path: str | Path) -> Recording:
     path = Path(path)
     scenario: dict[str, Any] = {}
     status, message = "unknown", ""
+    psi_true: tuple[float, ...] | None = None
     with path.open() as fh:
         lines = fh.readlines()
     n_comments = 0
@@ -125,10 +131,12 @@ def read_csv(path: str | Path) -> Recording:
         n_comments += 1
         if line.startswith("# scenario: "):
             scenario = json.loads(line[len("# scenario: ") :])
+        elif line.startswith("# plant: "):
+            psi_true = tuple(float(v) for v in json.loads(line[len("# plant: ") :])["psi"])
         elif line.startswith("# status: "):
             status, _, message = line[len("# status: ") :].strip().partition(": ")
     header = lines[n_comments].strip().split(",")
     data = np.loadtxt(lines[n_comments + 1 :], delimiter=",", ndmin=2)
     if tuple(header[: len(COLUMNS)]) != COLUMNS:
         raise ValueError(f"{path} is not an mm-lab recording (unexpected header)")
-    return Recording(data=data[:, : len(COLUMNS)], scenario=scenario, status=status, message=message)
+    return Recording(data[:, : len(COLUMNS)], scenario, status, message, psi_true)

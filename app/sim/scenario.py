@@ -14,30 +14,24 @@ from typing import Any
 
 import numpy as np
 
-from app.control.controllers import CONTROLLERS, controller_spec
+from app.control.controllers import CONTROLLERS
 from app.control.gains import Gains
-from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
 from app.model.dynamics import SINGULAR_SIN_THETA2
-from app.sim.forces import FORCE_TYPES
+from app.sim.recorder import COLUMNS
+from app.sim.settings import SCENARIO_SETTINGS
+
+_VECTOR_FIELDS = tuple(s.field for s in SCENARIO_SETTINGS if s.kind == "vector")
+#: Memory per recorder row [bytes]: one float64 per column.
+ROW_BYTES = 8 * len(COLUMNS)
 
 #: q(0) of section 5: [x_c, y_c, phi, theta_r, theta_l, theta_1, theta_2].
 PAPER_Q0: tuple[float, ...] = (0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4, -math.pi / 4)
 
-_FLOAT_FIELDS = (
-    "force_x",
-    "force_y",
-    "force_period",
-    "duration",
-    "dt",
-    "log_dt",
-    "payload",
-    "param_scale",
-    "sensor_noise",
-    "torque_limit",
-    "singular_sin",
-)
-_SEQUENCE_FIELDS = ("lam", "K", "Kf", "Ku", "sensor_bias", "q0", "psi_hat0")
+#: Force names older files may carry, and what they mean now.
+_FORCE_ALIASES = {"external": "drag"}
+#: A run's rows are held in memory: refuse one that would need more than this many [rows].
+MAX_ROWS = 5_000_000
 
 
 @dataclass(frozen=True)
@@ -45,8 +39,8 @@ class Scenario:
     """Everything that defines a run. Defaults are the paper's section 5 with Theorem 3."""
 
     controller: str = "adaptive"  #: none | measured | estimated | adaptive
-    trajectory: str = "paper"  #: paper | circle | exciting
-    force: str = "constant"  #: none | constant | sine | square | external
+    trajectory: str = "paper"  #: paper | circle | exciting | hold
+    force: str = "constant"  #: none | constant | sine | square | drag (the live handle)
     force_x: float = 50.0  #: F_0 x component [N]
     force_y: float = 20.0  #: F_0 y component [N]
     force_period: float = 10.0  #: period of the sine and square forces [s]
@@ -69,28 +63,15 @@ class Scenario:
     extra: dict[str, Any] = field(default_factory=dict)  #: free-form notes carried into outputs
 
     def __post_init__(self) -> None:
-        controller_spec(self.controller)
-        if self.trajectory not in TRAJECTORIES:
-            raise ConfigError(f"unknown trajectory {self.trajectory!r}; choose one of {list(TRAJECTORIES)}")
-        if self.force not in (*FORCE_TYPES, "external"):
-            raise ConfigError(f"unknown force {self.force!r}; choose one of {[*FORCE_TYPES, 'external']}")
-        for name in _FLOAT_FIELDS:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{name} must be a number, got {value!r}")
-            if not math.isfinite(value) and not (name == "torque_limit" and value == math.inf):
-                raise ConfigError(f"{name} must be finite, got {value}")
-        for name in _SEQUENCE_FIELDS:
-            values = getattr(self, name)
-            if values is not None and not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values
-            ):
-                raise ConfigError(f"{name} must hold finite numbers, got {values!r}")
-        for name in ("duration", "dt", "log_dt", "force_period", "torque_limit"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.dt > 0.05:
-            raise ConfigError(f"dt = {self.dt} s is too coarse for this robot; use dt <= 0.05 s (default 0.001)")
+        if self.force in _FORCE_ALIASES:
+            object.__setattr__(self, "force", _FORCE_ALIASES[self.force])
+        for s in SCENARIO_SETTINGS:
+            s.check(getattr(self, s.field))
+        self._check_together()
+        self.gains()  # validates the gains
+
+    def _check_together(self) -> None:
+        """The rules that involve more than one field (each field's own range is in app.sim.settings)."""
         if self.duration < self.dt:
             raise ConfigError(f"duration ({self.duration} s) must be at least one step dt ({self.dt} s)")
         ratio = self.log_dt / self.dt
@@ -98,23 +79,16 @@ class Scenario:
             raise ConfigError(f"log_dt ({self.log_dt} s) must be a whole multiple of dt ({self.dt} s)")
         if self.force_period < 2 * self.dt:
             raise ConfigError(f"force_period ({self.force_period} s) must be at least 2 dt ({2 * self.dt} s)")
-        if not 0.01 <= self.param_scale <= 100:
-            raise ConfigError(f"param_scale must be in [0.01, 100], got {self.param_scale}")
-        if not 0 <= self.payload <= 1000:
-            raise ConfigError(f"payload must be in [0, 1000] kg, got {self.payload}")
-        if self.sensor_noise < 0 or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"sensor_noise and seed must be >= 0, got {self.sensor_noise}, {self.seed}")
-        if len(self.q0) != 7:
+        rows = self.duration / self.log_dt
+        if rows > MAX_ROWS:
             raise ConfigError(
-                f"q0 needs 7 values [x_c, y_c, phi, theta_r, theta_l, theta_1, theta_2], got {len(self.q0)}"
+                f"duration / log_dt = {rows:.3g} rows would need ~{rows * ROW_BYTES / 1e9:.1f} GB of memory; "
+                f"at most {MAX_ROWS:.0e} rows: raise log_dt or shorten the run"
             )
-        if len(self.sensor_bias) != 2:
-            raise ConfigError(f"sensor_bias needs 2 values, got {len(self.sensor_bias)}")
-        if self.psi_hat0 is not None and len(self.psi_hat0) != 8:
-            raise ConfigError(f"psi_hat0 needs 8 values, got {len(self.psi_hat0)}")
-        if not 0 < self.singular_sin < 1:
-            raise ConfigError(f"singular_sin must be in (0, 1), got {self.singular_sin}")
-        self.gains()  # validates the gains
+
+    def rows(self) -> int:
+        """How many rows the recorder logs over the whole run (t = 0 included)."""
+        return round(self.duration / self.log_dt) + 1
 
     def gains(self) -> Gains:
         """The validated gain diagonals."""
@@ -145,11 +119,9 @@ class Scenario:
         if kw.get("torque_limit", 0) is None:
             kw["torque_limit"] = math.inf
         try:
-            for key in ("lam", "K", "Kf", "Ku", "sensor_bias", "q0"):
-                if key in kw:
+            for key in _VECTOR_FIELDS:
+                if kw.get(key) is not None:
                     kw[key] = tuple(float(v) for v in np.ravel(kw[key]))
-            if kw.get("psi_hat0") is not None:
-                kw["psi_hat0"] = tuple(float(v) for v in np.ravel(kw["psi_hat0"]))
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"scenario field has a wrong type: {exc}") from None
         return cls(**kw)

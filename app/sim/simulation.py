@@ -11,11 +11,11 @@ import numpy as np
 from app.control.controllers import controller_spec
 from app.control.laws import FORCE_ESTIMATE, LawParams
 from app.control.references import Reference, make_reference
-from app.errors import ConfigError
+from app.errors import ConfigError, SingularJacobianError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
-from app.sim.forces import ExternalForce, ForceProfile, make_force
+from app.sim.forces import DragForce, ForceProfile, make_force
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
@@ -89,9 +89,9 @@ class Simulation:
         self.reference: Reference = make_reference(sc.trajectory)
         if self._force_override is not None:
             self.force: ForceProfile = self._force_override
-        elif sc.force == "external":
+        elif sc.force == DragForce.name:
             keep = getattr(self, "force", None)
-            self.force = keep if isinstance(keep, ExternalForce) else ExternalForce()
+            self.force = keep if isinstance(keep, DragForce) else DragForce()
         else:
             self.force = make_force(sc.force, (sc.force_x, sc.force_y), sc.force_period)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
@@ -210,7 +210,7 @@ class Simulation:
         scenario = self.scenario.to_dict()
         if self._force_override is not None:  # record what really pushed, not the scenario's default
             scenario["force"] = getattr(self.force, "name", "callable")
-        return Recording(self.recorder.array(), scenario, status, message)
+        return Recording(self.recorder.array(), scenario, status, message, tuple(self.plant.psi.tolist()))
 
     # -- outputs -------------------------------------------------------------------------------
     def outputs(self) -> np.ndarray:
@@ -231,7 +231,7 @@ class Simulation:
         Kf = min(sc.Kf) if self.law.force_source == FORCE_ESTIMATE else None
         try:
             m_min = smallest_task_inertia(self.robot, PlantModification(sc.payload, sc.param_scale), q)
-        except (ConfigError, np.linalg.LinAlgError):  # J_e singular there: the arm is the cause
+        except (ConfigError, SingularJacobianError, np.linalg.LinAlgError):  # J_e singular there: the arm is the cause
             m_min = math.nan
         stiff = closed_loop_stiffness(m_min, max(sc.K), Kf) if math.isfinite(m_min) else None
         if stiff is not None and stiff.step_ratio(sc.dt) > STIFF_RATIO:

@@ -17,28 +17,17 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.control.controllers import CONTROLLERS
 from app.errors import ConfigError, MMLabError
+from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
-from app.ui.sim_thread import SimThread, Spring
+from app.ui.sim_thread import SimThread
 
 if TYPE_CHECKING:
     from app.lesson import Lesson
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-#: The force types the GUI offers; "drag" is the scenario's "external" force (the drag handle).
-GUI_FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square", "drag")
 #: How long a notice stays on the status line [s].
 NOTICE_SECONDS = 8.0
-
-
-def gui_force_name(scenario_force: str) -> str:
-    """Scenario force name -> the GUI's name."""
-    return "drag" if scenario_force == "external" else scenario_force
-
-
-def scenario_force_name(gui_force: str) -> str:
-    """The GUI's force name -> the scenario's name."""
-    return "external" if gui_force == "drag" else gui_force
 
 
 class LabControl:
@@ -103,8 +92,6 @@ class LabControl:
     def change(self, **fields: Any) -> Scenario:
         """Change some scenario fields live (validated; a ConfigError propagates to `guard`)."""
         with self._lock:
-            if "force" in fields:
-                fields["force"] = scenario_force_name(fields["force"])
             scenario = self._scenario.replace(**fields)
             self._scenario = scenario
             self.version += 1
@@ -166,7 +153,7 @@ class LabControl:
         return self.runner.speed
 
     @property
-    def spring(self) -> Spring:
+    def spring(self) -> DragSpring:
         """The drag handle's spring."""
         return self.runner.spring
 
@@ -178,6 +165,6 @@ class LabControl:
 
     def set_spring(self, k_s: float, F_max: float) -> None:
         """The drag handle's spring: stiffness k_s [N/m] and force cap F_max [N]."""
-        self.runner.spring = Spring(k_s=float(k_s), F_max=float(F_max))
+        self.runner.spring = DragSpring(k_s=float(k_s), F_max=float(F_max))
         with self._lock:
             self.version += 1

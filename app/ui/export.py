@@ -26,7 +26,9 @@ from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
 _FIGURE_LOCK = threading.Lock()
 
 
-def _recording(rows: np.ndarray, scenario: Scenario, stop: StopReason | None, what: str) -> Recording:
+def _recording(
+    rows: np.ndarray, scenario: Scenario, stop: StopReason | None, what: str, psi_true: np.ndarray
+) -> Recording:
     """Rows of a rolling log as a Recording whose scenario replays the current settings from t = 0."""
     t_end = float(rows[-1, 0]) if rows.shape[0] else 0.0
     duration = max(scenario.log_dt, math.ceil(t_end / scenario.log_dt - 1e-9) * scenario.log_dt)
@@ -38,12 +40,13 @@ def _recording(rows: np.ndarray, scenario: Scenario, stop: StopReason | None, wh
         status, message = "ok", "; ".join(notes)
     else:
         status, message = stop.status, f"{stop.message}; " + "; ".join(notes)
-    return Recording(rows, replay.to_dict(), status, message)
+    return Recording(rows, replay.to_dict(), status, message, tuple(np.asarray(psi_true, dtype=float).tolist()))
 
 
 def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
     """The live run so far as a Recording (rows of the rolling log, the current settings)."""
-    return _recording(runner.sim.recorder.array(), scenario, runner.snapshot.stop, "live run")
+    snap = runner.snapshot
+    return _recording(runner.sim.recorder.array(), scenario, snap.stop, "live run", snap.psi_true)
 
 
 def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
@@ -52,7 +55,11 @@ def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
     if twin is None:
         return None
     return _recording(
-        twin.recorder.array(), scenario.replace(controller=twin.controller), twin.stop, "comparison twin of a live run"
+        twin.recorder.array(),
+        scenario.replace(controller=twin.controller),
+        twin.stop,
+        "comparison twin of a live run",
+        runner.snapshot.psi_true,
     )
 
 

@@ -23,8 +23,9 @@ import viser
 
 from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
+from app.sim.forces import LIVE_FORCE_TYPES
 from app.sim.scenario import Scenario
-from app.ui.control import GUI_FORCE_TYPES, LabControl, gui_force_name
+from app.ui.control import LabControl
 from app.ui.sim_thread import SPEED_RANGE
 
 #: The section 5 gains the "paper defaults" button restores.
@@ -298,7 +299,7 @@ class Panels:
             self.K.set(sc.K[0])
             self.Kf.set(sc.Kf[0])
             self.Ku.set(sc.Ku[0])
-            set_value(self.force, gui_force_name(sc.force))
+            set_value(self.force, sc.force)
             set_value(self.force_x, float(min(max(sc.force_x, -150.0), 150.0)))
             set_value(self.force_y, float(min(max(sc.force_y, -150.0), 150.0)))
             set_value(self.force_period, float(min(max(sc.force_period, 1.0), 30.0)))
@@ -392,7 +393,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
 
     with tabs.add_tab("Force"):
-        force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
+        force = gui.add_dropdown("force", LIVE_FORCE_TYPES, initial_value=sc.force)
         force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
         force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
         force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
@@ -435,7 +436,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
     bounds.choice(trajectory, tuple(TRAJECTORIES))
     bounds.choice(controller, tuple(CONTROLLERS))
     bounds.choice(compare, COMPARE_CHOICES)
-    bounds.choice(force, GUI_FORCE_TYPES)
+    bounds.choice(force, LIVE_FORCE_TYPES)
 
     panels = Panels(
         status=status,

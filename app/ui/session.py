@@ -16,6 +16,7 @@ import numpy as np
 import viser
 
 from app.model.robot import RobotModel
+from app.sim.forces import DragForce
 from app.sim.scenario import Scenario
 from app.ui.control import LabControl
 from app.ui.panels import set_value
@@ -129,7 +130,7 @@ class Session:
 
     # -- the drag handle -------------------------------------------------------------------------
     def drag_start(self) -> None:
-        if self.control.scenario.force != "external":
+        if self.control.scenario.force != DragForce.name:
             self.control.change(force="drag")
             for seat in self.seats:
                 with seat.panels.muted():

@@ -28,7 +28,7 @@ import numpy as np
 
 from app.errors import MMLabError
 from app.model.robot import RobotModel
-from app.sim.forces import ExternalForce, SharedForce
+from app.sim.forces import DragForce, DragSpring, SharedForce
 from app.sim.recorder import COLUMN_INDEX, Recorder
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation, StopReason
@@ -49,22 +49,6 @@ LIVE_LOG_SECONDS = 60.0
 SPEED_RANGE = (0.1, 4.0)
 
 _X_EE, _Y_EE = COLUMN_INDEX["x_ee"], COLUMN_INDEX["y_ee"]
-
-
-@dataclass(frozen=True)
-class Spring:
-    """The drag handle's virtual spring: F = k_s (p_handle - p_ee), |F| clipped to F_max."""
-
-    k_s: float = 200.0  #: stiffness [N/m]
-    F_max: float = 100.0  #: largest force it applies [N]
-
-    def force(self, p_handle: np.ndarray, p_ee: np.ndarray) -> np.ndarray:
-        """The spring force on the end-effector [N] (world x, y)."""
-        F = self.k_s * (np.asarray(p_handle, dtype=float)[:2] - np.asarray(p_ee, dtype=float)[:2])
-        norm = float(np.hypot(F[0], F[1]))
-        if norm > self.F_max > 0:
-            F *= self.F_max / norm
-        return F
 
 
 @dataclass(frozen=True)
@@ -108,7 +92,7 @@ class SimThread:
         self.tick = tick
         self._paused = False
         self._waiting = False
-        self.spring = Spring()
+        self.spring = DragSpring()
         self._speed = 1.0
         self._drag: np.ndarray | None = None
         self._commands: SimpleQueue[Callable[[], None]] = SimpleQueue()
@@ -248,18 +232,18 @@ class SimThread:
             self.twin.reset()
         self._generation += 1
         self._history.clear()
-        if isinstance(self.sim.force, ExternalForce):
+        if isinstance(self.sim.force, DragForce):
             self.sim.force.set((0.0, 0.0))
 
     def _release(self) -> None:
-        if isinstance(self.sim.force, ExternalForce):
+        if isinstance(self.sim.force, DragForce):
             self.sim.force.set((0.0, 0.0))
 
     def _apply_spring(self) -> None:
         """Set the external force from the handle before each chunk (the sim thread's job)."""
         p_handle = self._drag
         force = self.sim.force
-        if p_handle is None or not isinstance(force, ExternalForce):
+        if p_handle is None or not isinstance(force, DragForce):
             return
         row = self.sim.recorder.last()
         if row is None:

@@ -1,4 +1,4 @@
-"""Headless runs: a Scenario to a Recording, its summary, and each controller's claim checked."""
+"""What a run achieved and what its controller claims: summaries and convergence criteria (--assert-converged)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from app.control.controllers import ForceSource, controller_spec
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import Recording
 
@@ -91,23 +92,27 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     out = [
         Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok", yes_no=True)
     ]
+    spec = controller_spec(sc["controller"])
+    estimates = spec.force_source == ForceSource.ESTIMATE
     steady = sc["force"] in ("none", "constant")
     exact_force = (
-        sc["controller"] == "measured" and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)
+        spec.force_source == ForceSource.SENSOR
+        and not any(sc.get("sensor_bias", (0, 0)))
+        and not sc.get("sensor_noise", 0)
     )
     # Theorem 1 needs no Assumption 3: a perfect sensor gives e -> 0 for any bounded F. Without
     # compensation tracking converges only when nothing pushes.
-    tracks = (sc["controller"] == "none" and sc["force"] == "none") or exact_force
-    if not tracks and (sc["controller"] in ("none", "measured") or not steady):
+    tracks = (spec.force_source == ForceSource.NONE and sc["force"] == "none") or exact_force
+    if not tracks and (not estimates or not steady):
         return out
     e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())
     e_p = float(_norms(rec, "e_x_p", "e_y_p")[last].max())
     out.append(Criterion("max |e_ee| in final window [m]", e_ee, tol.position, e_ee <= tol.position))
     out.append(Criterion("max |e_p| in final window [m]", e_p, tol.position, e_p <= tol.position))
-    if sc["controller"] in ("estimated", "adaptive") and steady:
+    if estimates and steady:
         f_err = float(_norms_diff(rec)[last].max())
         out.append(Criterion("max |F - F_hat| in final window [N]", f_err, tol.force, f_err <= tol.force))
-    if sc["controller"] == "adaptive":
+    if spec.adapts_parameters:
         psi = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))[last]
         dt_rows = np.diff(t[last])
         ok = dt_rows > 0
