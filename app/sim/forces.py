@@ -200,23 +200,50 @@ class SharedForce:
         return self._source().breakpoints(t0, t1)
 
 
-#: The force profiles a headless run offers (the CLI's --force); the live app adds the drag handle.
-FORCE_TYPES: tuple[str, ...] = ("none", "constant", "sine", "square")
-LIVE_FORCE_TYPES: tuple[str, ...] = (*FORCE_TYPES, DragForce.name)
+class ForceSettings(Protocol):
+    """The scenario fields a profile is built from (a Scenario is one)."""
+
+    @property
+    def force_x(self) -> float:
+        """F_0 x [N]."""
+        ...
+
+    @property
+    def force_y(self) -> float:
+        """F_0 y [N]."""
+        ...
+
+    @property
+    def force_period(self) -> float:
+        """Period of periodic profiles [s]."""
+        ...
 
 
-def make_force(kind: str, F0: tuple[float, float] = (50.0, 20.0), period: float = 10.0) -> ForceProfile:
-    """The named profile; a ConfigError lists the valid names."""
-    if period <= 0:
-        raise ConfigError(f"force period must be > 0 s, got {period}")
-    if kind == "none":
-        return NoForce()
-    if kind == "constant":
-        return ConstantForce(F0)
-    if kind == "sine":
-        return SineForce(F0, period)
-    if kind == "square":
-        return SquareForce(F0, period)
-    if kind == DragForce.name:
-        return DragForce()
-    raise ConfigError(f"unknown force {kind!r}; choose one of {list(LIVE_FORCE_TYPES)}")
+#: Every force profile by name, and how to build it from the scenario's settings. A new profile is
+#: its class and one entry here (plus a Setting in app.sim.settings for each parameter it adds).
+FORCE_PROFILES: dict[str, Callable[[ForceSettings], ForceProfile]] = {
+    NoForce.name: lambda s: NoForce(),
+    ConstantForce.name: lambda s: ConstantForce((s.force_x, s.force_y)),
+    SineForce.name: lambda s: SineForce((s.force_x, s.force_y), s.force_period),
+    SquareForce.name: lambda s: SquareForce((s.force_x, s.force_y), s.force_period),
+    DragForce.name: lambda s: DragForce(),
+}
+#: Profiles that need someone at the browser (a headless run cannot replay them).
+LIVE_ONLY: frozenset[str] = frozenset({DragForce.name})
+
+
+def force_types(live: bool = True) -> tuple[str, ...]:
+    """The profiles the live app (live=True) or a headless run offers."""
+    return tuple(k for k in FORCE_PROFILES if live or k not in LIVE_ONLY)
+
+
+def make_force(settings: ForceSettings, kind: str | None = None) -> ForceProfile:
+    """The profile named by `kind` (default: the settings' own `force`); a ConfigError lists the names."""
+    name = kind if kind is not None else getattr(settings, "force", "")
+    if settings.force_period <= 0:
+        raise ConfigError(f"force period must be > 0 s, got {settings.force_period}")
+    try:
+        build = FORCE_PROFILES[name]
+    except KeyError:
+        raise ConfigError(f"unknown force {name!r}; choose one of {list(FORCE_PROFILES)}") from None
+    return build(settings)

@@ -29,7 +29,7 @@ class ReferenceLoop:
         self.plant: DynamicsModel = plant_model(self.robot, PlantModification(scenario.payload, scenario.param_scale))
         self.nominal: DynamicsModel = controller_model(self.robot, psi_from_model(self.robot.model))
         self.reference = make_reference(scenario.trajectory)
-        self.force = make_force(scenario.force, (scenario.force_x, scenario.force_y), scenario.force_period)
+        self.force = make_force(scenario)
 
     def control(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """tau (4,), F_hat_dot (2,), Psi_hat_dot (8,) at time t and state y."""

@@ -21,7 +21,7 @@ from typing import Any, Literal
 from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
-from app.sim.forces import FORCE_TYPES, LIVE_FORCE_TYPES
+from app.sim.forces import force_types
 
 Kind = Literal["float", "int", "choice", "vector"]
 Scope = Literal["scenario", "live"]
@@ -123,11 +123,11 @@ def _trajectories() -> Sequence[str]:
 
 
 def _forces() -> Sequence[str]:
-    return LIVE_FORCE_TYPES
+    return force_types(live=True)
 
 
 def _headless_forces() -> Sequence[str]:
-    return FORCE_TYPES
+    return force_types(live=False)
 
 
 def _gain(

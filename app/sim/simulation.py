@@ -93,7 +93,7 @@ class Simulation:
             keep = getattr(self, "force", None)
             self.force = keep if isinstance(keep, DragForce) else DragForce()
         else:
-            self.force = make_force(sc.force, (sc.force_x, sc.force_y), sc.force_period)
+            self.force = make_force(sc)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
 
     def update(self, scenario: Scenario) -> None:

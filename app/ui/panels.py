@@ -23,7 +23,7 @@ import viser
 
 from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
-from app.sim.forces import LIVE_FORCE_TYPES
+from app.sim.forces import force_types
 from app.sim.scenario import Scenario
 from app.ui.control import LabControl
 from app.ui.sim_thread import SPEED_RANGE
@@ -393,7 +393,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
 
     with tabs.add_tab("Force"):
-        force = gui.add_dropdown("force", LIVE_FORCE_TYPES, initial_value=sc.force)
+        force = gui.add_dropdown("force", force_types(), initial_value=sc.force)
         force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
         force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
         force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
@@ -436,7 +436,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
     bounds.choice(trajectory, tuple(TRAJECTORIES))
     bounds.choice(controller, tuple(CONTROLLERS))
     bounds.choice(compare, COMPARE_CHOICES)
-    bounds.choice(force, LIVE_FORCE_TYPES)
+    bounds.choice(force, force_types())
 
     panels = Panels(
         status=status,

@@ -1,0 +1,63 @@
+"""README's "how to add" recipes, done for real: a force profile and a controller are one entry each."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from app.cli import build_parser
+from app.control.controllers import CONTROLLERS, ControllerSpec, ForceSource
+from app.figures import figure_for_recording
+from app.sim.claims import convergence
+from app.sim.forces import FORCE_PROFILES, ForceSettings
+from app.sim.scenario import Scenario
+from app.sim.simulation import Simulation
+
+
+@dataclass(frozen=True)
+class RampForce:
+    """F = F_0 min(t / T, 1): a force that builds up over T = the scenario's force period."""
+
+    name: ClassVar[str] = "ramp"
+    F0: tuple[float, float]
+    rise: float
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The ramp at times t."""
+        return np.minimum(np.atleast_1d(np.asarray(t, dtype=float)) / self.rise, 1.0)[:, None] * np.asarray(self.F0)
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """None: the ramp is continuous."""
+        return np.empty(0)
+
+
+def _ramp(s: ForceSettings) -> RampForce:
+    return RampForce((s.force_x, s.force_y), s.force_period)
+
+
+def test_a_new_force_profile_is_a_class_and_one_registry_entry(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(FORCE_PROFILES, "ramp", _ramp)
+    args = build_parser().parse_args(["run", "--force", "ramp", "--force-period", "2"])  # the CLI offers it
+    assert args.force == "ramp"
+    rec = Simulation(Scenario(controller="estimated", force="ramp", force_period=2.0, duration=3.0)).run()
+    t, fx = rec.column("t"), rec.column("f_x")
+    assert np.allclose(fx, 50.0 * np.minimum(t / 2.0, 1.0))
+    assert rec.status == "ok" and abs(rec.column("f_x_hat")[-1] - 50.0) < 5.0  # Theorem 2 chases it
+
+
+def test_a_new_controller_is_one_spec(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A sensor-fed controller that also adapts Psi: nothing else names it, everything reads its spec."""
+    spec = ControllerSpec("sensor_adaptive", ForceSource.SENSOR, True, "Sensor and parameter adaptation", "(43), (45)")
+    monkeypatch.setitem(CONTROLLERS, spec.name, spec)
+    assert build_parser().parse_args(["run", "--controller", spec.name]).controller == spec.name
+    rec = Simulation(Scenario(controller=spec.name, duration=2.0)).run()
+    assert np.allclose(rec.columns("f_x_hat", "f_y_hat"), [50.0, 20.0])  # the sensor's reading
+    assert np.abs(rec.column("m_c_hat")[-1]) > 0  # Psi_hat adapted from 0
+    names = [c.name for c in convergence(rec)]
+    assert "max |dPsi_hat/dt| in final window" in names and "max |F - F_hat| in final window [N]" not in names
+    measured = Simulation(Scenario(controller="measured", duration=2.0)).run()
+    # the figure draws Psi panels for an adapting controller, and only for one
+    assert len(figure_for_recording(rec).axes) > len(figure_for_recording(measured).axes)
