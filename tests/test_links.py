@@ -28,3 +28,15 @@ def test_copy_link_round_trips() -> None:
     assert link.lesson == "6" and not link.notices
     assert Scenario().replace(**link.changes) == sc
     assert link_query(Scenario()) == ""
+
+
+def test_the_page_channel_accepts_only_its_own_tokens() -> None:
+    from app.ui.page_script import KEYS, parse_message, script_html
+
+    assert parse_message("key:space|3") == ("key", "space")
+    assert parse_message("url:?lesson=5|1") == ("url", "?lesson=5")
+    for bad in ("key:rm -rf|1", "key:space", "exec:1|2", "__mm_page__", "x" * 3000, "key:space|x"):
+        assert parse_message(bad) is None
+    assert set(KEYS.values()) >= {"space", "right", "left", "r", "f", "p", "help"}
+    page = script_html()
+    assert page.startswith("<img") and "<script" not in page and '"' not in page[page.index("onerror=") + 9 : -2]

@@ -1,0 +1,136 @@
+"""The page's own script: keyboard shortcuts and the page's URL reach the server through one text widget.
+
+viser's client has no keyboard API and strips the URL's query from its websocket address, so the
+panel carries a small script of the server's own (an <img onerror> in an HTML widget: React does
+not run <script> tags). It finds a marker text input, hides its row, writes the page's query
+string into it once, and then one token per key press. Everything it sends is a token from a fixed
+set or a query string that `app.ui.links` validates; nothing from the page is ever executed, and a
+key goes through the same lock as a click (a locked viewer's keys do nothing).
+"""
+
+from __future__ import annotations
+
+import html
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import viser
+
+from app.ui.panels import set_value
+
+#: Keys the script forwards, as tokens: never while the focus is in a text field.
+KEYS: dict[str, str] = {
+    " ": "space",
+    "ArrowRight": "right",
+    "ArrowLeft": "left",
+    "r": "r",
+    "f": "f",
+    "p": "p",
+    "?": "help",
+    "Escape": "escape",
+}
+#: What each token does, for the help overlay.
+KEY_HELP: tuple[tuple[str, str], ...] = (
+    ("space", "play / pause"),
+    ("→", "step 0.1 s (paused: one log step along the timeline)"),
+    ("←", "paused: one log step back along the timeline"),
+    ("r", "reset to t = 0"),
+    ("f", "follow the robot on / off"),
+    ("p", "presentation mode on / off"),
+    ("?", "this help"),
+)
+_MARKER = "__mm_page__"
+#: Longest message the channel reads [characters].
+MAX_MESSAGE = 2100
+
+_SCRIPT = r"""
+(function () {
+  var marker = "%(marker)s", keys = %(keys)s, n = 0, input = null;
+  function find() {
+    if (input && document.contains(input)) return input;
+    var all = document.querySelectorAll("input");
+    for (var i = 0; i < all.length; i++) if (all[i].value === marker) { input = all[i]; break; }
+    if (input) {
+      var row = input.closest(".mantine-TextInput-root");
+      if (row && row.parentElement) row.parentElement.style.display = "none";
+      input.setAttribute("aria-hidden", "true"); input.tabIndex = -1;
+    }
+    return input;
+  }
+  function send(text) {
+    var el = find(); if (!el) return false;
+    var set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+    set.call(el, text + "|" + (++n));
+    el.dispatchEvent(new Event("input", { bubbles: true }));
+    el.dispatchEvent(new Event("change", { bubbles: true }));
+    return true;
+  }
+  function hello(tries) {
+    if (!send("url:" + window.location.search) && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
+  }
+  if (window.__mmPage) return; window.__mmPage = true;
+  hello(120);
+  document.addEventListener("keydown", function (ev) {
+    var t = ev.target, tag = t && t.tagName;
+    if (tag === "INPUT" || tag === "TEXTAREA" || tag === "SELECT" || (t && t.isContentEditable)) return;
+    if (ev.ctrlKey || ev.metaKey || ev.altKey) return;
+    var token = keys[ev.key]; if (!token) return;
+    if (send("key:" + token)) ev.preventDefault();
+  }, true);
+})();
+"""
+
+
+def script_html() -> str:
+    """The HTML widget that runs the page script (attribute-escaped)."""
+    import json
+
+    js = _SCRIPT % {"marker": _MARKER, "keys": json.dumps(KEYS)}
+    return f'<img src="data:," alt="" style="display:none" onerror="{html.escape(js, quote=True)}">'
+
+
+def parse_message(text: str) -> tuple[str, str] | None:
+    """('key', token) or ('url', query) from what the script wrote, or None for anything else."""
+    if not isinstance(text, str) or len(text) > MAX_MESSAGE or text == _MARKER:
+        return None
+    body, sep, counter = text.rpartition("|")
+    if not sep or not counter.isdigit():
+        return None
+    kind, _, value = body.partition(":")
+    if kind == "key" and value in KEYS.values():
+        return ("key", value)
+    if kind == "url":
+        return ("url", value)
+    return None
+
+
+class PageChannel:
+    """The marker widget and the script in one GUI scope; calls back per key press and per page URL."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        on_key: Callable[[str, Any], None],
+        on_url: Callable[[str, Any], None],
+    ) -> None:
+        self._lock = threading.Lock()
+        self.box = gui.add_text("page", _MARKER)
+        self.script = gui.add_html(script_html())
+        self._on_key, self._on_url = on_key, on_url
+        self.box.on_update(self._received)
+
+    def _received(self, event: Any) -> None:
+        message = parse_message(self.box.value)
+        if message is None:
+            return
+        kind, value = message
+        client = getattr(event, "client", None)
+        with self._lock:  # one key at a time, in order
+            set_value(self.box, _MARKER)  # so the script finds the box again if the panel re-renders it
+            (self._on_key if kind == "key" else self._on_url)(value, client)
+
+    def remove(self) -> None:
+        """Take the widgets out of the page."""
+        self.box.remove()
+        self.script.remove()
