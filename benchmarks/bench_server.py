@@ -5,7 +5,7 @@ Chromium (SwiftShader) and reports:
 - start-up: process launch -> URL printed [s];
 - server CPU [% of one core] idle (no browser) and with one browser connected at speed 1x,
   read from /proc/<pid>/stat (the browser's own CPU is not included);
-- page open -> robot moving, measured with an in-process LabServer over a few fresh pages: page
+- page open -> robot moving, measured with an in-process AppServer over a few fresh pages: page
   open -> client connected -> first frame with the robot moved pushed (simulation time > 0) ->
   the page has rendered two more animation frames (requestAnimationFrame). Canvas screenshots
   are not used for this: on SwiftShader one takes 1-6 s by itself.
@@ -37,7 +37,7 @@ def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float,
     from playwright.sync_api import sync_playwright
 
     from app.sim.scenario import Scenario
-    from app.ui.server import LabServer
+    from app.ui.server import AppServer
 
     out = []
     rates = (0.0, 0.0)
@@ -45,7 +45,7 @@ def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float,
         for _ in range(trials):
             # A fresh browser per page: reusing one after a page ran made the next load seconds slower.
             browser = launch_chromium(pw)
-            lab = LabServer(Scenario(), port=0, lessons=[]).start()
+            lab = AppServer(Scenario(), port=0, lessons=[]).start()
             context = browser.new_context(viewport={"width": 1280, "height": 720})
             page = context.new_page()
             t0 = time.monotonic()

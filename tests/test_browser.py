@@ -26,7 +26,7 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
-from app.ui.server import LabServer, Rates
+from app.ui.server import AppServer, Rates
 
 pytestmark = pytest.mark.browser
 
@@ -44,7 +44,7 @@ wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 class App:
     """The server, the page and the one browser client."""
 
-    def __init__(self, lab: LabServer, page: Any, errors: list[str]) -> None:
+    def __init__(self, lab: AppServer, page: Any, errors: list[str]) -> None:
         self.lab, self.page, self.errors = lab, page, errors
 
     @property
@@ -79,7 +79,7 @@ class App:
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[App]:
-    lab = LabServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
+    lab = AppServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
     lab.start()
     errors: list[str] = []
     with playwright_api.sync_playwright() as pw:
@@ -100,7 +100,7 @@ def app() -> Iterator[App]:
             lab.stop()
 
 
-def _camera_ready(lab: LabServer) -> bool:
+def _camera_ready(lab: AppServer) -> bool:
     clients = list(lab.clients().values())
     return bool(clients) and clients[0].camera._state.update_timestamp > 0
 
@@ -174,7 +174,7 @@ def test_choosing_a_force_type_changes_the_applied_force(app: App) -> None:
 
 def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> None:
     lab = app.lab
-    lab.control.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
+    lab.commands.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
     wait_for(lambda: lab.runner.snapshot.t > 4.0, what="the hold scenario to settle")
     size = 0.18  # the gizmo's scale [m]; its x arrow starts at the centre
     # On a loaded machine SwiftShader can draw a frame or two behind the server; a grab that misses

@@ -22,7 +22,7 @@ from chromium import launch_chromium, require_chromium
 
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
-from app.ui.server import LabServer, Rates
+from app.ui.server import AppServer, Rates
 
 pytestmark = pytest.mark.browser
 
@@ -78,7 +78,7 @@ def shot(page: Any, name: str, tmp: Path) -> Path:
 
 
 def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> None:
-    lab = LabServer(Scenario(), port=0, lessons=[], mode="lab", rates=RATES).start()
+    lab = AppServer(Scenario(), port=0, lessons=[], mode="lab", rates=RATES).start()
     errors: list[str] = []
     contexts = []
     try:
@@ -109,7 +109,7 @@ def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> 
 
 
 def test_presenter_viewer_is_locked_downloads_and_unlocks(browser: Any, tmp_path: Path) -> None:
-    lab = LabServer(Scenario(), port=0, lessons=[], mode="presenter", passcode="2718", rates=RATES).start()
+    lab = AppServer(Scenario(), port=0, lessons=[], mode="presenter", passcode="2718", rates=RATES).start()
     errors: list[str] = []
     context, page = open_page(browser, lab.urls()[0], errors)
     try:

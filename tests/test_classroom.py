@@ -30,7 +30,7 @@ from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
 from app.ui.lock import COOLDOWN, TRIES_PER_CLIENT, TRIES_PER_MINUTE, PasscodeLock, default_mode, is_loopback
 from app.ui.plots import CHARTS
-from app.ui.server import LabServer, Rates
+from app.ui.server import AppServer, Rates
 
 #: Lighter push rates for tests (the features are the same; CI has 2 cores).
 #: uPlot charts every panel gets: the live charts and the (hidden) comparison chart.
@@ -62,12 +62,12 @@ def swarm() -> Iterator[WireSwarm]:
         swarm.close()
 
 
-def serving(**kwargs: Any) -> LabServer:
+def serving(**kwargs: Any) -> AppServer:
     kwargs.setdefault("rates", TEST_RATES)
-    return LabServer(Scenario(), port=0, lessons=kwargs.pop("lessons", []), **kwargs).start()
+    return AppServer(Scenario(), port=0, lessons=kwargs.pop("lessons", []), **kwargs).start()
 
 
-def connected(lab: LabServer, swarm: WireSwarm, n: int = 1, label: str = "F_x [N]") -> list[WireClient]:
+def connected(lab: AppServer, swarm: WireSwarm, n: int = 1, label: str = "F_x [N]") -> list[WireClient]:
     """n clients whose panel (the widget `label`) has arrived."""
     clients = swarm.connect(lab.urls()[0], n)
     for c in clients:
@@ -88,10 +88,10 @@ def test_mode_defaults_by_host() -> None:
     assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.20") and not is_loopback("lab-pc")
     assert default_mode("127.0.0.1") == "open" and default_mode("0.0.0.0") == "presenter"
-    lab = LabServer(host="0.0.0.0")  # not started: nothing binds beyond 127.0.0.1 in the tests
+    lab = AppServer(host="0.0.0.0")  # not started: nothing binds beyond 127.0.0.1 in the tests
     assert lab.mode == "presenter" and lab.passcode is not None and len(lab.passcode) == 6
-    assert LabServer(host="0.0.0.0", mode="open").passcode is None
-    assert LabServer(mode="lab").max_sims >= 1
+    assert AppServer(host="0.0.0.0", mode="open").passcode is None
+    assert AppServer(mode="lab").max_sims >= 1
 
 
 def test_passcode_is_rate_limited() -> None:
@@ -125,7 +125,7 @@ def test_presenter_viewers_are_locked_and_the_teacher_unlocks(swarm: WireSwarm) 
         swarm.set_value(viewer, fx_v, 120.0)
         swarm.set_value(viewer, viewer.find("Reset"), True)
         wait_for(lambda: "locked" in viewer.markdown_text() and viewer.values[fx_v] == 50.0, what="refusal")
-        assert lab.control.scenario.force_x == 50.0 and lab.runner.snapshot.generation == 0
+        assert lab.commands.scenario.force_x == 50.0 and lab.runner.snapshot.generation == 0
         # ... a wrong passcode too, and what was typed never appears in the page
         swarm.set_value(teacher, teacher.find("passcode"), "hunter2")
         swarm.set_value(teacher, teacher.find("Unlock"), True)
@@ -182,7 +182,7 @@ def test_out_of_range_values_are_clamped_or_refused(swarm: WireSwarm) -> None:
         (c,) = connected(lab, swarm)
         fx, speed, kf = c.find("F_x [N]"), c.find("speed ×"), c.find("K_f = 0.005")
         swarm.set_value(c, fx, 1e9)  # clamped to the slider's range, and shown clamped
-        wait_for(lambda: lab.control.scenario.force_x == 150.0 and c.values[fx] == 150.0, what="F_x clamped")
+        wait_for(lambda: lab.commands.scenario.force_x == 150.0 and c.values[fx] == 150.0, what="F_x clamped")
         swarm.set_value(c, fx, float("nan"))  # refused, the last good value restored
         swarm.set_value(c, fx, float("-inf"))
         swarm.set_value(c, speed, 1e6)
@@ -193,7 +193,7 @@ def test_out_of_range_values_are_clamped_or_refused(swarm: WireSwarm) -> None:
         swarm.set_value(c, c.find("force"), "<script>alert(1)</script>")
         swarm.set_value(c, c.find("payload [kg]"), -5.0)
         wait_for(
-            lambda: lab.control.scenario.payload == 0.0 and c.values[c.find("payload [kg]")] == 0.0, what="payload"
+            lambda: lab.commands.scenario.payload == 0.0 and c.values[c.find("payload [kg]")] == 0.0, what="payload"
         )
         # not even a number, a property that does not exist, a message that is not viser's:
         # viser's own handler rejects them; the server carries on
@@ -201,8 +201,8 @@ def test_out_of_range_values_are_clamped_or_refused(swarm: WireSwarm) -> None:
         swarm.run(c.send({"type": "GuiUpdateMessage", "uuid": fx, "updates": {"no_such_prop": 1}}))
         swarm.run(c.send({"type": "GuiUpdateMessage", "uuid": "not-a-widget", "updates": {"value": 1}}))
         swarm.set_value(c, fx, -20.0)  # and a normal change still works afterwards
-        wait_for(lambda: lab.control.scenario.force_x == -20.0, what="a valid change after the bad ones")
-        sc = lab.control.scenario
+        wait_for(lambda: lab.commands.scenario.force_x == -20.0, what="a valid change after the bad ones")
+        sc = lab.commands.scenario
         assert sc.controller == "adaptive" and sc.force == "constant"
         assert c.values[c.find("controller")] == "adaptive"
         t = lab.runner.snapshot.t
@@ -259,12 +259,12 @@ def test_lab_mode_gives_each_browser_its_own_simulation(swarm: WireSwarm) -> Non
         # which client is which session: change F_x from a, see it in exactly one simulation
         swarm.set_value(a, a.find("F_x [N]"), -40.0)
         wait_for(
-            lambda: sorted(s.control.scenario.force_x for s in lab.sessions.values()) == [-40.0, 50.0], what="a's F_x"
+            lambda: sorted(s.commands.scenario.force_x for s in lab.sessions.values()) == [-40.0, 50.0], what="a's F_x"
         )
-        session_a = next(s for s in lab.sessions.values() if s.control.scenario.force_x == -40.0)
+        session_a = next(s for s in lab.sessions.values() if s.commands.scenario.force_x == -40.0)
         session_b = next(s for s in lab.sessions.values() if s is not session_a)
         # a's simulation diverges (gains far too stiff for the step): only a stops
-        session_a.control.load(Scenario(dt=0.02, log_dt=0.02, K=(1000.0,), lam=(20.0,)))
+        session_a.commands.load(Scenario(dt=0.02, log_dt=0.02, K=(1000.0,), lam=(20.0,)))
         wait_for(lambda: session_a.runner.snapshot.stop is not None, what="a's run to stop")
         wait_for(lambda: "Stopped" in a.markdown_text(), what="a's status line to say so")
         t_b = session_b.runner.snapshot.t
@@ -349,7 +349,7 @@ def test_serve_uses_the_given_urdf(tmp_path: Path) -> None:
     copy = tmp_path / "my_robot.urdf"
     shutil.copy(URDF_PATH, copy)
     robot = load_robot(copy)
-    lab = LabServer(Scenario(), port=0, lessons=[], robot=robot, wait_for_client=False).start()
+    lab = AppServer(Scenario(), port=0, lessons=[], robot=robot, wait_for_client=False).start()
     try:
         assert lab.runner.sim.robot is robot and Path(robot.urdf_path) == copy
         wait_for(lambda: lab.runner.snapshot.t > 0.2, what="the simulation on that robot")

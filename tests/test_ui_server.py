@@ -31,7 +31,7 @@ from app.sim.simulation import StopReason
 from app.ui import export
 from app.ui.panels import COMPARE_OFF, set_value
 from app.ui.plots import COMPARE_TITLE
-from app.ui.server import LabServer
+from app.ui.server import AppServer
 from app.ui.sim_thread import SimThread, Spring
 from app.ui.status import status_markdown
 
@@ -55,9 +55,9 @@ def demo_lesson(**changes: Any) -> Lesson:
 
 
 @pytest.fixture
-def lab() -> Iterator[LabServer]:
+def lab() -> Iterator[AppServer]:
     """A running app on a free port whose simulation runs without a browser."""
-    server = LabServer(Scenario(), port=0, lessons=[demo_lesson()], wait_for_client=False).start()
+    server = AppServer(Scenario(), port=0, lessons=[demo_lesson()], wait_for_client=False).start()
     try:
         yield server
     finally:
@@ -65,7 +65,7 @@ def lab() -> Iterator[LabServer]:
 
 
 def test_start_serves_the_page_and_stop_frees_the_port() -> None:
-    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
         port = lab.port
         assert port > 0
@@ -83,7 +83,7 @@ def test_start_serves_the_page_and_stop_frees_the_port() -> None:
 
 
 def test_simulation_waits_for_a_browser() -> None:
-    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
         time.sleep(0.3)
         assert lab.runner.snapshot.t == 0.0  # nobody watching: the run starts when a page opens
@@ -91,7 +91,7 @@ def test_simulation_waits_for_a_browser() -> None:
         lab.stop()
 
 
-def test_runs_at_real_time(lab: LabServer) -> None:
+def test_runs_at_real_time(lab: AppServer) -> None:
     wait_for(lambda: lab.runner.snapshot.t > 0.5, what="t > 0.5 s")
     t0, w0 = lab.runner.snapshot.t, time.monotonic()
     time.sleep(1.0)
@@ -100,7 +100,7 @@ def test_runs_at_real_time(lab: LabServer) -> None:
     assert 0.8 < lab.runner.snapshot.rtf < 1.2
 
 
-def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
+def test_gui_changes_reach_the_simulation(lab: AppServer) -> None:
     p = lab.panels
     set_value(p.Kf.handle, -2.0)  # log10 K_f
     wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.Kf), 1e-2), what="K_f = 1e-2 in the sim")
@@ -117,10 +117,10 @@ def test_gui_changes_reach_the_simulation(lab: LabServer) -> None:
     wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")
     set_value(p.speed, 2.0)
     assert lab.runner.speed == 2.0
-    assert lab.control.scenario.Kf == (1e-2,) and lab.control.scenario.controller == "estimated"
+    assert lab.commands.scenario.Kf == (1e-2,) and lab.commands.scenario.controller == "estimated"
 
 
-def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
+def test_compare_runs_a_twin_under_another_controller(lab: AppServer) -> None:
     """'compare with' restarts both runs; the twin feels the same force, is drawn, plotted and reported."""
     wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
     set_value(lab.panels.compare, "none")
@@ -167,8 +167,8 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     twin = runner.snapshot.twin
     assert twin is not None and twin.controller == "none"
     run, twin_run = (
-        export.live_recording(runner, lab.control.scenario),
-        export.twin_recording(runner, lab.control.scenario),
+        export.live_recording(runner, lab.commands.scenario),
+        export.twin_recording(runner, lab.commands.scenario),
     )
     assert twin_run is not None and twin_run.scenario["controller"] == "none"
     assert twin_run.scenario["force"] == run.scenario["force"] and "comparison twin" in twin_run.message
@@ -196,21 +196,21 @@ def test_compare_twin_feels_the_drag_force() -> None:
     assert snap.twin.row[C["f_x_hat"]] == 0.0 != snap.row[C["f_x_hat"]]
 
 
-def test_compare_refuses_an_unknown_controller(lab: LabServer) -> None:
+def test_compare_refuses_an_unknown_controller(lab: AppServer) -> None:
     with pytest.raises(ConfigError, match="unknown controller 'pid'"):
-        lab.control.set_compare("pid")
-    assert lab.control.compare is None
+        lab.commands.set_compare("pid")
+    assert lab.commands.compare is None
 
 
-def test_paper_defaults_button_restores_gains(lab: LabServer) -> None:
+def test_paper_defaults_button_restores_gains(lab: AppServer) -> None:
     set_value(lab.panels.K.handle, 1.5)
-    wait_for(lambda: lab.control.scenario.K == (10**1.5,), what="K changed")
+    wait_for(lambda: lab.commands.scenario.K == (10**1.5,), what="K changed")
     set_value(lab.panels.paper_gains, True)  # a click
     wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 100.0), what="K = 100 again")
     assert lab.panels.K.handle.value == 2.0
 
 
-def test_reset_and_pause(lab: LabServer) -> None:
+def test_reset_and_pause(lab: AppServer) -> None:
     wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
     generation = lab.runner.snapshot.generation
     set_value(lab.panels.reset, True)
@@ -225,14 +225,14 @@ def test_reset_and_pause(lab: LabServer) -> None:
     assert lab.runner.snapshot.t == pytest.approx(t + 0.1, abs=1e-9)
 
 
-def test_choosing_a_lesson_loads_its_scenario(lab: LabServer) -> None:
+def test_choosing_a_lesson_loads_its_scenario(lab: AppServer) -> None:
     lesson = lab.lessons.lessons[0]
     wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
     assert lab.lessons.choice is not None
     set_value(lab.lessons.choice, "7. A demo lesson")
     wait_for(lambda: lab.runner.snapshot.scenario == lesson.scenario, what="lesson scenario in the sim")
     assert lab.runner.snapshot.t < 0.3  # update + reset
-    assert lab.control.scenario == lesson.scenario
+    assert lab.commands.scenario == lesson.scenario
     assert lab.panels.controller.value == "estimated" and lab.panels.force.value == "sine"
     assert math.isclose(lab.panels.Kf.value, 1e-2, rel_tol=1e-6)
     assert "A demo lesson" in lab.lessons.text.content and "F̂ follows F." in lab.lessons.text.content
@@ -242,17 +242,17 @@ def test_choosing_a_lesson_loads_its_scenario(lab: LabServer) -> None:
 
 def test_lesson_at_startup_and_unknown_slug() -> None:
     lesson = demo_lesson()
-    lab = LabServer(Scenario(), port=0, lessons=[lesson], lesson="demo").start()
+    lab = AppServer(Scenario(), port=0, lessons=[lesson], lesson="demo").start()
     try:
         wait_for(lambda: lab.runner.query(lambda s: s.scenario) == lesson.scenario, what="startup lesson")
     finally:
         lab.stop()
     with pytest.raises(ConfigError, match="demo"):
-        LabServer(Scenario(), port=0, lessons=[lesson], lesson="nope").start()
+        AppServer(Scenario(), port=0, lessons=[lesson], lesson="nope").start()
 
 
 def test_no_lessons_is_fine() -> None:
-    lab = LabServer(Scenario(), port=0, lessons=[]).start()
+    lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
         assert lab.lessons.choice is None
         lab.lessons.go(+1)  # nothing to go to, no error
@@ -260,29 +260,29 @@ def test_no_lessons_is_fine() -> None:
         lab.stop()
 
 
-def test_bad_input_becomes_a_notice_not_a_crash(lab: LabServer) -> None:
-    lab.control.guard(lab.control.change)(dt=1.0)
-    assert lab.control.notice is not None and "dt" in lab.control.notice
+def test_bad_input_becomes_a_notice_not_a_crash(lab: AppServer) -> None:
+    lab.commands.guard(lab.commands.change)(dt=1.0)
+    assert lab.commands.notice is not None and "dt" in lab.commands.notice
     bad = demo_lesson(q0=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))  # theta_2 = 0: singular
-    lab.control.load(bad.scenario)
+    lab.commands.load(bad.scenario)
     wait_for(lambda: lab.runner.snapshot.error, what="the sim thread's error")
     assert "not admissible" in str(lab.runner.snapshot.error)
-    lab.control.load(Scenario())
+    lab.commands.load(Scenario())
     wait_for(lambda: lab.runner.snapshot.error is None and lab.runner.snapshot.t > 0.1, what="running again")
 
 
 def test_drag_applies_the_spring_force_and_release_zeroes_it() -> None:
     """Hold trajectory: the handle stays put and so does the end-effector's target."""
-    with LabServer(Scenario(trajectory="hold"), port=0, lessons=[], wait_for_client=False) as lab:
+    with AppServer(Scenario(trajectory="hold"), port=0, lessons=[], wait_for_client=False) as lab:
         _drag_and_release(lab)
 
 
-def _drag_and_release(lab: LabServer) -> None:
+def _drag_and_release(lab: AppServer) -> None:
     wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
     row = lab.runner.snapshot.row
     p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], 0.25])
     lab._drag_start()
-    assert lab.panels.force.value == "drag" and lab.control.scenario.force == "external"
+    assert lab.panels.force.value == "drag" and lab.commands.scenario.force == "external"
     wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "external", what="external force")
     lab._drag_move(p_ee + np.array([0.3, 0.0, 0.0]))
     wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="handle held")
@@ -294,7 +294,7 @@ def _drag_and_release(lab: LabServer) -> None:
     wait_for(lambda: abs(lab.runner.snapshot.row[C["f_x"]]) < 1e-9, what="force released")
 
 
-def test_render_once_without_a_browser(lab: LabServer) -> None:
+def test_render_once_without_a_browser(lab: AppServer) -> None:
     """The render loop's body runs on the real handles (it only needs a client to be worth it)."""
     wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
     lab.render_once()
@@ -360,7 +360,7 @@ def test_serve_reports_a_busy_port() -> None:
         s.bind(("127.0.0.1", 0))
         s.listen()
         busy = s.getsockname()[1]
-        lab = LabServer(Scenario(), port=busy, lessons=[]).start()
+        lab = AppServer(Scenario(), port=busy, lessons=[]).start()
         try:
             assert lab.port != busy  # viser moves to the next free port
         finally:
@@ -373,7 +373,7 @@ def test_challenge_lesson_shows_a_live_score() -> None:
 
     lessons = [lesson for lesson in discover_lessons() if lesson.challenge_bound is not None]
     assert lessons, "lesson 9 defines a challenge bound"
-    lab = LabServer(Scenario(), port=0, lessons=lessons, wait_for_client=False).start()
+    lab = AppServer(Scenario(), port=0, lessons=lessons, wait_for_client=False).start()
     try:
         view = lab.lessons
         view.choose(lessons[0].slug)

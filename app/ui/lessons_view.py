@@ -14,7 +14,7 @@ import viser
 from app.errors import ConfigError
 from app.lesson import Lesson
 from app.sim.challenge import challenge_score
-from app.ui.control import LabControl
+from app.ui.commands import Commands
 from app.ui.panels import OPEN, Gate, set_value
 
 _NONE = "(choose a lesson)"
@@ -33,9 +33,9 @@ def lesson_markdown(lesson: Lesson) -> str:
 class LessonsView:
     """The widgets of the Lessons tab and the lesson now loaded."""
 
-    def __init__(self, gui: viser.GuiApi, lessons: Sequence[Lesson], control: LabControl, gate: Gate = OPEN) -> None:
+    def __init__(self, gui: viser.GuiApi, lessons: Sequence[Lesson], commands: Commands, gate: Gate = OPEN) -> None:
         self.lessons = list(lessons)
-        self.control = control
+        self.commands = commands
         self.gate = gate
         self.current: Lesson | None = None
         self.controls: list[Any] = []  #: the inputs a locked panel disables
@@ -57,7 +57,7 @@ class LessonsView:
         self._echo = False
 
         @self.choice.on_update
-        @control.guard
+        @commands.guard
         def _(_: Any) -> None:
             if self._echo or self.choice is None:
                 return
@@ -76,8 +76,8 @@ class LessonsView:
             else:
                 gate.refused()
 
-        self.previous.on_click(control.guard(lambda _: step(-1)))
-        self.next.on_click(control.guard(lambda _: step(+1)))
+        self.previous.on_click(commands.guard(lambda _: step(-1)))
+        self.next.on_click(commands.guard(lambda _: step(+1)))
 
     def update_score(self, rows: np.ndarray) -> None:
         """Show the challenge score of the loaded lesson (if it has one) for the rows since it was loaded."""
@@ -117,9 +117,9 @@ class LessonsView:
         raise ConfigError(f"unknown lesson {slug!r}; choose one of {known}")
 
     def _load(self, lesson: Lesson) -> None:
-        self.control.load(lesson.scenario, lesson)
+        self.commands.load(lesson.scenario, lesson)
         self.show(lesson)
-        self.control.notify(f"lesson {lesson.number} loaded: {lesson.title}", warning=False)
+        self.commands.notify(f"lesson {lesson.number} loaded: {lesson.title}", warning=False)
 
     def show(self, lesson: Lesson | None) -> None:
         """Show `lesson` as the current one without loading it (another panel loaded it)."""

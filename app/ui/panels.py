@@ -1,6 +1,6 @@
 """The control panel: Run, Controller, Force, Plant (and Lessons) tabs under a status line.
 
-All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call LabControl
+All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call Commands
 (set targets and flags); `show` writes a scenario into the widgets without echoing it back.
 
 Values arrive from the browser unchecked (viser casts the type, nothing else; a hand-made
@@ -24,7 +24,7 @@ import viser
 from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
 from app.sim.scenario import Scenario
-from app.ui.control import GUI_FORCE_TYPES, LabControl, gui_force_name
+from app.ui.commands import GUI_FORCE_TYPES, Commands, gui_force_name
 from app.ui.sim_thread import SPEED_RANGE
 
 #: The section 5 gains the "paper defaults" button restores.
@@ -198,7 +198,7 @@ class LogSlider:
         """Show the current value in the label."""
         self.handle.label = self._label(self.value)
 
-    def on_change(self, fn: Callable[[float], None], accept: Callable[[Any], bool] | None = None) -> None:
+    def on_change(self, fn: Callable[[float], object], accept: Callable[[Any], bool] | None = None) -> None:
         """Call fn(value) when the user moves the slider (if `accept(handle)` passes)."""
 
         @self.handle.on_update
@@ -331,9 +331,9 @@ def controller_markdown(name: str) -> str:
     return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
 
 
-def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> Panels:
-    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `control`."""
-    sc = control.scenario
+def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
+    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `commands`."""
+    sc = commands.scenario
     echo = _Echo()
     bounds = Bounds(echo)
 
@@ -349,7 +349,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
             "speed ×",
             *SPEED_RANGE,
             0.1,
-            control.speed,
+            commands.speed,
             marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
             hint="Simulated seconds per real second",
         )
@@ -377,7 +377,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         compare = gui.add_dropdown(
             "compare with",
             COMPARE_CHOICES,
-            initial_value=control.compare or COMPARE_OFF,
+            initial_value=commands.compare or COMPARE_OFF,
             hint="A translucent orange twin runs the same scenario and force under this controller "
             "(the plots get a chart of both errors); choosing restarts both at t = 0",
         )
@@ -401,8 +401,8 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
             "at most F_max, pushes it. Release: F = 0.  \n"
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
-        k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.spring.k_s, "Drag spring stiffness [N/m].", bounds)
-        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, control.spring.F_max)
+        k_s = LogSlider(gui, "k_s", *K_S_RANGE, commands.spring.k_s, "Drag spring stiffness [N/m].", bounds)
+        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, commands.spring.F_max)
 
     with tabs.add_tab("Plant"):
         gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
@@ -503,16 +503,16 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         bias_x,
         bias_y,
     ]
-    _wire(panels, control)
+    _wire(panels, commands)
     return panels
 
 
-def guarded(p: Panels, control: LabControl, fn: Callable[..., object]) -> Callable[..., None]:
+def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
     """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
 
     For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
     """
-    safe = control.guard(fn)
+    safe = commands.guard(fn)
 
     def call(*args: Any) -> None:
         if p.echo.muted:
@@ -522,19 +522,19 @@ def guarded(p: Panels, control: LabControl, fn: Callable[..., object]) -> Callab
             return
         target = getattr(args[0], "target", None) if args else None
         if target is not None and not p.bounds.accept(target):
-            control.notify(f"refused a value outside what {target.label!r} offers")
+            commands.notify(f"refused a value outside what {target.label!r} offers")
             return
         safe(*args)
 
     return call
 
 
-def _wire(p: Panels, control: LabControl) -> None:
+def _wire(p: Panels, commands: Commands) -> None:
     """Callbacks: each one sets a target or posts a command, nothing slow."""
-    runner = control.runner
+    runner = commands.runner
 
     def live(fn: Callable[..., object]) -> Callable[..., None]:
-        return guarded(p, control, fn)
+        return guarded(p, commands, fn)
 
     def accept_log(handle: Any) -> bool:
         """LogSlider pre-check: the gate and the range (its callback receives the value, not the event)."""
@@ -544,62 +544,54 @@ def _wire(p: Panels, control: LabControl) -> None:
             p.gate.refused()
             return False
         if not p.bounds.accept(handle):
-            control.notify(f"refused a value outside what {handle.label!r} offers")
+            commands.notify(f"refused a value outside what {handle.label!r} offers")
             return False
         return True
 
-    def log_live(fn: Callable[[float], object]) -> Callable[[float], None]:
-        safe = control.guard(fn)
-
-        def call(value: float) -> None:
-            safe(value)
-
-        return call
-
     def on_play(_: Any) -> None:
-        control.set_paused(not runner.paused)
+        commands.set_paused(not runner.paused)
 
     for button in (p.reset, p.reset_now):
-        button.on_click(live(lambda _: control.reset()))
+        button.on_click(live(lambda _: commands.reset()))
     p.play.on_click(live(on_play))
-    p.step.on_click(live(lambda _: control.step(0.1)))
-    p.speed.on_update(live(lambda _: control.set_speed(float(p.speed.value))))
-    p.trajectory.on_update(live(lambda _: control.change(trajectory=p.trajectory.value)))
+    p.step.on_click(live(lambda _: commands.step(0.1)))
+    p.speed.on_update(live(lambda _: commands.set_speed(float(p.speed.value))))
+    p.trajectory.on_update(live(lambda _: commands.change(trajectory=p.trajectory.value)))
 
     def on_controller(_: Any) -> None:
         p.controller_info.content = controller_markdown(p.controller.value)
-        control.change(controller=p.controller.value)
+        commands.change(controller=p.controller.value)
 
     p.controller.on_update(live(on_controller))
     p.compare.on_update(
-        live(lambda _: control.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+        live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
     )
-    p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log)
-    p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log)
-    p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log)
-    p.Ku.on_change(log_live(lambda v: control.change(Ku=(v,))), accept_log)
+    p.lam.on_change(commands.guard(lambda v: commands.change(lam=(v,))), accept_log)
+    p.K.on_change(commands.guard(lambda v: commands.change(K=(v,))), accept_log)
+    p.Kf.on_change(commands.guard(lambda v: commands.change(Kf=(v,))), accept_log)
+    p.Ku.on_change(commands.guard(lambda v: commands.change(Ku=(v,))), accept_log)
 
     def on_paper(_: Any) -> None:
-        sc = control.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
+        sc = commands.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
         p.show(sc)
 
     p.paper_gains.on_click(live(on_paper))
-    p.force.on_update(live(lambda _: control.change(force=p.force.value)))
-    p.force_x.on_update(live(lambda _: control.change(force_x=float(p.force_x.value))))
-    p.force_y.on_update(live(lambda _: control.change(force_y=float(p.force_y.value))))
-    p.force_period.on_update(live(lambda _: control.change(force_period=float(p.force_period.value))))
+    p.force.on_update(live(lambda _: commands.change(force=p.force.value)))
+    p.force_x.on_update(live(lambda _: commands.change(force_x=float(p.force_x.value))))
+    p.force_y.on_update(live(lambda _: commands.change(force_y=float(p.force_y.value))))
+    p.force_period.on_update(live(lambda _: commands.change(force_period=float(p.force_period.value))))
 
     def on_spring(_: Any = None) -> None:
-        control.set_spring(p.k_s.value, float(p.F_max.value))
+        commands.set_spring(p.k_s.value, float(p.F_max.value))
 
-    p.k_s.on_change(log_live(on_spring), accept_log)
+    p.k_s.on_change(commands.guard(on_spring), accept_log)
     p.F_max.on_update(live(on_spring))
-    p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
-    p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))
-    p.sensor_noise.on_update(live(lambda _: control.change(sensor_noise=float(p.sensor_noise.value))))
+    p.payload.on_update(live(lambda _: commands.change(payload=float(p.payload.value))))
+    p.param_scale.on_update(live(lambda _: commands.change(param_scale=float(p.param_scale.value))))
+    p.sensor_noise.on_update(live(lambda _: commands.change(sensor_noise=float(p.sensor_noise.value))))
 
     def on_bias(_: Any) -> None:
-        control.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
+        commands.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
 
     p.bias_x.on_update(live(on_bias))
     p.bias_y.on_update(live(on_bias))

@@ -18,7 +18,7 @@ import viser
 
 from app.lesson import Lesson
 from app.ui import export
-from app.ui.control import LabControl
+from app.ui.commands import Commands
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.panels import Gate, Panels, build_panels, set_value
@@ -69,13 +69,13 @@ class Seat:
         on_lock_change: Callable[[Seat, bool], None] | None = None,
     ) -> None:
         self.session = session
-        self.control: LabControl = session.control
+        self.commands: Commands = session.commands
         self.client = client
         self.locked = passcode is not None
         self._passcode = passcode
         self._on_lock_change = on_lock_change
         self.touched = 0.0  #: time.monotonic() of this seat's last accepted change
-        self._shown = self.control.version
+        self._shown = self.commands.version
         self._notice: tuple[str, bool, float] | None = None
         self._exporting = threading.Lock()
         self.closed = False
@@ -83,9 +83,9 @@ class Seat:
         if banner is not None:
             gui.add_markdown(banner)
         gate = Gate(self._allowed, self._refused)
-        self.panels: Panels = build_panels(gui, self.control, gate)
+        self.panels: Panels = build_panels(gui, self.commands, gate)
         with self.panels.lessons_tab:
-            self.lessons = LessonsView(gui, lessons, self.control, gate)
+            self.lessons = LessonsView(gui, lessons, self.commands, gate)
         self.panels.controls += self.lessons.controls
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
@@ -133,17 +133,17 @@ class Seat:
 
     # -- notices and status ----------------------------------------------------------------------
     def notify(self, message: str, warning: bool = True) -> None:
-        """A notice for this seat only (the shared LabControl notices go to every seat)."""
+        """A notice for this seat only (the shared Commands notices go to every seat)."""
         self._notice = (message, warning, time.monotonic())
 
     def _current_notice(self) -> tuple[str | None, bool]:
-        shared = self.control.notice
+        shared = self.commands.notice
         own = self._notice
         if own is not None and time.monotonic() - own[2] > SEAT_NOTICE_SECONDS:
             own = self._notice = None
-        if own is not None and (shared is None or own[2] >= self.control.notice_time):
+        if own is not None and (shared is None or own[2] >= self.commands.notice_time):
             return own[0], own[1]
-        return shared, self.control.notice_is_warning
+        return shared, self.commands.notice_is_warning
 
     def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
         """The status line and the Run tab's readouts."""
@@ -153,7 +153,7 @@ class Seat:
         p.reset_now.visible = snap.stop is not None
         set_value(p.sim_time, round(snap.t, 2))
         set_value(p.rtf, round(snap.rtf, 2))
-        paused = self.control.runner.paused or snap.stop is not None
+        paused = self.commands.runner.paused or snap.stop is not None
         label = "Play" if paused else "Pause"
         if p.play.label != label:
             p.play.label = label
@@ -163,11 +163,11 @@ class Seat:
     def sync(self, force: bool = False, now: float | None = None) -> None:
         """Show the shared settings if another seat changed them (not while this seat's user is busy)."""
         now = time.monotonic() if now is None else now
-        version = self.control.version
+        version = self.commands.version
         if not force and (version == self._shown or now - self.touched < SYNC_HOLD):
             return
         self._shown = version
-        c = self.control
+        c = self.commands
         self.panels.show(c.scenario)
         self.panels.show_run(c.speed, c.spring.k_s, c.spring.F_max)
         self.panels.show_compare(c.compare)
@@ -181,7 +181,7 @@ class Seat:
         if not self._allowed():
             self._refused()
             return
-        self.control.set_trails(bool(self.panels.trails.value))
+        self.commands.set_trails(bool(self.panels.trails.value))
 
     # -- downloads -------------------------------------------------------------------------------
     def _download(self, event: Any, kind: str) -> None:
@@ -193,7 +193,7 @@ class Seat:
             self.notify("still preparing your previous download", warning=False)
             return
         try:
-            rec = export.live_recording(self.control.runner, self.control.scenario)
+            rec = export.live_recording(self.commands.runner, self.commands.scenario)
             if rec.data.shape[0] < 2:
                 self.notify("nothing to download yet: let the simulation run first", warning=False)
                 return
@@ -201,7 +201,7 @@ class Seat:
             if kind == "csv":
                 data = export.csv_bytes(rec)
             else:
-                data = export.figure_bytes(rec, export.twin_recording(self.control.runner, self.control.scenario))
+                data = export.figure_bytes(rec, export.twin_recording(self.commands.runner, self.commands.scenario))
             client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)
             self.notify(f"sent {stem}.{kind} ({len(data) / 1e6:.1f} MB)", warning=False)
         except Exception as exc:  # a failed export must not take the server down

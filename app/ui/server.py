@@ -1,6 +1,6 @@
 """`mm-lab serve`: the viser server, its sessions (simulation + views) and the render loop.
 
-    lab = LabServer(Scenario(), port=0).start()   # non-blocking (tests, notebooks)
+    lab = AppServer(Scenario(), port=0).start()   # non-blocking (tests, notebooks)
     ...
     lab.stop()
 
@@ -35,7 +35,7 @@ from app.errors import ConfigError
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
 from app.sim.scenario import Scenario
-from app.ui.control import LabControl
+from app.ui.commands import Commands
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import MODES, PasscodeLock, default_mode, make_passcode
 from app.ui.panels import Panels
@@ -45,7 +45,7 @@ from app.ui.seat import LAB_BANNER, Seat
 from app.ui.session import LAB_RATES, LAB_TICK, Rates, Session
 from app.ui.sim_thread import Pacer, SimThread
 
-__all__ = ["DEFAULT_MAX_SIMS", "LabServer", "Rates", "serve"]
+__all__ = ["DEFAULT_MAX_SIMS", "AppServer", "Rates", "serve"]
 
 #: Lab mode: simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
@@ -62,7 +62,7 @@ def lab_full_markdown(max_sims: int, position: int) -> str:
     )
 
 
-class LabServer:
+class AppServer:
     """The live app. `start()` binds the port and returns at once; `stop()` ends every thread.
 
     Args:
@@ -119,7 +119,6 @@ class LabServer:
         self._line_notes: dict[int, viser.GuiMarkdownHandle] = {}
         self._clients_lock = threading.Lock()
         self.render_errors = 0
-        self.rounds = 0  #: render-loop rounds (benchmarks)
 
     @property
     def passcode(self) -> str | None:
@@ -127,7 +126,7 @@ class LabServer:
         return None if self.lock is None else self.lock.passcode
 
     # -- life cycle ----------------------------------------------------------------------------
-    def start(self) -> LabServer:
+    def start(self) -> AppServer:
         """Load lessons and the robot, build the shared session (if any), start serving. Returns self."""
         self.lessons_list = list(self._lessons) if self._lessons is not None else _discover()
         self.robot = self.robot or load_robot()
@@ -164,11 +163,11 @@ class LabServer:
         if self.mode == "open":
             seat = Seat(server.gui, session, self.lessons_list)
             session.add_seat(seat)
-            session.control.listeners.append(seat.panels.show)
+            session.commands.listeners.append(seat.panels.show)
             if lesson is not None:
                 seat.lessons.choose(lesson.slug)
         elif lesson is not None:
-            session.control.load(lesson.scenario, lesson)
+            session.commands.load(lesson.scenario, lesson)
 
     @property
     def port(self) -> int:
@@ -209,7 +208,7 @@ class LabServer:
             stopper.start()
             stopper.join(max(0.1, deadline - time.monotonic()))
 
-    def __enter__(self) -> LabServer:
+    def __enter__(self) -> AppServer:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
@@ -225,8 +224,8 @@ class LabServer:
         return self._one().runner
 
     @property
-    def control(self) -> LabControl:
-        return self._one().control
+    def commands(self) -> Commands:
+        return self._one().commands
 
     @property
     def scene(self) -> RobotScene:
@@ -367,7 +366,7 @@ class LabServer:
         session = Session(client, self.scenario, self.robot, rates=self.rates, pacer=self.pacer)
         seat = Seat(client.gui, session, self.lessons_list, client=client, banner=LAB_BANNER)
         session.add_seat(seat)
-        session.control.listeners.append(seat.panels.show)
+        session.commands.listeners.append(seat.panels.show)
         if self.lesson_slug:
             seat.lessons.choose(self.lesson_slug)
         session.scene.frame_robot(client)
@@ -428,7 +427,6 @@ class LabServer:
                     traceback.print_exc()
                 if session.render_failures >= RENDER_FAILURES:
                     session.closed = True  # its views are gone (e.g. the tab closed mid-frame)
-        self.rounds += 1
 
 
 def _find_lesson(lessons: Sequence[Lesson], slug: str) -> Lesson:
@@ -469,7 +467,7 @@ def serve(
     robot: RobotModel | None = None,
 ) -> None:
     """Run the live app until Ctrl-C (blocking); prints the URL(s) to open (and the passcode)."""
-    lab = LabServer(
+    lab = AppServer(
         scenario, host=host, port=port, lesson=lesson, mode=mode, passcode=passcode, max_sims=max_sims, robot=robot
     )
     try:

@@ -1,4 +1,4 @@
-"""A session: one simulation (SimThread + LabControl) and what shows it (scene, plots, seats).
+"""A session: one simulation (SimThread + Commands) and what shows it (scene, plots, seats).
 
 Open and presenter modes run one session in the server's scope, so every browser sees the same
 robot and plots; lab mode runs one session per browser in that client's scope. The server's render
@@ -17,7 +17,7 @@ import viser
 
 from app.model.robot import RobotModel
 from app.sim.scenario import Scenario
-from app.ui.control import LabControl
+from app.ui.commands import Commands
 from app.ui.panels import set_value
 from app.ui.plots import WINDOW, Plots
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
@@ -72,17 +72,15 @@ class Session:
         self.target = target
         self.rates = rates
         self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
-        self.control = LabControl(self.runner, scenario)
+        self.commands = Commands(self.runner, scenario)
         self.seats: list[Seat] = []
         self._seats_lock = threading.Lock()
         self.closed = False
         self.frames = 0  #: scene frames pushed (benchmarks and tests)
-        self.render_time = 0.0  #: wall time spent in render() [s]
         self.render_failures = 0  #: render() calls in a row that raised
         self._generation = -1
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
-        events = DragEvents(self.control.guard(self.drag_start), self.control.guard(self.drag_move), self.drag_end)
-        self.scene = RobotScene(target, robot, events if own_handle else None, viewers=self.viewers)
+        self.scene = RobotScene(target, robot, self._drag_events() if own_handle else None, viewers=self.viewers)
         plot_panel = target.gui.add_panel()
         with plot_panel.add_tab("Plots", viser.Icon.CHART_LINE):
             self.plots = Plots(target.gui)
@@ -116,8 +114,8 @@ class Session:
     def give_handle(self, client: viser.ClientHandle) -> None:
         """A drag handle in this client's scene only (presenter mode: the unlocked teacher)."""
         if client.client_id not in self.scene.extra_handles:
-            events = DragEvents(self.control.guard(self.drag_start), self.control.guard(self.drag_move), self.drag_end)
-            self.scene.extra_handles[client.client_id] = DragHandle(client.scene, self.scene.ee_height, events)
+            handle = DragHandle(client.scene, self.scene.ee_height, self._drag_events())
+            self.scene.extra_handles[client.client_id] = handle
 
     def take_handle(self, client: viser.ClientHandle) -> None:
         """Remove the client's drag handle again."""
@@ -128,14 +126,18 @@ class Session:
             handle.remove()
 
     # -- the drag handle -------------------------------------------------------------------------
+    def _drag_events(self) -> DragEvents:
+        guard = self.commands.guard
+        return DragEvents(guard(self.drag_start), guard(self.drag_move), self.drag_end)
+
     def drag_start(self) -> None:
-        if self.control.scenario.force != "external":
-            self.control.change(force="drag")
+        if self.commands.scenario.force != "external":
+            self.commands.change(force="drag")
             for seat in self.seats:
                 with seat.panels.muted():
                     set_value(seat.panels.force, "drag")
                 seat.panels.bounds.remember(seat.panels.force)
-            self.control.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
+            self.commands.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
 
     def drag_move(self, position: np.ndarray) -> None:
         self.runner.drag(position)
@@ -160,8 +162,7 @@ class Session:
         """One scene frame, plus plots, paths and status when they are due."""
         if self.closed:
             return
-        start = time.perf_counter()
-        now = start if now is None else now
+        now = time.perf_counter() if now is None else now
         snap = self.runner.snapshot
         if snap.generation != self._generation:
             self._generation = snap.generation
@@ -177,7 +178,7 @@ class Session:
             self.scene.update_robot(snap, follow=camera)
             self.scene.update_twin(snap.twin)
             self.frames += 1
-            trails = self.control.show_trails
+            trails = self.commands.show_trails
             if now >= due["plots"]:
                 due["plots"] = now + 1.0 / rates.plots
                 rows = self.runner.sim.recorder.window(WINDOW)
@@ -191,7 +192,7 @@ class Session:
                 self.scene.update_paths(snap, trails)
             if now >= due["status"]:
                 due["status"] = now + 1.0 / rates.status
-                lesson = self.control.lesson
+                lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
                     if not seat.closed:
@@ -199,4 +200,3 @@ class Session:
                         if scored is not None or seat.lessons.current is not None:
                             seat.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
                         seat.sync(now=time.monotonic())
-        self.render_time += time.perf_counter() - start

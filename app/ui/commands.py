@@ -1,4 +1,4 @@
-"""LabControl: what GUI callbacks may do — change settings, load, reset, pause — and nothing more.
+"""Commands: what GUI callbacks may do — change settings, load, reset, pause — and nothing more.
 
 It keeps the scenario the GUI shows, validates every change (a bad value becomes a notice on the
 status line, never an exception in the server) and forwards it to the SimThread as a command.
@@ -41,7 +41,7 @@ def scenario_force_name(gui_force: str) -> str:
     return "external" if gui_force == "drag" else gui_force
 
 
-class LabControl:
+class Commands:
     """The scenario the GUI edits and the actions on the running simulation; thread-safe."""
 
     def __init__(self, runner: SimThread, scenario: Scenario) -> None:
