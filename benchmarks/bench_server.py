@@ -46,6 +46,7 @@ def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float,
             # A fresh browser per page: reusing one after a page ran made the next load seconds slower.
             browser = launch_chromium(pw)
             lab = AppServer(Scenario(), port=0, lessons=[]).start()
+            (session,) = lab.mode.sessions()  # open mode: the one simulation
             context = browser.new_context(viewport={"width": 1280, "height": 720})
             page = context.new_page()
             t0 = time.monotonic()
@@ -53,16 +54,16 @@ def latency(trials: int) -> tuple[list[tuple[float, float, float]], tuple[float,
             while not lab.clients():
                 time.sleep(0.005)
             connected = time.monotonic() - t0
-            while not (lab.frames > 0 and lab.runner.snapshot.t > 0):
+            while not (session.frames > 0 and session.runner.snapshot.t > 0):
                 time.sleep(0.005)
             pushed = time.monotonic() - t0
             page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
             rendered = time.monotonic() - t0
             out.append((connected, pushed, rendered))
-            frames, plots, w0 = lab.frames, lab.plots.updates, time.monotonic()
+            frames, plots, w0 = session.frames, session.plots.updates, time.monotonic()
             time.sleep(3.0)
             elapsed = time.monotonic() - w0
-            rates = ((lab.frames - frames) / elapsed, (lab.plots.updates - plots) / elapsed)
+            rates = ((session.frames - frames) / elapsed, (session.plots.updates - plots) / elapsed)
             context.close()
             browser.close()
             lab.stop()

@@ -21,6 +21,7 @@ import numpy as np
 import polling
 import pytest
 from chromium import launch_chromium, require_chromium
+from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
@@ -52,7 +53,7 @@ class App:
         return next(iter(self.lab.clients().values()))
 
     def row(self, *names: str) -> np.ndarray:
-        return self.lab.runner.snapshot.row[[C[n] for n in names]]
+        return shared(self.lab).runner.snapshot.row[[C[n] for n in names]]
 
     def tab(self, name: str) -> None:
         self.page.get_by_role("tab", name=name).click(timeout=TIMEOUT * 1000)
@@ -112,8 +113,8 @@ def _image(png: bytes) -> np.ndarray:
 
 
 def test_page_connects_and_canvas_renders(app: App) -> None:
-    wait_for(lambda: app.lab.runner.snapshot.t > 1.0, what="the robot moving (t > 1 s)")
-    wait_for(lambda: app.lab.frames > 10, what="scene frames")
+    wait_for(lambda: shared(app.lab).runner.snapshot.t > 1.0, what="the robot moving (t > 1 s)")
+    wait_for(lambda: shared(app.lab).frames > 10, what="scene frames")
     close = app.page.locator(".mantine-Notification-closeButton")
     if close.count():
         close.first.click()
@@ -122,7 +123,7 @@ def test_page_connects_and_canvas_renders(app: App) -> None:
     blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)  # the platform's blue
     assert blue.mean() > 0.002, "no robot on the canvas"
     if SCREENSHOT:
-        wait_for(lambda: app.lab.runner.snapshot.t > 10.0, timeout=30.0, what="10 s of history")
+        wait_for(lambda: shared(app.lab).runner.snapshot.t > 10.0, timeout=30.0, what="10 s of history")
         app.page.set_viewport_size({"width": 1600, "height": 900})
         time.sleep(2.0)
         Path(SCREENSHOT).parent.mkdir(parents=True, exist_ok=True)
@@ -131,12 +132,12 @@ def test_page_connects_and_canvas_renders(app: App) -> None:
 
 
 def test_plots_receive_data(app: App) -> None:
-    wait_for(lambda: app.lab.plots.updates > 3, what="plot updates")
+    wait_for(lambda: shared(app.lab).plots.updates > 3, what="plot updates")
     charts = app.page.locator(".uplot")
     wait_for(lambda: charts.count() == len(CHARTS), what="every live chart")
-    data = app.lab.plots.handles[0].data
+    data = shared(app.lab).plots.handles[0].data
     assert len(data[0]) > 20 and data[0][-1] > 1.0
-    scales = app.lab.plots.handles[0].scales
+    scales = shared(app.lab).plots.handles[0].scales
     assert scales is not None and scales["x"]["time"] is False  # simulation seconds, not clock time
     assert "F̂_x" in charts.first.inner_text(timeout=TIMEOUT * 1000)  # its legend
     img = _image(charts.first.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
@@ -154,34 +155,34 @@ def test_kf_slider_changes_the_gain_in_the_running_simulation(app: App) -> None:
         thumb.press("ArrowRight")
     expected = 10 ** (before + 0.2)
     wait_for(
-        lambda: np.allclose(app.lab.runner.query(lambda s: s.law.Kf), expected, rtol=1e-6),
+        lambda: np.allclose(shared(app.lab).runner.query(lambda s: s.law.Kf), expected, rtol=1e-6),
         what=f"K_f = {expected:.3g} in the simulation",
     )
-    assert app.lab.runner.snapshot.t > 0 and app.lab.runner.snapshot.stop is None
+    assert shared(app.lab).runner.snapshot.t > 0 and shared(app.lab).runner.snapshot.stop is None
 
 
 def test_choosing_a_force_type_changes_the_applied_force(app: App) -> None:
     app.tab("Force")
     app.input_for("force").click()
     app.page.get_by_role("option", name="sine", exact=True).click(timeout=TIMEOUT * 1000)
-    wait_for(lambda: app.lab.runner.query(lambda s: s.force.name) == "sine", what="the sine force")
-    t = app.lab.runner.snapshot.t
-    wait_for(lambda: app.lab.runner.snapshot.t > t + 0.2, what="time to pass")
-    snap = app.lab.runner.snapshot
+    wait_for(lambda: shared(app.lab).runner.query(lambda s: s.force.name) == "sine", what="the sine force")
+    t = shared(app.lab).runner.snapshot.t
+    wait_for(lambda: shared(app.lab).runner.snapshot.t > t + 0.2, what="time to pass")
+    snap = shared(app.lab).runner.snapshot
     expected = np.array([50.0, 20.0]) * np.sin(2 * np.pi * snap.t / 10.0)
     assert np.allclose(snap.row[[C["f_x"], C["f_y"]]], expected, atol=1.0)
 
 
 def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> None:
     lab = app.lab
-    lab.commands.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
-    wait_for(lambda: lab.runner.snapshot.t > 4.0, what="the hold scenario to settle")
+    shared(lab).commands.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
+    wait_for(lambda: shared(lab).runner.snapshot.t > 4.0, what="the hold scenario to settle")
     size = 0.18  # the gizmo's scale [m]; its x arrow starts at the centre
     # On a loaded machine SwiftShader can draw a frame or two behind the server; a grab that misses
     # the gizmo is retried from a fresh projection (the assertion is about the drag, not the aim).
     for _attempt in range(3):
         time.sleep(1.0)
-        p_handle = np.array(lab.scene.handle.position)
+        p_handle = np.array(shared(lab).scene.handle.position)
         grab = app.project(p_handle + np.array([0.3 * size, 0.0, 0.0]))
         ahead = app.project(p_handle + np.array([0.3 * size + 0.1, 0.0, 0.0]))
         direction = (ahead - grab) / np.linalg.norm(ahead - grab)
@@ -191,18 +192,18 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
             app.page.mouse.move(*(grab + direction * 8.0 * k))
             time.sleep(0.03)
         try:
-            wait_for(lambda: lab.runner.snapshot.drag_handle is not None, timeout=8.0, what="the drag")
+            wait_for(lambda: shared(lab).runner.snapshot.drag_handle is not None, timeout=8.0, what="the drag")
             break
         except AssertionError:
             app.page.mouse.up()
     try:
-        wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="the drag to reach the server")
+        wait_for(lambda: shared(lab).runner.snapshot.drag_handle is not None, what="the drag to reach the server")
         wait_for(lambda: app.row("f_x")[0] > 10.0, what="a spring force along +x")
-        held = lab.runner.snapshot.drag_handle
+        held = shared(lab).runner.snapshot.drag_handle
         assert held is not None and held[0] > p_handle[0] + 0.02  # the handle moved along +x
         F = app.row("f_x", "f_y")
         assert abs(F[1]) < 0.3 * F[0], f"force {F} is not along the drag"
-        assert lab.panels.force.value == "drag"
+        assert panel(lab).panels.force.value == "drag"
         wait_for(
             lambda: (lambda f, fh: fh[0] > 0.8 * f[0] and np.linalg.norm(fh - f) < 0.3 * np.linalg.norm(f))(
                 app.row("f_x", "f_y"), app.row("f_x_hat", "f_y_hat")
@@ -213,7 +214,7 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
         app.page.mouse.up()
     wait_for(lambda: np.allclose(app.row("f_x", "f_y"), 0.0), what="the force to return to 0 on release")
     wait_for(
-        lambda: np.allclose(np.asarray(lab.scene.handle.position)[:2], app.row("x_ee", "y_ee"), atol=0.02),
+        lambda: np.allclose(np.asarray(shared(lab).scene.handle.position)[:2], app.row("x_ee", "y_ee"), atol=0.02),
         what="the handle to snap back",
     )
     assert not app.errors, app.errors
@@ -224,14 +225,14 @@ def test_compare_with_shows_a_twin_and_its_chart(app: App) -> None:
     app.tab("Controller")
     app.input_for("compare with").click()
     app.page.get_by_role("option", name="none", exact=True).click(timeout=TIMEOUT * 1000)
-    wait_for(lambda: lab.runner.snapshot.twin is not None, what="the twin in the simulation")
-    wait_for(lambda: lab.runner.snapshot.t > 2.0, what="2 s of the twin")
+    wait_for(lambda: shared(lab).runner.snapshot.twin is not None, what="the twin in the simulation")
+    wait_for(lambda: shared(lab).runner.snapshot.t > 2.0, what="2 s of the twin")
     charts = app.page.locator(".uplot")
     wait_for(lambda: charts.count() == len(CHARTS) + 1, what="the comparison chart in the page")
     assert "its twin" in charts.first.inner_text(timeout=TIMEOUT * 1000)
     wait_for(lambda: "Twin (none" in app.page.locator("body").inner_text(), what="the twin on the status line")
     app.input_for("compare with").click()
     app.page.get_by_role("option", name=COMPARE_OFF, exact=True).click(timeout=TIMEOUT * 1000)
-    wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin to go")
+    wait_for(lambda: shared(lab).runner.snapshot.twin is None, what="the twin to go")
     wait_for(lambda: charts.count() == len(CHARTS), what="the comparison chart to hide")
     assert not app.errors, app.errors

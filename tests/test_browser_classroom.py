@@ -19,6 +19,7 @@ from typing import Any
 import polling
 import pytest
 from chromium import launch_chromium, require_chromium
+from live_app import lab_mode, shared
 
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
@@ -87,13 +88,13 @@ def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> 
             context, page = open_page(browser, lab.urls()[0], errors)
             contexts.append(context)
             pages.append(page)
-        wait_for(lambda: len(lab.sessions) == 2, what="two sessions")
+        wait_for(lambda: len(lab_mode(lab).by_client) == 2, what="two sessions")
         for page in pages:
             page.get_by_text("Your own simulation").wait_for(timeout=TIMEOUT * 1000)
             wait_for(lambda: sim_time(page) > 1.0, what="each page's clock running")  # noqa: B023 (called at once)
         # student 1 pauses: only their clock stops
         pages[0].get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
-        wait_for(lambda: sum(s.runner.paused for s in lab.sessions.values()) == 1, what="one session paused")
+        wait_for(lambda: sum(s.runner.paused for s in lab_mode(lab).by_client.values()) == 1, what="one session paused")
         t0, t1 = sim_time(pages[0]), sim_time(pages[1])
         time.sleep(2.0)
         assert sim_time(pages[0]) == pytest.approx(t0, abs=0.05) and sim_time(pages[1]) > t1 + 1.0
@@ -138,7 +139,7 @@ def test_presenter_viewer_is_locked_downloads_and_unlocks(browser: Any, tmp_path
         page.get_by_text("You have the controls.", exact=False).first.wait_for(timeout=TIMEOUT * 1000)
         assert "2718" not in page.locator("body").inner_text()
         page.get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
-        wait_for(lambda: lab.runner.paused, what="the shared simulation paused by the teacher")
+        wait_for(lambda: shared(lab).runner.paused, what="the shared simulation paused by the teacher")
         assert not errors, errors
     finally:
         context.close()

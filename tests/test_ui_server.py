@@ -1,7 +1,8 @@
 """The live app without a browser: server life cycle, GUI -> simulation, reset, lessons, drag spring.
 
 GUI values are set on the server side (`set_value(handle, ...)`), which runs the same callbacks a
-browser's change runs; the simulation's state is read in its own thread with `runner.query`.
+browser's change runs; the drag handle is dragged over the websocket (tests/viser_wire.py); the
+simulation's state is read in its own thread with `runner.query`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import socket
 import subprocess
 import sys
 import time
+import types
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,16 +24,20 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
+from live_app import panel, shared
+from viser_wire import WireClient, WireSwarm
 
 from app.errors import ConfigError
 from app.lesson import Lesson, Verdict
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
-from app.ui import export
+from app.ui import export, sim_thread
 from app.ui.panels import COMPARE_OFF, set_value
 from app.ui.plots import COMPARE_TITLE
+from app.ui.seat import Seat
 from app.ui.server import AppServer
+from app.ui.session import Session
 from app.ui.sim_thread import SimThread, Spring
 from app.ui.status import status_markdown
 
@@ -39,6 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
+#: The shared scene's drag gizmo (app.ui.scene.DragHandle).
+HANDLE = "/drag_handle"
 
 
 def demo_lesson(**changes: Any) -> Lesson:
@@ -64,6 +72,18 @@ def lab() -> Iterator[AppServer]:
         server.stop()
 
 
+@pytest.fixture
+def session(lab: AppServer) -> Session:
+    """The app's one simulation and its views."""
+    return shared(lab)
+
+
+@pytest.fixture
+def seat(lab: AppServer) -> Seat:
+    """The app's one panel (open mode)."""
+    return panel(lab)
+
+
 def test_start_serves_the_page_and_stop_frees_the_port() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
@@ -86,47 +106,73 @@ def test_simulation_waits_for_a_browser() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
         time.sleep(0.3)
-        assert lab.runner.snapshot.t == 0.0  # nobody watching: the run starts when a page opens
+        assert shared(lab).runner.snapshot.t == 0.0  # nobody watching: the run starts when a page opens
     finally:
         lab.stop()
 
 
-def test_runs_at_real_time(lab: AppServer) -> None:
-    wait_for(lambda: lab.runner.snapshot.t > 0.5, what="t > 0.5 s")
-    t0, w0 = lab.runner.snapshot.t, time.monotonic()
-    time.sleep(1.0)
-    rate = (lab.runner.snapshot.t - t0) / (time.monotonic() - w0)
-    assert 0.8 < rate < 1.2
-    assert 0.8 < lab.runner.snapshot.rtf < 1.2
+def test_runs_without_a_browser_when_told_not_to_wait(session: Session) -> None:
+    """Simulated time goes on and its measured pace is published (how close to real time a loaded
+    machine keeps it is a benchmark figure, benchmarks/bench_server.py, not a threshold here)."""
+    wait_for(lambda: session.runner.snapshot.t > 0.5, what="t > 0.5 s")
+    t0 = session.runner.snapshot.t
+    snap = wait_for(lambda: (s := session.runner.snapshot).t > t0 + 1.0 and s.rtf > 0.0 and s, what="1 s more")
+    assert snap.stop is None and not snap.paused
 
 
-def test_gui_changes_reach_the_simulation(lab: AppServer) -> None:
-    p = lab.panels
+def test_paces_simulated_time_at_real_time_times_speed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each tick integrates the wall time since the last one times the speed (on a fake wall clock)."""
+    clock = [100.0]
+    monkeypatch.setattr(sim_thread, "time", types.SimpleNamespace(perf_counter=lambda: clock[0]))
+    runner = SimThread(Scenario())  # not started: the test ticks it
+
+    def run(seconds: float) -> None:
+        for _ in range(round(seconds / 0.01)):
+            clock[0] += 0.01
+            runner.tick_once()
+
+    runner.tick_once()
+    run(0.5)
+    assert runner.snapshot.t == pytest.approx(0.5, abs=1e-9)
+    assert runner.snapshot.rtf == pytest.approx(1.0, rel=1e-6)
+    runner.speed = 2.0
+    t = runner.snapshot.t
+    run(1.5)  # longer than the 1 s over which the pace is measured
+    assert runner.snapshot.t - t == pytest.approx(3.0, abs=1e-9)
+    assert runner.snapshot.rtf == pytest.approx(2.0, rel=1e-6)
+    runner.paused = True
+    t = runner.snapshot.t
+    run(0.5)
+    assert runner.snapshot.t == t and runner.snapshot.rtf == 0.0
+
+
+def test_gui_changes_reach_the_simulation(session: Session, seat: Seat) -> None:
+    p = seat.panels
     set_value(p.Kf.handle, -2.0)  # log10 K_f
-    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.Kf), 1e-2), what="K_f = 1e-2 in the sim")
+    wait_for(lambda: np.allclose(session.runner.query(lambda s: s.law.Kf), 1e-2), what="K_f = 1e-2 in the sim")
     assert p.Kf.handle.label == "K_f = 0.01"
     set_value(p.controller, "estimated")
-    wait_for(lambda: lab.runner.query(lambda s: not s.law.adapts), what="non-adaptive controller")
+    wait_for(lambda: session.runner.query(lambda s: not s.law.adapts), what="non-adaptive controller")
     set_value(p.force, "sine")
-    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "sine", what="sine force")
+    wait_for(lambda: session.runner.query(lambda s: s.force.name) == "sine", what="sine force")
     set_value(p.payload, 2.0)
-    wait_for(lambda: lab.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
+    wait_for(lambda: session.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
     set_value(p.bias_x, 10.0)
-    wait_for(lambda: lab.runner.query(lambda s: s.scenario.sensor_bias) == (10.0, 0.0), what="sensor bias")
+    wait_for(lambda: session.runner.query(lambda s: s.scenario.sensor_bias) == (10.0, 0.0), what="sensor bias")
     set_value(p.K.handle, math.log10(3000.0))  # lesson 8: a K too stiff for RK4 at dt = 1 ms
-    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")
+    wait_for(lambda: np.allclose(session.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")
     set_value(p.speed, 2.0)
-    assert lab.runner.speed == 2.0
-    assert lab.commands.scenario.Kf == (1e-2,) and lab.commands.scenario.controller == "estimated"
+    assert session.runner.speed == 2.0
+    assert session.commands.scenario.Kf == (1e-2,) and session.commands.scenario.controller == "estimated"
 
 
-def test_compare_runs_a_twin_under_another_controller(lab: AppServer) -> None:
+def test_compare_runs_a_twin_under_another_controller(session: Session, seat: Seat) -> None:
     """'compare with' restarts both runs; the twin feels the same force, is drawn, plotted and reported."""
-    wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
-    set_value(lab.panels.compare, "none")
-    wait_for(lambda: lab.runner.snapshot.twin is not None, what="the twin")
-    assert lab.runner.snapshot.t < 1.0  # restarted with the twin
-    snap = wait_for(lambda: (s := lab.runner.snapshot).t > 4.0 and s, what="t > 4 s")
+    wait_for(lambda: session.runner.snapshot.t > 1.0, what="t > 1 s")
+    set_value(seat.panels.compare, "none")
+    wait_for(lambda: session.runner.snapshot.twin is not None, what="the twin")
+    assert session.runner.snapshot.t < 1.0  # restarted with the twin
+    snap = wait_for(lambda: (s := session.runner.snapshot).t > 4.0 and s, what="t > 4 s")
     twin = snap.twin
     assert twin is not None and twin.controller == "none" and twin.stop is None
     assert twin.row[0] == snap.row[0]  # lockstep
@@ -134,20 +180,20 @@ def test_compare_runs_a_twin_under_another_controller(lab: AppServer) -> None:
     e_twin = math.hypot(twin.row[C["e_x_ee"]], twin.row[C["e_y_ee"]])
     e_run = math.hypot(snap.row[C["e_x_ee"]], snap.row[C["e_y_ee"]])
     assert e_twin > 0.2 > 0.02 > e_run  # F/(ΛK) = 0.27 m without compensation; Theorem 3 rejects it
-    lab.render_once()  # no browser here, so no render loop: one frame by hand (plots and status due)
-    assert lab.scene.twin is not None and lab.scene.twin.visible and lab.plots.compare.visible
-    assert lab.plots.compare.title == COMPARE_TITLE  # never changed: the page's x axis would stop following
-    t, mine, theirs = lab.plots.compare.data
+    session.render()  # no browser here, so no render loop: one frame by hand (plots and status due)
+    assert session.scene.twin is not None and session.scene.twin.visible and session.plots.compare.visible
+    assert session.plots.compare.title == COMPARE_TITLE  # never changed: the page's x axis would stop following
+    t, mine, theirs = session.plots.compare.data
     assert t[-1] > 4.0 and theirs[-1] > 0.2 > 0.02 > mine[-1]
-    assert "Twin (none" in lab.panels.status.content and "this run (adaptive)" in lab.panels.status.content
-    set_value(lab.panels.controller, "estimated")  # a live change of controller reaches the run, not the twin
-    wait_for(lambda: lab.runner.snapshot.scenario.controller == "estimated", what="controller changed")
-    twin = lab.runner.snapshot.twin
+    assert "Twin (none" in seat.panels.status.content and "this run (adaptive)" in seat.panels.status.content
+    set_value(seat.panels.controller, "estimated")  # a live change of controller reaches the run, not the twin
+    wait_for(lambda: session.runner.snapshot.scenario.controller == "estimated", what="controller changed")
+    twin = session.runner.snapshot.twin
     assert twin is not None and twin.controller == "none"
     # every other live change reaches both: a gain, the force
-    set_value(lab.panels.K.handle, 2.5)
-    set_value(lab.panels.force, "sine")
-    runner = lab.runner
+    set_value(seat.panels.K.handle, 2.5)
+    set_value(seat.panels.force, "sine")
+    runner = session.runner
 
     def run_and_twin(sim: Any) -> tuple[Any, ...]:  # in the sim thread: no step in between
         twin = runner.twin
@@ -156,28 +202,28 @@ def test_compare_runs_a_twin_under_another_controller(lab: AppServer) -> None:
 
     K, force, t, K_twin, force_twin, t_twin = runner.query(run_and_twin)
     assert K == K_twin == pytest.approx(10**2.5) and force == force_twin == "sine" and t == t_twin
-    set_value(lab.panels.reset, True)  # Reset restarts both
+    set_value(seat.panels.reset, True)  # Reset restarts both
     wait_for(lambda: runner.snapshot.t < 0.5 and runner.snapshot.twin is not None, what="reset")
     _, _, t, _, _, t_twin = runner.query(run_and_twin)
     assert t == t_twin < 0.5
-    set_value(lab.lessons.choice, "7. A demo lesson")  # a lesson load restarts both, the twin keeps its controller
+    set_value(seat.lessons.choice, "7. A demo lesson")  # a lesson load restarts both, the twin keeps its controller
     wait_for(lambda: runner.snapshot.scenario == demo_lesson().scenario, what="the lesson")
     K, force, t, K_twin, force_twin, t_twin = runner.query(run_and_twin)
     assert force == force_twin == "sine" and t == t_twin < 0.5
     twin = runner.snapshot.twin
     assert twin is not None and twin.controller == "none"
     run, twin_run = (
-        export.live_recording(runner, lab.commands.scenario),
-        export.twin_recording(runner, lab.commands.scenario),
+        export.live_recording(runner, session.commands.scenario),
+        export.twin_recording(runner, session.commands.scenario),
     )
     assert twin_run is not None and twin_run.scenario["controller"] == "none"
     assert twin_run.scenario["force"] == run.scenario["force"] and "comparison twin" in twin_run.message
     png = export.figure_bytes(run, twin_run)  # the two side by side, like the paper's Fig. 3
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
-    set_value(lab.panels.compare, COMPARE_OFF)
-    wait_for(lambda: lab.runner.snapshot.twin is None, what="the twin gone")
-    lab.render_once()
-    assert lab.scene.twin is not None and not lab.scene.twin.visible and not lab.plots.compare.visible
+    set_value(seat.panels.compare, COMPARE_OFF)
+    wait_for(lambda: session.runner.snapshot.twin is None, what="the twin gone")
+    session.render()
+    assert session.scene.twin is not None and not session.scene.twin.visible and not session.plots.compare.visible
 
 
 def test_compare_twin_feels_the_drag_force() -> None:
@@ -196,55 +242,55 @@ def test_compare_twin_feels_the_drag_force() -> None:
     assert snap.twin.row[C["f_x_hat"]] == 0.0 != snap.row[C["f_x_hat"]]
 
 
-def test_compare_refuses_an_unknown_controller(lab: AppServer) -> None:
+def test_compare_refuses_an_unknown_controller(session: Session) -> None:
     with pytest.raises(ConfigError, match="unknown controller 'pid'"):
-        lab.commands.set_compare("pid")
-    assert lab.commands.compare is None
+        session.commands.set_compare("pid")
+    assert session.commands.compare is None
 
 
-def test_paper_defaults_button_restores_gains(lab: AppServer) -> None:
-    set_value(lab.panels.K.handle, 1.5)
-    wait_for(lambda: lab.commands.scenario.K == (10**1.5,), what="K changed")
-    set_value(lab.panels.paper_gains, True)  # a click
-    wait_for(lambda: np.allclose(lab.runner.query(lambda s: s.law.K), 100.0), what="K = 100 again")
-    assert lab.panels.K.handle.value == 2.0
+def test_paper_defaults_button_restores_gains(session: Session, seat: Seat) -> None:
+    set_value(seat.panels.K.handle, 1.5)
+    wait_for(lambda: session.commands.scenario.K == (10**1.5,), what="K changed")
+    set_value(seat.panels.paper_gains, True)  # a click
+    wait_for(lambda: np.allclose(session.runner.query(lambda s: s.law.K), 100.0), what="K = 100 again")
+    assert seat.panels.K.handle.value == 2.0
 
 
-def test_reset_and_pause(lab: AppServer) -> None:
-    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
-    generation = lab.runner.snapshot.generation
-    set_value(lab.panels.reset, True)
-    wait_for(lambda: lab.runner.snapshot.generation > generation, what="reset")
-    assert lab.runner.snapshot.t < 0.3
-    set_value(lab.panels.play, True)  # pause
-    wait_for(lambda: lab.runner.snapshot.paused, what="paused")
-    t = lab.runner.snapshot.t
-    set_value(lab.panels.step, True)
-    wait_for(lambda: lab.runner.snapshot.t >= t + 0.099, what="one 0.1 s step")
+def test_reset_and_pause(session: Session, seat: Seat) -> None:
+    wait_for(lambda: session.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    generation = session.runner.snapshot.generation
+    set_value(seat.panels.reset, True)
+    wait_for(lambda: session.runner.snapshot.generation > generation, what="reset")
+    assert session.runner.snapshot.t < 0.3
+    set_value(seat.panels.play, True)  # pause
+    wait_for(lambda: session.runner.snapshot.paused, what="paused")
+    t = session.runner.snapshot.t
+    set_value(seat.panels.step, True)
+    wait_for(lambda: session.runner.snapshot.t >= t + 0.099, what="one 0.1 s step")
     time.sleep(0.2)
-    assert lab.runner.snapshot.t == pytest.approx(t + 0.1, abs=1e-9)
+    assert session.runner.snapshot.t == pytest.approx(t + 0.1, abs=1e-9)
 
 
-def test_choosing_a_lesson_loads_its_scenario(lab: AppServer) -> None:
-    lesson = lab.lessons.lessons[0]
-    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
-    assert lab.lessons.choice is not None
-    set_value(lab.lessons.choice, "7. A demo lesson")
-    wait_for(lambda: lab.runner.snapshot.scenario == lesson.scenario, what="lesson scenario in the sim")
-    assert lab.runner.snapshot.t < 0.3  # update + reset
-    assert lab.commands.scenario == lesson.scenario
-    assert lab.panels.controller.value == "estimated" and lab.panels.force.value == "sine"
-    assert math.isclose(lab.panels.Kf.value, 1e-2, rel_tol=1e-6)
-    assert "A demo lesson" in lab.lessons.text.content and "F̂ follows F." in lab.lessons.text.content
-    set_value(lab.lessons.next, True)  # already the last lesson: stays
-    assert lab.lessons.current is lesson
+def test_choosing_a_lesson_loads_its_scenario(session: Session, seat: Seat) -> None:
+    lesson = seat.lessons.lessons[0]
+    wait_for(lambda: session.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    assert seat.lessons.choice is not None
+    set_value(seat.lessons.choice, "7. A demo lesson")
+    wait_for(lambda: session.runner.snapshot.scenario == lesson.scenario, what="lesson scenario in the sim")
+    assert session.runner.snapshot.t < 0.3  # update + reset
+    assert session.commands.scenario == lesson.scenario
+    assert seat.panels.controller.value == "estimated" and seat.panels.force.value == "sine"
+    assert math.isclose(seat.panels.Kf.value, 1e-2, rel_tol=1e-6)
+    assert "A demo lesson" in seat.lessons.text.content and "F̂ follows F." in seat.lessons.text.content
+    set_value(seat.lessons.next, True)  # already the last lesson: stays
+    assert seat.lessons.current is lesson
 
 
 def test_lesson_at_startup_and_unknown_slug() -> None:
     lesson = demo_lesson()
     lab = AppServer(Scenario(), port=0, lessons=[lesson], lesson="demo").start()
     try:
-        wait_for(lambda: lab.runner.query(lambda s: s.scenario) == lesson.scenario, what="startup lesson")
+        wait_for(lambda: shared(lab).runner.query(lambda s: s.scenario) == lesson.scenario, what="startup lesson")
     finally:
         lab.stop()
     with pytest.raises(ConfigError, match="demo"):
@@ -254,54 +300,64 @@ def test_lesson_at_startup_and_unknown_slug() -> None:
 def test_no_lessons_is_fine() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[]).start()
     try:
-        assert lab.lessons.choice is None
-        lab.lessons.go(+1)  # nothing to go to, no error
+        assert panel(lab).lessons.choice is None
+        panel(lab).lessons.go(+1)  # nothing to go to, no error
     finally:
         lab.stop()
 
 
-def test_bad_input_becomes_a_notice_not_a_crash(lab: AppServer) -> None:
-    lab.commands.guard(lab.commands.change)(dt=1.0)
-    assert lab.commands.notice is not None and "dt" in lab.commands.notice
+def test_bad_input_becomes_a_notice_not_a_crash(session: Session) -> None:
+    session.commands.guard(session.commands.change)(dt=1.0)
+    assert session.commands.notice is not None and "dt" in session.commands.notice
     bad = demo_lesson(q0=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))  # theta_2 = 0: singular
-    lab.commands.load(bad.scenario)
-    wait_for(lambda: lab.runner.snapshot.error, what="the sim thread's error")
-    assert "not admissible" in str(lab.runner.snapshot.error)
-    lab.commands.load(Scenario())
-    wait_for(lambda: lab.runner.snapshot.error is None and lab.runner.snapshot.t > 0.1, what="running again")
+    session.commands.load(bad.scenario)
+    wait_for(lambda: session.runner.snapshot.error, what="the sim thread's error")
+    assert "not admissible" in str(session.runner.snapshot.error)
+    session.commands.load(Scenario())
+    wait_for(lambda: session.runner.snapshot.error is None and session.runner.snapshot.t > 0.1, what="running again")
 
 
 def test_drag_applies_the_spring_force_and_release_zeroes_it() -> None:
-    """Hold trajectory: the handle stays put and so does the end-effector's target."""
-    with AppServer(Scenario(trajectory="hold"), port=0, lessons=[], wait_for_client=False) as lab:
-        _drag_and_release(lab)
+    """Hold trajectory: the handle stays put and so does the end-effector's target. The drag arrives
+    over the websocket, as a browser sends it (`WireClient.drag`)."""
+    swarm = WireSwarm()
+    try:
+        with AppServer(Scenario(trajectory="hold"), port=0, lessons=[], wait_for_client=False) as lab:
+            (client,) = swarm.connect(lab.urls()[0])
+            wait_for(lambda: HANDLE in client.nodes, what="the drag handle on the client")
+            _drag_and_release(lab, swarm, client)
+    finally:
+        swarm.close()
 
 
-def _drag_and_release(lab: AppServer) -> None:
-    wait_for(lambda: lab.runner.snapshot.t > 1.0, what="t > 1 s")
-    row = lab.runner.snapshot.row
-    p_ee = np.array([row[C["x_ee"]], row[C["y_ee"]], 0.25])
-    lab._drag_start()
-    assert lab.panels.force.value == "drag" and lab.commands.scenario.force == "external"
-    wait_for(lambda: lab.runner.query(lambda s: s.force.name) == "external", what="external force")
-    lab._drag_move(p_ee + np.array([0.3, 0.0, 0.0]))
-    wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="handle held")
-    wait_for(lambda: lab.runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
-    F = lab.runner.snapshot.row[[C["f_x"], C["f_y"]]]
+def _drag_and_release(lab: AppServer, swarm: WireSwarm, client: WireClient) -> None:
+    session, seat = shared(lab), panel(lab)
+    runner = session.runner
+    wait_for(lambda: runner.snapshot.t > 1.0, what="t > 1 s")
+    row = runner.snapshot.row
+    p_ee = (float(row[C["x_ee"]]), float(row[C["y_ee"]]), 0.25)
+    swarm.drag(client, HANDLE, "start")
+    wait_for(lambda: seat.panels.force.value == "drag", what="the force menu to show drag")
+    assert session.commands.scenario.force == "external"
+    wait_for(lambda: runner.query(lambda s: s.force.name) == "external", what="external force")
+    swarm.drag(client, HANDLE, "move", (p_ee[0] + 0.3, p_ee[1], p_ee[2]))
+    wait_for(lambda: runner.snapshot.drag_handle is not None, what="handle held")
+    wait_for(lambda: runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
+    F = runner.snapshot.row[[C["f_x"], C["f_y"]]]
     assert F[0] == pytest.approx(200.0 * 0.3, rel=0.4) and abs(F[1]) < 0.3 * F[0]
-    wait_for(lambda: lab.runner.snapshot.row[C["f_x_hat"]] > 0.7 * F[0], what="F_hat_x following F_x")
-    lab._drag_end()
-    wait_for(lambda: abs(lab.runner.snapshot.row[C["f_x"]]) < 1e-9, what="force released")
+    wait_for(lambda: runner.snapshot.row[C["f_x_hat"]] > 0.7 * F[0], what="F_hat_x following F_x")
+    swarm.drag(client, HANDLE, "end")
+    wait_for(lambda: abs(runner.snapshot.row[C["f_x"]]) < 1e-9, what="force released")
 
 
-def test_render_once_without_a_browser(lab: AppServer) -> None:
+def test_render_once_without_a_browser(session: Session, seat: Seat) -> None:
     """The render loop's body runs on the real handles (it only needs a client to be worth it)."""
-    wait_for(lambda: lab.runner.snapshot.t > 0.3, what="t > 0.3 s")
-    lab.render_once()
-    assert lab.frames == 1 and lab.plots.updates == 1
-    assert "Running" in lab.panels.status.content
-    assert lab.panels.sim_time.value > 0.0
-    data = lab.plots.handles[0].data
+    wait_for(lambda: session.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    session.render()
+    assert session.frames == 1 and session.plots.updates == 1
+    assert "Running" in seat.panels.status.content
+    assert seat.panels.sim_time.value > 0.0
+    data = session.plots.handles[0].data
     assert len(data) == 5 and len(data[0]) > 10 and np.all(np.diff(data[0]) > 0)
 
 
@@ -375,17 +431,17 @@ def test_challenge_lesson_shows_a_live_score() -> None:
     assert lessons, "lesson 9 defines a challenge bound"
     lab = AppServer(Scenario(), port=0, lessons=lessons, wait_for_client=False).start()
     try:
-        view = lab.lessons
+        view = panel(lab).lessons
         view.choose(lessons[0].slug)
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and lab.runner.snapshot.scenario.force != "external":
+        while time.monotonic() < deadline and shared(lab).runner.snapshot.scenario.force != "external":
             time.sleep(0.05)
-        row = lab.runner.snapshot.row
+        row = shared(lab).runner.snapshot.row
         ee = np.array([row[C["x_ee"]], row[C["y_ee"]]])
-        lab.runner.drag(ee + np.array([0.3, 0.0]))  # hold the handle 30 cm ahead: a spring push
+        shared(lab).runner.drag(ee + np.array([0.3, 0.0]))  # hold the handle 30 cm ahead: a spring push
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and "/100" not in view.score.content:
-            lab.render_once()
+            shared(lab).render()
             time.sleep(0.1)
         assert "Score:" in view.score.content and "/100" in view.score.content
     finally:

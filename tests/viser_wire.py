@@ -10,10 +10,12 @@ viser's wire protocol, read from viser 1.1.1 (`infra/_infra.py`, `client/src/Web
   ViewerCameraMessage, as a browser does right after opening;
 - client -> server: plain msgpack of one message dict, e.g.
   {"type": "GuiUpdateMessage", "uuid": ..., "updates": {"value": 3.0}} (a button click sends
-  {"value": True}).
+  {"value": True}); a drag of a transform gizmo is TransformControlsDragStartMessage, then
+  TransformControlsUpdateMessage (the new pose), then TransformControlsDragEndMessage, each naming
+  the node and echoing the `owner` of its creation message ("" for the server's shared scene).
 
-Used by tests/test_classroom.py and benchmarks/bench_lab.py: `WireClient` is one connection (asyncio);
-`WireSwarm` runs many of them on a background event loop and is driven from ordinary threads.
+Used by tests/test_classroom.py, tests/test_ui_server.py and benchmarks/bench_lab.py: `WireClient` is
+one connection (asyncio); `WireSwarm` runs many of them on a background event loop and is driven from ordinary threads.
 """
 
 from __future__ import annotations
@@ -93,6 +95,7 @@ class WireClient:
         self.values: dict[str, Any] = {}  #: GUI uuid -> latest value pushed by the server
         self.props: dict[str, dict[str, Any]] = {}  #: GUI uuid -> latest prop updates
         self.downloads: dict[str, Download] = {}
+        self.nodes: dict[str, dict[str, Any]] = {}  #: scene node name -> its creation message (owner included)
         self.watched: dict[str, list[tuple[float, Any]]] = {}  #: uuid -> (time.monotonic(), value) pushes
         self.robot_frames = 0  #: frames that moved the robot (a SetOrientationMessage under /robot)
         self.plot_updates = 0  #: uPlot data pushes
@@ -137,6 +140,8 @@ class WireClient:
                 self.values[m["uuid"]] = m["value"]
             if kind == "GuiMarkdownMessage":
                 self.markdown[m["uuid"]] = m["props"].get("_markdown", "")
+        elif kind.endswith("Message") and "name" in m and "props" in m:
+            self.nodes[m["name"]] = m
         elif kind == "GuiUpdateMessage":
             updates = m.get("updates", {})
             if "value" in updates:
@@ -190,6 +195,20 @@ class WireClient:
         """What a browser sends when the user changes a widget (a button click: value=True)."""
         await self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
 
+    async def drag(self, name: str, phase: str, position: tuple[float, ...] | None = None) -> None:
+        """What a browser sends while its user drags the gizmo `name`: phase 'start', 'move' (to `position`), 'end'."""
+        owner = self.nodes[name].get("owner", "")
+        if phase == "start":
+            await self.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
+        elif phase == "move":
+            assert position is not None, "a move needs the position dragged to"
+            message = {"type": "TransformControlsUpdateMessage", "name": name, "owner": owner}
+            await self.send({**message, "wxyz": (1.0, 0.0, 0.0, 0.0), "position": tuple(map(float, position))})
+        elif phase == "end":
+            await self.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
+        else:
+            raise ValueError(f"unknown drag phase {phase!r}; choose start, move or end")
+
     async def close(self) -> None:
         if self._ws is not None:
             await self._ws.close()
@@ -237,6 +256,9 @@ class WireSwarm:
 
     def set_value(self, client: WireClient, uuid: str, value: Any) -> None:
         self.run(client.set_value(uuid, value))
+
+    def drag(self, client: WireClient, name: str, phase: str, position: tuple[float, ...] | None = None) -> None:
+        self.run(client.drag(name, phase, position))
 
     def close(self) -> None:
         """Close every connection and stop the loop."""

@@ -1,9 +1,11 @@
-"""A seat: one control panel (status line, tabs, lessons, downloads) on one Session's simulation.
+"""A seat: one control panel (status line, tabs, lessons, downloads) on one session's simulation.
 
 Open mode has one seat in the server's GUI (every browser shares its widgets); presenter mode gives
 each browser its own seat on the shared simulation, locked until the teacher types the passcode;
 lab mode gives each browser its own seat on its own simulation. A seat re-reads the settings when
-another seat changed them (`sync`, driven by the render loop), and writes its status line.
+another seat changed them (`sync`, driven by the render loop), and writes its status line. It
+reaches the simulation through the session's `Commands` only, and the session reaches it through
+`app.ui.session.SeatView` only.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import viser
@@ -24,9 +26,6 @@ from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.panels import Gate, Panels, build_panels, set_value
 from app.ui.sim_thread import Snapshot
 from app.ui.status import status_markdown
-
-if TYPE_CHECKING:
-    from app.ui.session import Session
 
 #: A seat is not re-synced while its own user changed something this recently [s] (no tug of war
 #: between a slider being dragged and the settings it has just sent).
@@ -55,12 +54,12 @@ class LockBox:
 
 
 class Seat:
-    """One control panel bound to a Session; `client` is None for the server's shared panel."""
+    """One control panel on a session's `commands`; `client` is None for the server's shared panel."""
 
     def __init__(
         self,
         gui: viser.GuiApi,
-        session: Session,
+        commands: Commands,
         lessons: Sequence[Lesson],
         *,
         client: viser.ClientHandle | None = None,
@@ -68,8 +67,7 @@ class Seat:
         banner: str | None = None,
         on_lock_change: Callable[[Seat, bool], None] | None = None,
     ) -> None:
-        self.session = session
-        self.commands: Commands = session.commands
+        self.commands = commands
         self.client = client
         self.locked = passcode is not None
         self._passcode = passcode
@@ -145,6 +143,20 @@ class Seat:
             return own[0], own[1]
         return shared, self.commands.notice_is_warning
 
+    @property
+    def follow(self) -> bool:
+        """Whether this panel's 'follow robot' box is ticked."""
+        return bool(self.panels.follow.value)
+
+    def refresh(self, snap: Snapshot, arm_limits: np.ndarray, scored: np.ndarray | None) -> None:
+        """Status line, readouts and challenge score (over `scored`, the rows since the lesson loaded), then `sync`."""
+        if self.closed:
+            return
+        self.update_status(snap, arm_limits)
+        if scored is not None or self.lessons.current is not None:
+            self.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
+        self.sync()
+
     def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
         """The status line and the Run tab's readouts."""
         p = self.panels
@@ -174,6 +186,10 @@ class Seat:
         with self.panels.muted():
             set_value(self.panels.trails, c.show_trails)
         self.lessons.show(c.lesson)
+
+    def show_settings(self) -> None:
+        """Show the shared settings now, even while this seat's user is busy."""
+        self.sync(force=True)
 
     def _on_trails(self, event: Any) -> None:
         if self.panels.echo.muted:

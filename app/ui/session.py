@@ -1,8 +1,10 @@
 """A session: one simulation (SimThread + Commands) and what shows it (scene, plots, seats).
 
 Open and presenter modes run one session in the server's scope, so every browser sees the same
-robot and plots; lab mode runs one session per browser in that client's scope. The server's render
-loop calls `render` of every session; `close` stops the simulation thread and detaches the views.
+robot and plots; lab mode runs one session per browser in that client's scope. The render loop
+calls `render` of every session; `close` stops the simulation thread and detaches the views.
+A session knows its seats only through `SeatView` (what it asks of a control panel): each seat
+writes its own widgets.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import viser
@@ -18,11 +21,9 @@ import viser
 from app.model.robot import RobotModel
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
-from app.ui.panels import set_value
 from app.ui.plots import WINDOW, Plots
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
-from app.ui.seat import Seat
-from app.ui.sim_thread import TICK, Pacer, SimThread
+from app.ui.sim_thread import TICK, Pacer, SimThread, Snapshot
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,32 @@ LAB_RATES = Rates(scene=20.0, camera=5.0, plots=3.0, paths=0.5, status=2.0)
 #: benchmarks/bench_lab.py: 25 ms gave the render loop more room than 20 ms; the drag spring is
 #: still re-evaluated every 10 ms of simulated time while the handle is held).
 LAB_TICK = 0.025
+
+
+class SeatView(Protocol):
+    """What a session asks of a control panel on it (app.ui.seat.Seat is one)."""
+
+    @property
+    def client(self) -> viser.ClientHandle | None:
+        """The browser it belongs to, or None for the server's shared panel."""
+        ...
+
+    @property
+    def follow(self) -> bool:
+        """Whether its camera follows the robot."""
+        ...
+
+    def refresh(self, snap: Snapshot, arm_limits: np.ndarray, scored: np.ndarray | None) -> None:
+        """Status line, readouts, challenge score (`scored`: the rows it counts), settings changed elsewhere."""
+        ...
+
+    def show_settings(self) -> None:
+        """Show the shared settings now (they changed outside every panel, e.g. by a grab of the handle)."""
+        ...
+
+    def close(self) -> None:
+        """The browser left: ignore anything still in flight."""
+        ...
 
 
 class Session:
@@ -73,7 +100,7 @@ class Session:
         self.rates = rates
         self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
         self.commands = Commands(self.runner, scenario)
-        self.seats: list[Seat] = []
+        self.seats: list[SeatView] = []
         self._seats_lock = threading.Lock()
         self.closed = False
         self.frames = 0  #: scene frames pushed (benchmarks and tests)
@@ -90,11 +117,11 @@ class Session:
         self.arm_limits = np.asarray(robot.arm_limits, dtype=float)
 
     # -- seats -----------------------------------------------------------------------------------
-    def add_seat(self, seat: Seat) -> None:
+    def add_seat(self, seat: SeatView) -> None:
         with self._seats_lock:
             self.seats = [*self.seats, seat]
 
-    def remove_seat(self, seat: Seat) -> None:
+    def remove_seat(self, seat: SeatView) -> None:
         seat.close()
         with self._seats_lock:
             self.seats = [s for s in self.seats if s is not seat]
@@ -104,7 +131,7 @@ class Session:
     def viewers(self) -> Iterator[tuple[viser.ClientHandle, bool]]:
         """(client, follow?) for every browser watching this session."""
         for seat in self.seats:
-            follow = bool(seat.panels.follow.value)
+            follow = seat.follow
             if seat.client is not None:
                 yield seat.client, follow
             elif isinstance(self.target, viser.ViserServer):
@@ -134,9 +161,7 @@ class Session:
         if self.commands.scenario.force != "external":
             self.commands.change(force="drag")
             for seat in self.seats:
-                with seat.panels.muted():
-                    set_value(seat.panels.force, "drag")
-                seat.panels.bounds.remember(seat.panels.force)
+                seat.show_settings()
             self.commands.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
 
     def drag_move(self, position: np.ndarray) -> None:
@@ -195,8 +220,4 @@ class Session:
                 lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
-                    if not seat.closed:
-                        seat.update_status(snap, self.arm_limits)
-                        if scored is not None or seat.lessons.current is not None:
-                            seat.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
-                        seat.sync(now=time.monotonic())
+                    seat.refresh(snap, self.arm_limits, scored)

@@ -1,0 +1,47 @@
+"""The three classroom modes, one object each behind `Mode` (app.ui.lock.MODES names them).
+
+base.py          Mode (the interface AppServer talks to) and Stage (what every mode builds on)
+shared.py        OpenMode and PresenterMode: one simulation every browser watches
+lab.py           LabMode: one simulation per browser, at most max_sims
+waiting_line.py  WaitingLine: lab mode's browsers waiting for a free simulation
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from app.errors import ConfigError
+from app.ui.lock import MODES
+from app.ui.modes.base import Mode, Stage
+from app.ui.modes.lab import DEFAULT_MAX_SIMS, LabMode
+from app.ui.modes.shared import OpenMode, PresenterMode, SharedMode
+
+__all__ = [
+    "DEFAULT_MAX_SIMS",
+    "FACTORIES",
+    "LabMode",
+    "Mode",
+    "OpenMode",
+    "PresenterMode",
+    "SharedMode",
+    "Stage",
+    "make_mode",
+]
+
+
+#: name -> the mode, made from the options that apply to it (passcode: presenter, max_sims: lab).
+FACTORIES: dict[str, Callable[[str | None, int | None], Mode]] = {
+    "open": lambda passcode, max_sims: OpenMode(),
+    "presenter": lambda passcode, max_sims: PresenterMode(passcode),
+    "lab": lambda passcode, max_sims: LabMode(max_sims),
+}
+assert tuple(FACTORIES) == MODES
+
+
+def make_mode(name: str, *, passcode: str | None = None, max_sims: int | None = None) -> Mode:
+    """The mode called `name` (a ConfigError lists the modes)."""
+    if name not in FACTORIES:
+        raise ConfigError(f"unknown mode {name!r}; choose one of {list(MODES)}")
+    if max_sims is not None and max_sims < 1:
+        raise ConfigError(f"max_sims must be >= 1, got {max_sims}")
+    return FACTORIES[name](passcode, max_sims)

@@ -1,0 +1,166 @@
+"""Open and presenter modes: one simulation in the server's scope that every browser watches.
+
+- open (the default on 127.0.0.1): one panel in the server's GUI, shared by every browser;
+- presenter (the default on any other address): each browser gets its own panel, locked until the
+  teacher types the passcode printed in the terminal; viewers keep their camera, the plots and the
+  downloads, and only the unlocked teacher gets a drag handle.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import viser
+
+from app.ui.lock import PasscodeLock, make_passcode
+from app.ui.modes.base import Stage, close_sessions
+from app.ui.seat import Seat
+from app.ui.session import Rates, Session
+
+
+class SharedMode:
+    """What open and presenter modes share: the one session, started at once, held while nobody watches.
+
+    A subclass says whether the scene has a drag handle of its own (`own_handle`), what exists before
+    any browser (`_furnish`) and what a browser gets when it arrives or leaves (`_seat`, `_unseat`).
+    """
+
+    name = ""
+    rates = Rates()
+    own_handle = True
+
+    def __init__(self) -> None:
+        self._session: Session | None = None
+        self._stage: Stage | None = None
+
+    @property
+    def passcode(self) -> str | None:
+        return None
+
+    @property
+    def session(self) -> Session:
+        """The one session every browser watches."""
+        assert self._session is not None, "open() first"
+        return self._session
+
+    def summary(self) -> str:
+        raise NotImplementedError
+
+    def open(self, stage: Stage) -> None:
+        self._stage = stage
+        session = Session(stage.server, stage.scenario, stage.robot, own_handle=self.own_handle, rates=stage.rates)
+        session.runner.waiting = stage.wait_for_client
+        self._session = session
+        self._furnish(stage, session)
+        session.start()
+
+    def sessions(self) -> list[Session]:
+        return [] if self._session is None else [self._session]
+
+    def client_connected(self, client: viser.ClientHandle) -> None:
+        self._seat(client)
+        self.session.runner.waiting = False
+        self.session.scene.frame_robot(client)
+
+    def client_disconnected(self, client: viser.ClientHandle) -> None:
+        self._unseat(client.client_id)
+        session = self.session
+        session.scene.forget(client.client_id)
+        stage = self._stage
+        if stage is not None and stage.wait_for_client and not stage.server.get_clients():
+            session.runner.waiting = True
+
+    def close(self, deadline: float) -> None:
+        close_sessions(self.sessions(), deadline)
+
+    def _furnish(self, stage: Stage, session: Session) -> None:
+        """What the session has before any browser connects."""
+
+    def _seat(self, client: viser.ClientHandle) -> None:
+        """Give an arriving browser what it needs beyond the shared views."""
+
+    def _unseat(self, client_id: int) -> None:
+        """Take back what `_seat` gave a browser that left."""
+
+
+class OpenMode(SharedMode):
+    """Anyone may drive the one simulation: one panel in the server's GUI, shared by every browser."""
+
+    name = "open"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._panel: Seat | None = None
+
+    @property
+    def seat(self) -> Seat:
+        """The one shared panel."""
+        assert self._panel is not None, "open() first"
+        return self._panel
+
+    def summary(self) -> str:
+        return "open mode: every browser drives the one simulation"
+
+    def _furnish(self, stage: Stage, session: Session) -> None:
+        seat = Seat(stage.server.gui, session.commands, stage.lessons)
+        session.add_seat(seat)
+        session.commands.listeners.append(seat.panels.show)
+        self._panel = seat
+        if stage.lesson is not None:
+            seat.lessons.choose(stage.lesson.slug)
+
+
+class PresenterMode(SharedMode):
+    """Everyone watches one simulation; each browser's panel is locked until the teacher unlocks it."""
+
+    name = "presenter"
+    own_handle = False  #: the unlocked teacher's scene gets one (`Session.give_handle`)
+
+    def __init__(self, passcode: str | None = None) -> None:
+        super().__init__()
+        self.lock = PasscodeLock(passcode or make_passcode())
+        self.seats: dict[int, Seat] = {}  #: client id -> its panel
+        self._seats_lock = threading.Lock()
+
+    @property
+    def passcode(self) -> str:
+        return self.lock.passcode
+
+    def summary(self) -> str:
+        return "presenter mode: everyone watches, the teacher unlocks the controls"
+
+    def _furnish(self, stage: Stage, session: Session) -> None:
+        if stage.lesson is not None:
+            session.commands.load(stage.lesson.scenario, stage.lesson)
+
+    def _seat(self, client: viser.ClientHandle) -> None:
+        session, stage = self.session, self._stage
+        assert stage is not None
+        seat = Seat(
+            client.gui,
+            session.commands,
+            stage.lessons,
+            client=client,
+            passcode=self.lock,
+            on_lock_change=self._lock_changed,
+        )
+        with self._seats_lock:
+            if not stage.connected(client.client_id):
+                return  # left while its panel was being built
+            self.seats[client.client_id] = seat
+            session.add_seat(seat)
+
+    def _unseat(self, client_id: int) -> None:
+        with self._seats_lock:
+            seat = self.seats.pop(client_id, None)
+        if seat is not None:
+            self.session.remove_seat(seat)
+        self.lock.forget(client_id)
+
+    def _lock_changed(self, seat: Seat, locked: bool) -> None:
+        if seat.client is None:
+            return
+        if locked:
+            self.session.take_handle(seat.client)
+        else:
+            self.session.give_handle(seat.client)

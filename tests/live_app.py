@@ -1,0 +1,34 @@
+"""The parts of a running AppServer that tests read: the mode's session and panels (no facade on the server)."""
+
+from __future__ import annotations
+
+from app.ui.modes import LabMode, OpenMode, PresenterMode, SharedMode
+from app.ui.seat import Seat
+from app.ui.server import AppServer
+from app.ui.session import Session
+
+
+def shared(app: AppServer) -> Session:
+    """The one session of open and presenter modes."""
+    mode = app.mode
+    assert isinstance(mode, SharedMode), f"{mode.name} mode has no shared session"
+    return mode.session
+
+
+def panel(app: AppServer) -> Seat:
+    """Open mode's one panel, shared by every browser."""
+    mode = app.mode
+    assert isinstance(mode, OpenMode), f"only open mode has one shared panel, not {mode.name}"
+    return mode.seat
+
+
+def presenter(app: AppServer) -> PresenterMode:
+    """The server's presenter mode."""
+    assert isinstance(app.mode, PresenterMode)
+    return app.mode
+
+
+def lab_mode(app: AppServer) -> LabMode:
+    """The server's lab mode."""
+    assert isinstance(app.mode, LabMode)
+    return app.mode
