@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import os
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -96,8 +95,8 @@ def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> 
         pages[0].get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
         wait_for(lambda: sum(s.runner.paused for s in lab_mode(lab).by_client.values()) == 1, what="one session paused")
         t0, t1 = sim_time(pages[0]), sim_time(pages[1])
-        time.sleep(2.0)
-        assert sim_time(pages[0]) == pytest.approx(t0, abs=0.05) and sim_time(pages[1]) > t1 + 1.0
+        wait_for(lambda: sim_time(pages[1]) > t1 + 1.0, what="student 2's clock going on")  # simulated time
+        assert sim_time(pages[0]) == pytest.approx(t0, abs=0.05)
         pages[0].get_by_role("button", name="Play").click(timeout=TIMEOUT * 1000)
         wait_for(lambda: sim_time(pages[0]) > t0 + 2.0, what="student 1 running again")
         path = shot(pages[1], "lab.png", tmp_path)

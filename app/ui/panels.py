@@ -333,7 +333,6 @@ def controller_markdown(name: str) -> str:
 
 def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
     """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `commands`."""
-    sc = commands.scenario
     echo = _Echo()
     bounds = Bounds(echo)
 
@@ -342,169 +341,210 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     tabs = gui.add_tab_group()
 
     with tabs.add_tab("Run"):
-        play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
-        step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
-        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
-        speed = gui.add_slider(
-            "speed ×",
-            *SPEED_RANGE,
-            0.1,
-            commands.speed,
-            marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
-            hint="Simulated seconds per real second",
-        )
-        sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
-        rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
-        trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
-        follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
-        trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
-        gui.add_markdown(SCENE_LEGEND)
-        download_csv = gui.add_button(
-            "Download CSV",
-            icon=viser.Icon.FILE_DOWNLOAD,
-            hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
-            "`mm-lab run --from FILE` replays it",
-        )
-        download_png = gui.add_button(
-            "Download figure",
-            icon=viser.Icon.PHOTO,
-            hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
-        )
-
+        run_tab = _run_tab(gui, commands, bounds)
     with tabs.add_tab("Controller"):
-        controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
-        controller_info = gui.add_markdown(controller_markdown(sc.controller))
-        compare = gui.add_dropdown(
-            "compare with",
-            COMPARE_CHOICES,
-            initial_value=commands.compare or COMPARE_OFF,
-            hint="A translucent orange twin runs the same scenario and force under this controller "
-            "(the plots get a chart of both errors); choosing restarts both at t = 0",
-        )
-        lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
-        K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
-        Kf = LogSlider(
-            gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
-        )
-        Ku = LogSlider(
-            gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
-        )
-        paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
-
+        controller_tab = _controller_tab(gui, commands, bounds)
     with tabs.add_tab("Force"):
-        force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
-        force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
-        force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
-        force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
-        gui.add_markdown(
-            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
-            "at most F_max, pushes it. Release: F = 0.  \n"
-            "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
-        )
-        k_s = LogSlider(gui, "k_s", *K_S_RANGE, commands.spring.k_s, "Drag spring stiffness [N/m].", bounds)
-        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, commands.spring.F_max)
-
+        force_tab = _force_tab(gui, commands, bounds)
     with tabs.add_tab("Plant"):
-        gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
-        payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
-        param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
-        sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
-        bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
-        bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
-        gui.add_markdown(
-            "payload: point mass at the end-effector · mass ×: every mass and inertia · "
-            "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
-            "controller reads."
-        )
-
+        plant_tab = _plant_tab(gui, commands, bounds)
     lessons_tab = tabs.add_tab("Lessons")
-
-    for handle, lo, hi in (
-        (speed, *SPEED_RANGE),
-        (force_x, -150.0, 150.0),
-        (force_y, -150.0, 150.0),
-        (force_period, 1.0, 30.0),
-        (F_max, *F_MAX_RANGE),
-        (payload, 0.0, 10.0),
-        (param_scale, 0.25, 3.0),
-        (sensor_noise, 0.0, 20.0),
-        (bias_x, *BIAS_RANGE),
-        (bias_y, *BIAS_RANGE),
-    ):
-        bounds.range(handle, lo, hi)
-    bounds.choice(trajectory, tuple(TRAJECTORIES))
-    bounds.choice(controller, tuple(CONTROLLERS))
-    bounds.choice(compare, COMPARE_CHOICES)
-    bounds.choice(force, GUI_FORCE_TYPES)
 
     panels = Panels(
         status=status,
         reset_now=reset_now,
         tabs=tabs,
-        play=play,
-        step=step,
-        reset=reset,
-        speed=speed,
-        sim_time=sim_time,
-        rtf=rtf,
-        trajectory=trajectory,
-        follow=follow,
-        trails=trails,
-        controller=controller,
-        controller_info=controller_info,
-        compare=compare,
-        lam=lam,
-        K=K,
-        Kf=Kf,
-        Ku=Ku,
-        paper_gains=paper_gains,
-        force=force,
-        force_x=force_x,
-        force_y=force_y,
-        force_period=force_period,
-        k_s=k_s,
-        F_max=F_max,
-        payload=payload,
-        param_scale=param_scale,
-        sensor_noise=sensor_noise,
-        bias_x=bias_x,
-        bias_y=bias_y,
+        **run_tab,
+        **controller_tab,
+        **force_tab,
+        **plant_tab,
         lessons_tab=lessons_tab,
-        download_csv=download_csv,
-        download_png=download_png,
         echo=echo,
         bounds=bounds,
         gate=gate,
     )
-    panels.controls = [
-        reset_now,
-        play,
-        step,
-        reset,
-        speed,
-        trajectory,
-        trails,
-        controller,
-        compare,
-        lam.handle,
-        K.handle,
-        Kf.handle,
-        Ku.handle,
-        paper_gains,
-        force,
-        force_x,
-        force_y,
-        force_period,
-        k_s.handle,
-        F_max,
-        payload,
-        param_scale,
-        sensor_noise,
-        bias_x,
-        bias_y,
-    ]
+    _limit(panels)
+    panels.controls = _lockable(panels)
     _wire(panels, commands)
     return panels
+
+
+def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Run tab: play, step, reset, speed, readouts, trajectory, view options, downloads."""
+    sc = commands.scenario
+    play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
+    step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
+    reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
+    speed = gui.add_slider(
+        "speed ×",
+        *SPEED_RANGE,
+        0.1,
+        commands.speed,
+        marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
+        hint="Simulated seconds per real second",
+    )
+    sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
+    rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
+    trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
+    follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
+    trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
+    gui.add_markdown(SCENE_LEGEND)
+    download_csv = gui.add_button(
+        "Download CSV",
+        icon=viser.Icon.FILE_DOWNLOAD,
+        hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
+        "`mm-lab run --from FILE` replays it",
+    )
+    download_png = gui.add_button(
+        "Download figure",
+        icon=viser.Icon.PHOTO,
+        hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
+    )
+    return {
+        "play": play,
+        "step": step,
+        "reset": reset,
+        "speed": speed,
+        "sim_time": sim_time,
+        "rtf": rtf,
+        "trajectory": trajectory,
+        "follow": follow,
+        "trails": trails,
+        "download_csv": download_csv,
+        "download_png": download_png,
+    }
+
+
+def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
+    sc = commands.scenario
+    controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
+    controller_info = gui.add_markdown(controller_markdown(sc.controller))
+    compare = gui.add_dropdown(
+        "compare with",
+        COMPARE_CHOICES,
+        initial_value=commands.compare or COMPARE_OFF,
+        hint="A translucent orange twin runs the same scenario and force under this controller "
+        "(the plots get a chart of both errors); choosing restarts both at t = 0",
+    )
+    lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
+    K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
+    Kf = LogSlider(
+        gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
+    )
+    Ku = LogSlider(
+        gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
+    )
+    paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
+    return {
+        "controller": controller,
+        "controller_info": controller_info,
+        "compare": compare,
+        "lam": lam,
+        "K": K,
+        "Kf": Kf,
+        "Ku": Ku,
+        "paper_gains": paper_gains,
+    }
+
+
+def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Force tab: the force profile, its amplitude and period, the drag spring."""
+    sc = commands.scenario
+    force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
+    force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
+    force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
+    force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
+    gui.add_markdown(
+        "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
+        "at most F_max, pushes it. Release: F = 0.  \n"
+        "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
+    )
+    k_s = LogSlider(gui, "k_s", *K_S_RANGE, commands.spring.k_s, "Drag spring stiffness [N/m].", bounds)
+    F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, commands.spring.F_max)
+    return {
+        "force": force,
+        "force_x": force_x,
+        "force_y": force_y,
+        "force_period": force_period,
+        "k_s": k_s,
+        "F_max": F_max,
+    }
+
+
+def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Plant tab: how the real robot differs from the controller's model, and the force sensor."""
+    sc = commands.scenario
+    gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
+    payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
+    param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
+    sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
+    bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
+    bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
+    gui.add_markdown(
+        "payload: point mass at the end-effector · mass ×: every mass and inertia · "
+        "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
+        "controller reads."
+    )
+    return {
+        "payload": payload,
+        "param_scale": param_scale,
+        "sensor_noise": sensor_noise,
+        "bias_x": bias_x,
+        "bias_y": bias_y,
+    }
+
+
+def _limit(p: Panels) -> None:
+    """What each input may hold (`Bounds`): the slider ranges and the dropdown options."""
+    for handle, lo, hi in (
+        (p.speed, *SPEED_RANGE),
+        (p.force_x, -150.0, 150.0),
+        (p.force_y, -150.0, 150.0),
+        (p.force_period, 1.0, 30.0),
+        (p.F_max, *F_MAX_RANGE),
+        (p.payload, 0.0, 10.0),
+        (p.param_scale, 0.25, 3.0),
+        (p.sensor_noise, 0.0, 20.0),
+        (p.bias_x, *BIAS_RANGE),
+        (p.bias_y, *BIAS_RANGE),
+    ):
+        p.bounds.range(handle, lo, hi)
+    p.bounds.choice(p.trajectory, tuple(TRAJECTORIES))
+    p.bounds.choice(p.controller, tuple(CONTROLLERS))
+    p.bounds.choice(p.compare, COMPARE_CHOICES)
+    p.bounds.choice(p.force, GUI_FORCE_TYPES)
+
+
+def _lockable(p: Panels) -> list[Any]:
+    """Every input a locked panel disables (view options and downloads stay enabled)."""
+    return [
+        p.reset_now,
+        p.play,
+        p.step,
+        p.reset,
+        p.speed,
+        p.trajectory,
+        p.trails,
+        p.controller,
+        p.compare,
+        p.lam.handle,
+        p.K.handle,
+        p.Kf.handle,
+        p.Ku.handle,
+        p.paper_gains,
+        p.force,
+        p.force_x,
+        p.force_y,
+        p.force_period,
+        p.k_s.handle,
+        p.F_max,
+        p.payload,
+        p.param_scale,
+        p.sensor_noise,
+        p.bias_x,
+        p.bias_y,
+    ]
 
 
 def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
