@@ -1,16 +1,22 @@
 """The live browser app (`mm-lab serve`); the only package that imports viser.
 
-server.py       LabServer (start/stop) and serve() (blocking): modes, clients, sessions, render loop
-session.py      Session: one simulation (SimThread + LabControl) with its scene, plots and seats
+server.py       AppServer (start/stop) and serve() (blocking): binds the port, hands browsers to its mode
+modes/          one object per classroom mode behind `Mode`: OpenMode, PresenterMode (shared.py),
+                LabMode (lab.py) and its WaitingLine (waiting_line.py); Stage (base.py)
+render_loop.py  RenderLoop: one thread rendering every live session at the scene rate
+session.py      Session: one simulation (SimThread + Commands) with its scene, plots and seats (SeatView)
 seat.py         Seat: one control panel on a session (shared, or one per browser), its lock and downloads
+commands.py     Commands: what GUI callbacks may do (validated settings, load, reset, pause, compare)
 lock.py         presenter mode's passcode lock; open / presenter / lab defaults by host
 export.py       the Download CSV / Download figure files
 sim_thread.py   SimThread: owns the Simulation, steps it at real time x speed, publishes Snapshots;
                 Pacer: one thread stepping many SimThreads (lab mode)
-control.py      LabControl: what GUI callbacks may do (validated settings, load, reset, pause)
-panels.py       the control panel (Run, Controller, Force, Plant tabs) and its callbacks
+panels.py       the control panel (Run, Controller, Force, Plant tabs, one builder each) and its callbacks
 lessons_view.py the Lessons tab
 scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
+
+Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> commands, panels,
+lessons_view, scene, plots -> sim_thread; a session knows its seats only through the SeatView protocol.
 """
