@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import threading
+from abc import ABC, abstractmethod
 
 import viser
 
@@ -18,14 +19,14 @@ from app.ui.seat import Seat
 from app.ui.session import Rates, Session
 
 
-class SharedMode:
+class SharedMode(ABC):
     """What open and presenter modes share: the one session, started at once, held while nobody watches.
 
     A subclass says whether the scene has a drag handle of its own (`own_handle`), what exists before
     any browser (`_furnish`) and what a browser gets when it arrives or leaves (`_seat`, `_unseat`).
     """
 
-    name = ""
+    name: str
     rates = Rates()
     own_handle = True
 
@@ -43,8 +44,9 @@ class SharedMode:
         assert self._session is not None, "open() first"
         return self._session
 
+    @abstractmethod
     def summary(self) -> str:
-        raise NotImplementedError
+        """One line for the terminal: what this mode does."""
 
     def open(self, stage: Stage) -> None:
         self._stage = stage
@@ -73,12 +75,15 @@ class SharedMode:
     def close(self, deadline: float) -> None:
         close_sessions(self.sessions(), deadline)
 
+    @abstractmethod
     def _furnish(self, stage: Stage, session: Session) -> None:
         """What the session has before any browser connects."""
 
+    @abstractmethod
     def _seat(self, client: viser.ClientHandle) -> None:
         """Give an arriving browser what it needs beyond the shared views."""
 
+    @abstractmethod
     def _unseat(self, client_id: int) -> None:
         """Take back what `_seat` gave a browser that left."""
 
@@ -108,6 +113,12 @@ class OpenMode(SharedMode):
         self._panel = seat
         if stage.lesson is not None:
             seat.lessons.choose(stage.lesson.slug)
+
+    def _seat(self, client: viser.ClientHandle) -> None:
+        """Nothing: every browser shares the one panel."""
+
+    def _unseat(self, client_id: int) -> None:
+        """Nothing to take back."""
 
 
 class PresenterMode(SharedMode):
