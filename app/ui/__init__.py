@@ -16,6 +16,8 @@ lessons_view.py the Lessons tab
 scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
+links.py        links that open the app on a scenario (?lesson=5&kf=0.001), parsed like any input
+page_script.py  the page's own script: key presses and the page's URL reach the server as tokens
 
 Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> commands, panels,
 lessons_view, scene, plots -> sim_thread; a session knows its seats only through the SeatView protocol.
