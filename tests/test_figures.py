@@ -12,15 +12,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from app.figures import (
-    PAPER_FIGURES,
-    REPORT_ROWS,
-    FigureReport,
-    figure_for_recording,
-    paper_scenario,
-    write_paper_figures,
-)
+from app.figures import figure_for_recording
 from app.model.parameters import PSI_NAMES
+from app.paper_figures import PAPER_FIGURES, REPORT_ROWS, FigureReport, paper_scenario, write_paper_figures
 from app.sim.claims import summarize
 from app.sim.simulation import Simulation
 

@@ -20,7 +20,7 @@ def register(sub: Any) -> None:
 
 def cmd_figures(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab figures."""
-    from app.figures import write_paper_figures
+    from app.paper_figures import write_paper_figures
 
     if not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
