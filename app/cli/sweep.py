@@ -1,0 +1,218 @@
+"""`mm-lab sweep`: `mm-lab run` over a grid or random draws of its options, on local cores or a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import re
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from app.cli.common import check_writable, warn_if_compiling
+from app.cli.scenario_options import add_scenario_options
+from app.errors import MMLabError
+
+#: Columns --metric may map (converged as 0/1).
+FIGURE_METRICS: tuple[str, ...] = ("e_ee_final", "e_ee_rms", "e_ee_max_tail", "f_err_final", "f_settle", "converged")
+
+
+def register(sub: Any) -> None:
+    """Add `sweep` to the subcommands."""
+    from app.sim.sweep_metrics import Tolerances
+
+    p = sub.add_parser("sweep", help="many runs over a grid or random draws of run options; a table and a figure")
+    add_scenario_options(p)
+    g = p.add_argument_group("sweep (the scenario options above give the base)")
+    g.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=SPEC",
+        help="NAME: a scenario option without its dashes (kf, k, lambda, force-x, payload, controller, ...); "
+        "SPEC V1,V2,... adds a grid axis, LO:HI or LO:HI:log a range drawn --samples times",
+    )
+    g.add_argument("--samples", type=int, metavar="N", help="draws from the LO:HI ranges, seeded by --seed")
+    g.add_argument("--out", metavar="FILE.csv", help="results, one row per run (default: standard output)")
+    g.add_argument("--runs-dir", metavar="DIR", help="also write every run's CSV (as mm-lab run --out) there")
+    engine = g.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
+    engine.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a running Dask distributed scheduler")
+    g.add_argument("--figure", metavar="FILE.png", help="heatmap of --metric over two varied options, line for one")
+    g.add_argument("--metric", choices=FIGURE_METRICS, default="e_ee_rms", help="what --figure maps")
+    tol = Tolerances()
+    g.add_argument("--tol-position", type=float, default=tol.position, metavar="M", help="converged: |e| [m]")
+    g.add_argument("--tol-force", type=float, default=tol.force, metavar="N", help="f_settle, converged [N]")
+    g.add_argument("--tol-psi-rate", type=float, default=tol.psi_rate, metavar="R", help="converged: |dPsi_hat/dt|")
+    g.add_argument("--tol-window", type=float, default=tol.window, metavar="S", help="e_ee_max_tail, converged [s]")
+    g.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_sweep)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A checked sweep: its tasks, the varied names, the `# sweep:` record, figure marks and labels."""
+
+    tasks: list[Any]
+    names: tuple[str, ...]
+    record: dict[str, Any]
+    marks: dict[str, float | str | None]
+    labels: dict[str, str]
+
+
+def _plan(args: argparse.Namespace) -> Plan:
+    from app.cli.vary import ScenarioOptions, namespace_of
+    from app.model.robot import load_robot
+    from app.sim.sweep import SweepTask
+    from app.sim.sweep_metrics import Tolerances
+    from app.sim.sweep_space import GridAxis, parse_axis, sweep_points
+
+    options = ScenarioOptions()
+    axes = [options.check_axis(parse_axis(spec)) for spec in args.vary]
+    seed = args.seed or 0
+    points = sweep_points(axes, args.samples, seed)
+    tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
+    if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
+        raise MMLabError("tolerances must be > 0")
+    base_ns = namespace_of(args, options)
+    base, _ = options.run(base_ns, {})
+    tasks = []
+    for i, point in enumerate(points):
+        scenario, urdf = options.run(base_ns, point)
+        tasks.append(SweepTask(i, point, scenario, urdf, tol, keep_recording=bool(args.runs_dir)))
+    for urdf in {t.urdf for t in tasks}:
+        load_robot(urdf)  # an unreadable description: exit 2 now, not a column of failed runs
+    names = tuple(a.name for a in axes)
+    if args.figure and len(names) > 2:
+        raise MMLabError(f"--figure maps one or two varied options, not {len(names)}")
+    marks = {
+        a.name: options.paper_value(a.name, list(a.values) if isinstance(a, GridAxis) else [repr(a.lo)]) for a in axes
+    }
+    record = {
+        "scenario": base.to_dict(),
+        "urdf": args.urdf,
+        "vary": list(args.vary),
+        "samples": args.samples,
+        "seed": seed,
+        "tolerances": dataclasses.asdict(tol),
+        "runs": len(tasks),
+    }
+    return Plan(tasks, names, record, marks, {n: options.label(n) for n in names})
+
+
+def _engine(args: argparse.Namespace, n_tasks: int) -> Any:
+    from app.sim.sweep_engines import DaskEngine, LocalEngine, SerialEngine, available_cores
+
+    if args.dask:
+        if not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", args.dask):
+            raise MMLabError(f"--dask: expected a scheduler address like tcp://HOST:8786, got {args.dask!r}")
+        return DaskEngine(args.dask)
+    if args.workers is not None and args.workers < 1:
+        raise MMLabError(f"--workers must be >= 1, got {args.workers}")
+    workers = min(args.workers or available_cores(), max(1, n_tasks))
+    return SerialEngine() if workers == 1 else LocalEngine(workers)
+
+
+def _run_file(runs_dir: Path, row: Any, width: int) -> Path:
+    slug = "_".join(f"{k}-{v}" for k, v in row.point.items())
+    return runs_dir / f"{row.index:0{width}d}_{re.sub(r'[^A-Za-z0-9.+-]+', '_', slug)[:120]}.csv"
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    for out in (args.out, args.figure):
+        if out:
+            check_writable(Path(out))
+    if args.runs_dir:
+        try:
+            Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise MMLabError(f"--runs-dir: cannot create {args.runs_dir}: {exc.strerror}") from None
+        check_writable(Path(args.runs_dir) / ".mm-lab-write-test")
+        (Path(args.runs_dir) / ".mm-lab-write-test").unlink()
+
+
+def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """mm-lab sweep."""
+    stack = contextlib.ExitStack()
+    try:
+        plan = _plan(args)
+        _check_outputs(args)
+        engine = _engine(args, len(plan.tasks))
+        if not args.dask:
+            warn_if_compiling(args.quiet)
+        stack.enter_context(engine)  # a scheduler that does not answer: exit 2 within seconds
+    except MMLabError as exc:
+        parser.error(str(exc))
+    with stack:
+        if args.out:
+            with Path(args.out).open("w", newline="") as fh:
+                result, counts, wall = _execute(args, plan, engine, fh)
+        else:
+            result, counts, wall = _execute(args, plan, engine, sys.stdout)
+    if args.figure and result.rows:
+        _draw(args, plan, result.rows)
+    if not args.quiet:
+        _report(len(result.rows), len(plan.tasks), counts, wall, engine.name, args)
+    return 130 if result.interrupted else 0
+
+
+def _execute(args: argparse.Namespace, plan: Plan, engine: Any, out: TextIO) -> tuple[Any, Counter[str], float]:
+    """Run the plan on the (entered) engine, writing rows as they come; the result, statuses, wall time."""
+    from app.sim.sweep import run_sweep
+    from app.sim.sweep_table import SweepWriter
+
+    writer = SweepWriter(out, plan.names, plan.record)
+    show = sys.stderr.isatty() and not args.quiet
+    counts: Counter[str] = Counter()
+    width = len(str(len(plan.tasks) - 1))
+    t0 = time.perf_counter()
+
+    def on_row(row: Any) -> None:
+        counts[row.status] += 1
+        if row.recording is not None:
+            row.recording.write_csv(_run_file(Path(args.runs_dir), row, width))
+        writer.add(dataclasses.replace(row, recording=None))
+        if show:
+            _progress(sum(counts.values()), len(plan.tasks), counts)
+
+    result = run_sweep(plan.tasks, engine, on_row=on_row)
+    writer.close()
+    if show and result.interrupted:
+        sys.stderr.write("\n")
+    return result, counts, time.perf_counter() - t0
+
+
+def _progress(done: int, total: int, counts: Counter[str]) -> None:
+    width = 30
+    filled = round(width * done / total)
+    failed = done - counts["ok"]
+    note = f", {failed} stopped early or failed" if failed else ""
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs{note}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _report(done: int, total: int, counts: Counter[str], wall: float, engine: str, args: argparse.Namespace) -> None:
+    others = ", ".join(f"{s} {n}" for s, n in sorted(counts.items()) if s != "ok")
+    status = f" ({done - counts['ok']} not ok: {others})" if others else ""
+    cut = f" of {total} (interrupted: the rows done are kept)" if done < total else ""
+    rate = done / wall if wall > 0 else 0.0
+    wrote = ", ".join(p for p in (args.out, args.figure, args.runs_dir) if p)
+    print(
+        f"mm-lab sweep: {done} runs{cut} in {wall:.1f} s ({rate:.2f} runs/s) on {engine}{status}"
+        + (f"; wrote {wrote}" if wrote else ""),
+        file=sys.stderr,
+    )
+
+
+def _draw(args: argparse.Namespace, plan: Plan, rows: list[Any]) -> None:
+    from app.sim.sweep_table import table_of
+    from app.sweep_figure import save_sweep_figure
+
+    table = table_of(rows, plan.names, plan.record)
+    save_sweep_figure(table, args.metric, Path(args.figure), plan.marks, plan.labels)

@@ -1,0 +1,150 @@
+"""Where a sweep's runs execute: this process, local worker processes, or a Dask distributed cluster.
+
+Each engine is a context manager with `imap(fn, items)`, which yields (item, result or the exception
+it raised) as runs finish, and `stop()`, which drops what has not run (Ctrl-C, the app's Stop).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from typing import Any
+
+from app.errors import ConfigError
+from app.sim.sweep import warm_up, worker_name
+
+#: Seconds to wait for a Dask scheduler to answer (and for its first worker) before giving up.
+DASK_TIMEOUT = 5.0
+
+
+def available_cores() -> int:
+    """The cores this process may run on (the default --workers)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+class SerialEngine:
+    """Every run in this process, one after the other (no start-up cost; the live app's choice)."""
+
+    def __init__(self) -> None:
+        self.name = worker_name()
+
+    def __enter__(self) -> SerialEngine:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+        """Run the items in order."""
+        for item in items:
+            try:
+                yield item, fn(item)
+            except Exception as exc:
+                yield item, exc
+
+    def stop(self) -> None:
+        """Nothing runs in the background."""
+
+
+def _init_local_worker() -> None:
+    # Ctrl-C reaches the whole process group: only the parent handles it (it stops the pool).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm_up()
+
+
+class LocalEngine:
+    """Runs on `workers` local processes, each loading the compiled kernels once (its initializer)."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or available_cores()
+        if self.workers < 1:
+            raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+        self.name = f"{self.workers} local processes"
+        self._pool: ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> LocalEngine:
+        # spawn, not fork: the live app calls this from a process with threads running.
+        ctx = multiprocessing.get_context("spawn")
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_local_worker)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+        """Submit every item; yield each as it finishes."""
+        assert self._pool is not None, "use the engine in a with block"
+        futures: dict[Future[Any], Any] = {self._pool.submit(fn, item): item for item in items}
+        for future in as_completed(futures):
+            exc = future.exception()
+            yield futures[future], future.result() if exc is None else exc
+
+    def stop(self) -> None:
+        """Cancel what has not started and end the workers now (a run in progress is dropped)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list((getattr(pool, "_processes", None) or {}).values())  # no public way before Python 3.14
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+
+
+class DaskEngine:
+    """Submits the runs to a running Dask distributed scheduler (`dask scheduler`, `dask worker …`)."""
+
+    def __init__(self, address: str, timeout: float = DASK_TIMEOUT) -> None:
+        self.address = address
+        self.name = f"dask {address}"
+        self._timeout = timeout
+        self._client: Any = None
+        self._futures: list[Any] = []
+
+    def __enter__(self) -> DaskEngine:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ConfigError("--dask needs dask's distributed: pip install 'mm-lab[cluster]'") from None
+        try:
+            self._client = Client(self.address, timeout=self._timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise ConfigError(f"--dask: cannot reach a Dask scheduler at {self.address}: {exc}") from None
+        try:
+            self._client.wait_for_workers(1, timeout=self._timeout)
+        except (OSError, TimeoutError) as exc:
+            self._client.close()
+            raise ConfigError(f"--dask: the scheduler at {self.address} has no workers ({exc})") from None
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._client is not None:
+            self._client.close(timeout=self._timeout)
+            self._client = None
+
+    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+        """Submit every item (not cached by key: each run is wanted); yield each as it finishes."""
+        from distributed import as_completed as dask_completed
+
+        futures = self._client.map(fn, items, pure=False)
+        self._futures = futures
+        of = {f.key: item for f, item in zip(futures, items, strict=True)}
+        for future in dask_completed(futures):
+            if future.status == "finished":
+                yield of[future.key], future.result()
+            else:
+                yield of[future.key], future.exception()
+
+    def stop(self) -> None:
+        """Cancel the runs not finished."""
+        if self._client is not None and self._futures:
+            self._client.cancel(self._futures)

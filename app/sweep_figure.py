@@ -1,0 +1,169 @@
+"""The figure of a sweep: a heatmap of one metric over two grid axes, a line (or scatter) over one.
+
+The paper's section-5 value of each varied option is marked (a white star on the map, a dashed line
+on a line plot), so a gain map shows where the paper's K = 100, K_f = 5e-3 sit.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.figure import Figure
+
+from app.control.controllers import controller_spec
+from app.figures import DPI, STYLE, force_description, save_png
+from app.sim.sweep_table import SweepTable
+
+#: What each metric is, for the colour bar or the y axis.
+METRIC_LABELS: dict[str, str] = {
+    "e_ee_final": "final |e_ee| [m]",
+    "e_ee_rms": "RMS |e_ee| over the run [m]",
+    "e_ee_max_tail": "max |e_ee| over the final window [m]",
+    "f_err_final": "final |F − F̂| [N]",
+    "f_settle": "settling time of F̂ [s]: |F − F̂| stays ≤ tol after it",
+    "converged": "the controller's claim met (1) or not (0)",
+}
+Mark = float | str | None
+
+
+def _numbers(values: list[str]) -> np.ndarray | None:
+    try:
+        return np.array([float(v) for v in values])
+    except ValueError:
+        return None
+
+
+def _ordered(values: list[str]) -> list[str]:
+    """Distinct values in ascending order when numeric, else as first seen."""
+    distinct = list(dict.fromkeys(values))
+    nums = _numbers(distinct)
+    return [distinct[i] for i in np.argsort(nums, kind="stable")] if nums is not None else distinct
+
+
+def _spaced_by_ratio(nums: np.ndarray) -> bool:
+    """Positive values spanning more than a decade: a log axis reads them best."""
+    return bool(nums.size > 1 and np.all(nums > 0) and nums.max() / nums.min() > 20)
+
+
+def _index_of(mark: Mark, values: list[str]) -> float | None:
+    """Where a value sits on a categorical axis of sorted values (interpolated, in log if log-spaced)."""
+    if mark is None:
+        return None
+    if isinstance(mark, str):
+        return float(values.index(mark)) if mark in values else None
+    nums = _numbers(values)
+    if nums is None or not nums.min() <= mark <= nums.max():
+        return None
+    if _spaced_by_ratio(nums):
+        return float(np.interp(math.log(mark), np.log(nums), np.arange(nums.size)))
+    return float(np.interp(mark, nums, np.arange(nums.size)))
+
+
+def _norm(z: np.ndarray) -> Normalize:
+    finite = z[np.isfinite(z)]
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 100:
+        return LogNorm(finite.min(), finite.max())
+    return Normalize(*(finite.min(), finite.max()) if finite.size else (0.0, 1.0))
+
+
+def _cell_text(value: float, status: str) -> str:
+    if status not in ("ok", ""):
+        return status.replace("_", " ")
+    if not math.isfinite(value):
+        return "never"
+    return f"{value:.3g}"
+
+
+def _heatmap(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], labels: dict[str, str]) -> None:
+    xn, yn = table.names
+    xs, ys = _ordered([r[xn] for r in table.rows]), _ordered([r[yn] for r in table.rows])
+    z = np.full((len(ys), len(xs)), np.nan)
+    status = np.full(z.shape, "", dtype=object)
+    for r in table.rows:
+        i, j = ys.index(r[yn]), xs.index(r[xn])
+        z[i, j], status[i, j] = table.number(r, metric), r["status"]
+    norm = _norm(z)
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="0.82")
+    im = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm)
+    ax.figure.colorbar(im, ax=ax, label=METRIC_LABELS[metric])
+    if z.size <= 400:
+        for (i, j), value in np.ndenumerate(z):
+            dark = math.isfinite(value) and norm(value) < 0.6
+            ax.text(j, i, _cell_text(value, str(status[i, j])), ha="center", va="center", fontsize=7.5,
+                    color="white" if dark else "black")  # fmt: skip
+    ax.set_xticks(range(len(xs)), xs, rotation=45 if len(xs) > 6 else 0)
+    ax.set_yticks(range(len(ys)), ys)
+    ax.set_xlabel(labels.get(xn, xn))
+    ax.set_ylabel(labels.get(yn, yn))
+    mx, my = _index_of(marks.get(xn), xs), _index_of(marks.get(yn), ys)
+    if mx is not None and my is not None:  # a ring, so the cell's number stays readable
+        ax.plot([mx], [my], marker="o", ms=30, mfc="none", mec="red", mew=2.2, ls="none")
+        ax.set_title(f"red ring: the paper's values ({xn} = {marks[xn]:g}, {yn} = {marks[yn]:g})", loc="right",
+                     fontsize=8.5, color="red")  # fmt: skip
+
+
+def _curves(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], labels: dict[str, str]) -> None:
+    """Metric against the first numeric varied option; one series per value of the other, if any."""
+    names = list(table.names)
+    numeric = [n for n in names if _numbers([r[n] for r in table.rows]) is not None]
+    xn = numeric[0] if numeric else names[0]
+    series = [n for n in names if n != xn]
+    groups = _ordered([r[series[0]] for r in table.rows]) if series else [""]
+    for g in groups:
+        rows = [r for r in table.rows if not series or r[series[0]] == g]
+        x = _numbers([r[xn] for r in rows])
+        xv = x if x is not None else np.array([_ordered([r[xn] for r in table.rows]).index(r[xn]) for r in rows])
+        y = np.array([table.number(r, metric) for r in rows])
+        order = np.argsort(xv, kind="stable")
+        style = "-o" if len(set(xv)) == len(xv) and len(xv) < 60 else "o"
+        label = f"{series[0]} = {g}" if series else None
+        ax.plot(xv[order], y[order], style, ms=4, alpha=0.8, label=label)
+        bad = ~np.isfinite(y)
+        if bad.any():
+            ax.plot(xv[bad], np.zeros(bad.sum()), "x", color="tab:red", ms=6, transform=ax.get_xaxis_transform())
+    x_all = _numbers([r[xn] for r in table.rows])
+    if x_all is not None and _spaced_by_ratio(x_all):
+        ax.set_xscale("log")
+    y_all = np.array([table.number(r, metric) for r in table.rows])
+    finite = y_all[np.isfinite(y_all)]
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 100:
+        ax.set_yscale("log")
+    mark = marks.get(xn)
+    if isinstance(mark, float):
+        ax.axvline(mark, color="0.3", ls="--", lw=1, label="the paper's value")
+    ax.set_xlabel(labels.get(xn, xn))
+    ax.set_ylabel(METRIC_LABELS[metric])
+    if series or isinstance(mark, float):
+        ax.legend(fontsize=8.5)
+
+
+def sweep_figure(table: SweepTable, metric: str, marks: dict[str, Mark], labels: dict[str, str], title: str) -> Figure:
+    """The map (two grid axes) or the curves (otherwise) of one metric; grey cells/red crosses: undefined."""
+    with mpl.rc_context(STYLE):
+        fig = Figure(figsize=(8.5, 5.6), dpi=DPI, layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot(1, 1, 1)
+        two_grids = len(table.names) == 2 and not table.sweep.get("samples")
+        if two_grids:
+            _heatmap(ax, table, metric, marks, labels)
+            ax.grid(False)
+        else:
+            _curves(ax, table, metric, marks, labels)
+        fig.suptitle(title, fontsize=10.5)
+    return fig
+
+
+def save_sweep_figure(
+    table: SweepTable, metric: str, path: Path, marks: dict[str, Mark], labels: dict[str, str]
+) -> None:
+    """Draw and write the sweep's figure as PNG."""
+    sc = table.sweep.get("scenario", {})
+    base = f"{controller_spec(sc['controller']).title}, {force_description(sc)}" if sc else "mm-lab sweep"
+    title = f"{base}\n{len(table.rows)} runs of {sc.get('duration', '?')} s; varied: {', '.join(table.names)}"
+    save_png(sweep_figure(table, metric, marks, labels, title), path)
