@@ -180,6 +180,9 @@ def _execute(args: argparse.Namespace, plan: Plan, engine: Any, out: TextIO) -> 
             _progress(sum(counts.values()), len(plan.tasks), counts)
 
     result = run_sweep(plan.tasks, engine, on_row=on_row)
+    errors = Counter(r.message.splitlines()[0] for r in result.rows if r.status == "error" and r.message)
+    for message, n in errors.most_common(3):  # an error row has no message column: say it once here
+        print(f"mm-lab sweep: {n} run(s) failed: {message}", file=sys.stderr)
     writer.close()
     if show and result.interrupted:
         sys.stderr.write("\n")

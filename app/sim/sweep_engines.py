@@ -16,8 +16,10 @@ from typing import Any
 from app.errors import ConfigError
 from app.sim.sweep import warm_up, worker_name
 
-#: Seconds to wait for a Dask scheduler to answer (and for its first worker) before giving up.
-DASK_TIMEOUT = 5.0
+#: Seconds to wait for a Dask scheduler to answer before giving up (bad input must fail in seconds).
+DASK_CONNECT_TIMEOUT = 3.0
+#: Seconds to wait for a scheduler's first worker (workers may still be starting).
+DASK_WORKER_TIMEOUT = 20.0
 
 
 def available_cores() -> int:
@@ -103,7 +105,7 @@ class LocalEngine:
 class DaskEngine:
     """Submits the runs to a running Dask distributed scheduler (`dask scheduler`, `dask worker …`)."""
 
-    def __init__(self, address: str, timeout: float = DASK_TIMEOUT) -> None:
+    def __init__(self, address: str, timeout: float = DASK_CONNECT_TIMEOUT) -> None:
         self.address = address
         self.name = f"dask {address}"
         self._timeout = timeout
@@ -120,10 +122,18 @@ class DaskEngine:
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise ConfigError(f"--dask: cannot reach a Dask scheduler at {self.address}: {exc}") from None
         try:
-            self._client.wait_for_workers(1, timeout=self._timeout)
+            self._client.wait_for_workers(1, timeout=DASK_WORKER_TIMEOUT)
         except (OSError, TimeoutError) as exc:
             self._client.close()
             raise ConfigError(f"--dask: the scheduler at {self.address} has no workers ({exc})") from None
+        try:  # each worker loads the kernels now, so no run's wall_s includes it; and mm-lab is there
+            self._client.run(warm_up)
+        except Exception as exc:
+            self._client.close()
+            raise ConfigError(
+                f"--dask: the workers at {self.address} cannot run mm-lab (install it on every machine, "
+                f"the scheduler's too): {type(exc).__name__}: {exc}"
+            ) from None
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -138,7 +148,7 @@ class DaskEngine:
         futures = self._client.map(fn, items, pure=False)
         self._futures = futures
         of = {f.key: item for f, item in zip(futures, items, strict=True)}
-        for future in dask_completed(futures):
+        for future in dask_completed(futures, loop=self._client.loop):
             if future.status == "finished":
                 yield of[future.key], future.result()
             else:
