@@ -72,11 +72,11 @@ def _norm(z: np.ndarray) -> Normalize:
     return Normalize(*(finite.min(), finite.max()) if finite.size else (0.0, 1.0))
 
 
-def _cell_text(value: float, status: str) -> str:
+def _cell_text(value: float, status: str, duration: float | None) -> str:
     if status not in ("ok", ""):
         return status.replace("_", " ")
-    if not math.isfinite(value):
-        return "never"
+    if not math.isfinite(value):  # e.g. F_hat had not settled when the run ended
+        return f"> {duration:g} s" if duration else "never"
     return f"{value:.3g}"
 
 
@@ -89,15 +89,16 @@ def _heatmap(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], l
         i, j = ys.index(r[yn]), xs.index(r[xn])
         z[i, j], status[i, j] = table.number(r, metric), r["status"]
     norm = _norm(z)
+    duration = table.sweep.get("scenario", {}).get("duration") if metric == "f_settle" else None
     cmap = mpl.colormaps["viridis"].with_extremes(bad="0.82")
     im = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm)
     ax.figure.colorbar(im, ax=ax, label=METRIC_LABELS[metric])
     if z.size <= 400:
         for (i, j), value in np.ndenumerate(z):
             dark = math.isfinite(value) and norm(value) < 0.6
-            ax.text(j, i, _cell_text(value, str(status[i, j])), ha="center", va="center", fontsize=7.5,
-                    color="white" if dark else "black")  # fmt: skip
-    ax.set_xticks(range(len(xs)), xs, rotation=45 if len(xs) > 6 else 0)
+            text = _cell_text(value, str(status[i, j]), duration)
+            ax.text(j, i, text, ha="center", va="center", fontsize=7.5, color="white" if dark else "black")
+    ax.set_xticks(range(len(xs)), xs, rotation=45 if len(xs) > 8 else 0)
     ax.set_yticks(range(len(ys)), ys)
     ax.set_xlabel(labels.get(xn, xn))
     ax.set_ylabel(labels.get(yn, yn))

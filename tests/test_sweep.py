@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from dask_cluster import ENV, free_port, local_cluster
 
 from app.cli import build_parser, main
 from app.cli.scenario_options import scenario_from_args
@@ -29,7 +30,7 @@ from app.sim.sweep_space import RangeAxis, parse_axis, sweep_points
 from app.sim.sweep_table import RESULT_COLUMNS, read_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+
 #: Columns that depend on where and how fast a run ran, not on what it computed.
 WHERE = ("wall_s", "worker")
 
@@ -230,16 +231,8 @@ def test_bad_input_exits_2_with_one_line(argv: list[str], says: str, capsys: pyt
     assert info.value.code == 2 and len(err.splitlines()) == 1 and says in err, err
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def test_an_unreachable_scheduler_exits_2_with_one_line(tmp_path: Path) -> None:
-    argv = ["-m", "app", "sweep", "--vary", "k=1,2", "--dask", f"tcp://127.0.0.1:{_free_port()}"]
+    argv = ["-m", "app", "sweep", "--vary", "k=1,2", "--dask", f"tcp://127.0.0.1:{free_port()}"]
     out = subprocess.run([sys.executable, *argv], capture_output=True, text=True, env=ENV, timeout=60, cwd=tmp_path)
     assert out.returncode == 2
     assert out.stderr.strip().count("\n") == 0 and "cannot reach a Dask scheduler" in out.stderr
@@ -287,46 +280,12 @@ def test_two_local_processes_give_the_same_rows(tmp_path: Path, serial_rows: lis
     assert len(workers) == 2 and not any(w.endswith(f":{os.getpid()}") for w in workers)
 
 
-def _stop_group(proc: subprocess.Popen[bytes]) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
-
-
 @pytest.fixture(scope="module")
 def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """A real scheduler and one `dask worker` with two worker processes on loopback; stopped scheduler last."""
     pytest.importorskip("distributed")
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    log = (tmp_path_factory.mktemp("dask") / "cluster.log").open("wb")
-    # The architecture notes' commands (`dask scheduler`, `dask worker`), as modules of this Python.
-    scheduler_cmd = ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port)]
-    worker_cmd = ["distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1"]
-    scheduler, worker = (
-        subprocess.Popen(
-            [sys.executable, "-m", *cmd, "--dashboard-address", ":0"],
-            env=ENV,
-            start_new_session=True,  # its own process group: stopped with every process it started
-            stdout=log,
-            stderr=log,
-        )
-        for cmd in (scheduler_cmd, worker_cmd)
-    )
-    try:
-        from distributed import Client
-
-        with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
+    with (tmp_path_factory.mktemp("dask") / "cluster.log").open("wb") as log, local_cluster(2, log) as address:
         yield address
-    finally:
-        _stop_group(worker)
-        _stop_group(scheduler)
-        log.close()
 
 
 def test_a_dask_cluster_gives_the_same_rows(
