@@ -47,8 +47,27 @@ def _ordered(values: list[str]) -> list[str]:
 
 
 def _spaced_by_ratio(nums: np.ndarray) -> bool:
-    """Positive values spanning more than a decade: a log axis reads them best."""
-    return bool(nums.size > 1 and np.all(nums > 0) and nums.max() / nums.min() > 20)
+    """Positive values over decades, more evenly spaced in log than linearly: a log axis reads them best."""
+    x = np.unique(nums)
+    if x.size < 2 or x.min() <= 0 or x.max() / x.min() < 20:
+        return False
+    if x.size == 2:
+        return True
+
+    def unevenness(v: np.ndarray) -> float:
+        d = np.diff(v)
+        return float(d.std() / d.mean())
+
+    return unevenness(np.log(x)) < unevenness(x)
+
+
+def _sampled(table: SweepTable, name: str) -> tuple[bool, bool]:
+    """(drawn from a range, log-uniformly) for a varied name, from the sweep's own record."""
+    for spec in table.sweep.get("vary", []):
+        key, _, values = str(spec).partition("=")
+        if key.strip() == name and ":" in values and "," not in values:
+            return True, values.strip().endswith(":log")
+    return False, False
 
 
 def _index_of(mark: Mark, values: list[str]) -> float | None:
@@ -116,20 +135,24 @@ def _curves(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], la
     xn = numeric[0] if numeric else names[0]
     series = [n for n in names if n != xn]
     groups = _ordered([r[series[0]] for r in table.rows]) if series else [""]
+    sampled, log_range = _sampled(table, xn)
+    any_bad = False
     for g in groups:
         rows = [r for r in table.rows if not series or r[series[0]] == g]
         x = _numbers([r[xn] for r in rows])
         xv = x if x is not None else np.array([_ordered([r[xn] for r in table.rows]).index(r[xn]) for r in rows])
         y = np.array([table.number(r, metric) for r in rows])
         order = np.argsort(xv, kind="stable")
-        style = "-o" if len(set(xv)) == len(xv) and len(xv) < 60 else "o"
+        style = "o" if sampled or len(set(xv)) < len(xv) else "-o"
         label = f"{series[0]} = {g}" if series else None
         ax.plot(xv[order], y[order], style, ms=4, alpha=0.8, label=label)
         bad = ~np.isfinite(y)
-        if bad.any():
-            ax.plot(xv[bad], np.zeros(bad.sum()), "x", color="tab:red", ms=6, transform=ax.get_xaxis_transform())
+        if bad.any():  # on the x axis: a run with no value (F_hat never settled, or the run stopped)
+            ax.plot(xv[bad], np.zeros(bad.sum()), "x", color="tab:red", ms=7, mew=2, clip_on=False,
+                    transform=ax.get_xaxis_transform(), label=None if any_bad else "no value (see status)")  # fmt: skip
+            any_bad = True
     x_all = _numbers([r[xn] for r in table.rows])
-    if x_all is not None and _spaced_by_ratio(x_all):
+    if log_range or (x_all is not None and not sampled and _spaced_by_ratio(x_all)):
         ax.set_xscale("log")
     y_all = np.array([table.number(r, metric) for r in table.rows])
     finite = y_all[np.isfinite(y_all)]
@@ -140,7 +163,7 @@ def _curves(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], la
         ax.axvline(mark, color="0.3", ls="--", lw=1, label="the paper's value")
     ax.set_xlabel(labels.get(xn, xn))
     ax.set_ylabel(METRIC_LABELS[metric])
-    if series or isinstance(mark, float):
+    if series or any_bad or isinstance(mark, float):
         ax.legend(fontsize=8.5)
 
 

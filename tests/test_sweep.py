@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -297,3 +298,16 @@ def test_a_dask_cluster_gives_the_same_rows(
     assert len(workers) == 2 and not any(w.endswith(f":{os.getpid()}") for w in workers)
     table = read_sweep(out)
     assert all(math.isfinite(table.number(r, "e_ee_rms")) for r in table.rows)
+
+
+def test_readme_synopsis_lists_every_sweep_flag_and_metric(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    usage = capsys.readouterr().out.split("options:")[0]
+    scenario = {"--" + n for n in ScenarioOptions().actions}
+    flags = set(re.findall(r"(--[a-z][a-z0-9-]*)", usage)) - {"--help"} - scenario
+    section = (ROOT / "README.md").read_text().split("## Sweeps\n")[1].split("\n## ")[0]
+    synopsis = section.split("```\n")[1]
+    assert flags == set(re.findall(r"(--[a-z][a-z0-9-]*)", synopsis))
+    metrics = re.search(r"--metric \{([a-z_,]+)\}", usage)
+    assert metrics and f"[--metric {metrics.group(1).replace(',', '|')}]" in synopsis
