@@ -311,3 +311,17 @@ def test_readme_synopsis_lists_every_sweep_flag_and_metric(capsys: pytest.Captur
     assert flags == set(re.findall(r"(--[a-z][a-z0-9-]*)", synopsis))
     metrics = re.search(r"--metric \{([a-z_,]+)\}", usage)
     assert metrics and f"[--metric {metrics.group(1).replace(',', '|')}]" in synopsis
+
+
+def test_a_background_sweep_reports_progress_and_stops_between_runs() -> None:
+    from app.sim.sweep_background import BackgroundSweep
+
+    tasks = [SweepTask(i, {"k": str(50 + i)}, Scenario(K=(50.0 + i,), duration=0.2)) for i in range(3)]
+    job = BackgroundSweep(tasks, SerialEngine()).start()
+    assert job.join(timeout=60) and job.result is not None and not job.result.interrupted
+    assert job.progress() == (3, 3) and [r.point["k"] for r in job.rows()] == ["50", "51", "52"]
+    stopped = BackgroundSweep(tasks, SerialEngine())
+    stopped.stop()  # before it starts: it ends after its first run
+    stopped.start()
+    assert stopped.join(timeout=60) and stopped.result is not None and stopped.result.interrupted
+    assert stopped.progress() == (1, 3)

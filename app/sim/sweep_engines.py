@@ -10,11 +10,11 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed, wait
 from typing import Any
 
 from app.errors import ConfigError
-from app.sim.sweep import warm_up, worker_name
+from app.sim.sweep import warm_up
 
 #: Seconds to wait for a Dask scheduler to answer before giving up (bad input must fail in seconds).
 DASK_CONNECT_TIMEOUT = 3.0
@@ -33,10 +33,10 @@ def available_cores() -> int:
 class SerialEngine:
     """Every run in this process, one after the other (no start-up cost; the live app's choice)."""
 
-    def __init__(self) -> None:
-        self.name = worker_name()
+    name = "this process"
 
     def __enter__(self) -> SerialEngine:
+        warm_up()  # the kernels are loaded before the first run, so its wall_s is the run's alone
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -54,10 +54,22 @@ class SerialEngine:
         """Nothing runs in the background."""
 
 
-def _init_local_worker() -> None:
+#: Seconds the workers wait for each other at start-up (a first run after install compiles for ~30 s).
+MEET_TIMEOUT = 120.0
+_peers: Any = None  # this worker's start-up barrier (set by its initializer)
+
+
+def _init_local_worker(peers: Any) -> None:
+    global _peers
     # Ctrl-C reaches the whole process group: only the parent handles it (it stops the pool).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm_up()
+    _peers = peers
+
+
+def _meet() -> None:
+    """Block until every worker process is up and warm (so the first runs spread over all of them)."""
+    _peers.wait(timeout=MEET_TIMEOUT)
 
 
 class LocalEngine:
@@ -73,7 +85,15 @@ class LocalEngine:
     def __enter__(self) -> LocalEngine:
         # spawn, not fork: the live app calls this from a process with threads running.
         ctx = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_local_worker)
+        peers = ctx.Barrier(self.workers)
+        self._pool = ProcessPoolExecutor(
+            self.workers, mp_context=ctx, initializer=_init_local_worker, initargs=(peers,)
+        )
+        try:  # one meeting per worker: each submit finds no idle process, so all of them start now
+            wait([self._pool.submit(_meet) for _ in range(self.workers)])
+        except BaseException:
+            self.stop()
+            raise
         return self
 
     def __exit__(self, *exc: object) -> None:
