@@ -325,3 +325,11 @@ def test_a_background_sweep_reports_progress_and_stops_between_runs() -> None:
     stopped.start()
     assert stopped.join(timeout=60) and stopped.result is not None and stopped.result.interrupted
     assert stopped.progress() == (1, 3)
+
+
+def test_a_seed_range_draws_whole_seeds_for_the_sensor_noise(tmp_path: Path) -> None:
+    argv = ("--controller", "measured", "--sensor-noise", "2", "--vary", "seed=0:1000", "--samples", "3")
+    code, out = _sweep(tmp_path, *argv, "--workers", "1")
+    rows = read_sweep(out).rows
+    assert code == 0 and all(r["seed"].isdigit() for r in rows)
+    assert len({r["f_err_final"] for r in rows}) == 3  # different noise, different readings

@@ -90,7 +90,7 @@ def _plan(args: argparse.Namespace) -> Plan:
     if args.figure and len(names) > 2:
         raise MMLabError(f"--figure maps one or two varied options, not {len(names)}")
     marks = {
-        a.name: options.paper_value(a.name, list(a.values) if isinstance(a, GridAxis) else [repr(a.lo)]) for a in axes
+        a.name: options.paper_value(a.name, list(a.values) if isinstance(a, GridAxis) else [a.value(0.0)]) for a in axes
     }
     record = {
         "scenario": base.to_dict(),
