@@ -124,3 +124,16 @@ def test_recording_carries_its_plant_psi(tmp_path: Path) -> None:
     rec.write_csv(tmp_path / "run.csv")
     back = read_csv(tmp_path / "run.csv")
     assert back.psi_true is not None and np.allclose(back.psi_true, rec.psi_true, rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["run", "--kf", "abc"], ["run", "--kf", "-1"], ["run", "--controller", "x"], ["serve", "--port", "70000"]],
+)
+def test_every_cli_error_has_one_prefix(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err.strip()
+    assert info.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("mm-lab: error: "), err

@@ -15,7 +15,8 @@ class Parser(argparse.ArgumentParser):
     """One-line errors and exit code 2 (argparse's default prints the whole usage)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        # One prefix for every error of a command: "mm-lab: error: ..." (not "mm-lab run: error: ...").
+        self.exit(2, f"{self.prog.split()[0]}: error: {message}\n")
 
 
 def warn_if_compiling(quiet: bool = False) -> None:
