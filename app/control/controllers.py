@@ -36,6 +36,7 @@ class ControllerSpec:
     adapts_parameters: bool
     title: str
     equations: str
+    from_file: bool = False  #: a student's controller file: it claims tracking whatever it compensates
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
@@ -54,9 +55,16 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 }
 
 
+def is_controller_file(name: str) -> bool:
+    """Whether a controller setting names a student's file (app.control.student) rather than a built-in."""
+    return name.endswith(".py")
+
+
 def controller_spec(name: str) -> ControllerSpec:
     """The named controller, or a ConfigError listing the valid names."""
     try:
         return CONTROLLERS[name]
     except KeyError:
-        raise ConfigError(f"unknown controller {name!r}; choose one of {list(CONTROLLERS)}") from None
+        raise ConfigError(
+            f"unknown controller {name!r}; choose one of {list(CONTROLLERS)} or a controller file (.py)"
+        ) from None

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from app.control.controllers import ControllerSpec
 from app.sim.closed_loop import OUTPUT_COLUMNS
 
 COLUMNS: tuple[str, ...] = ("t", *OUTPUT_COLUMNS)
@@ -88,6 +89,7 @@ class Recording:
     scenario: dict[str, Any]
     status: str
     message: str
+    spec: ControllerSpec | None = None  #: the controller that ran (None: read from a file; see scenario)
 
     def column(self, name: str) -> np.ndarray:
         """One signal by its CSV name."""
@@ -106,6 +108,8 @@ class Recording:
             "# scenario: " + json.dumps(self.scenario, sort_keys=True),
             f"# status: {self.status}: {self.message}",
         ]
+        if self.spec is not None and self.spec.from_file:
+            comments.insert(2, f"# controller: {json.dumps(self.spec.title)} from {self.spec.name}")
         with path.open("w") as fh:
             fh.write("\n".join(comments) + "\n" + header + "\n")
             np.savetxt(fh, self.data, delimiter=",", fmt="%.10g")

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from app.control.controllers import CONTROLLERS, controller_spec
+from app.control.controllers import CONTROLLERS, controller_spec, is_controller_file
 from app.control.gains import Gains
 from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
@@ -44,7 +44,7 @@ _SEQUENCE_FIELDS = ("lam", "K", "Kf", "Ku", "sensor_bias", "q0", "psi_hat0")
 class Scenario:
     """Everything that defines a run. Defaults are the paper's section 5 with Theorem 3."""
 
-    controller: str = "adaptive"  #: none | measured | estimated | adaptive
+    controller: str = "adaptive"  #: none | measured | estimated | adaptive | path/to/file.py (app.control.student)
     trajectory: str = "paper"  #: paper | circle | exciting
     force: str = "constant"  #: none | constant | sine | square | external
     force_x: float = 50.0  #: F_0 x component [N]
@@ -69,7 +69,8 @@ class Scenario:
     extra: dict[str, Any] = field(default_factory=dict)  #: free-form notes carried into outputs
 
     def __post_init__(self) -> None:
-        controller_spec(self.controller)
+        if not isinstance(self.controller, str) or not is_controller_file(self.controller):
+            controller_spec(self.controller)
         if self.trajectory not in TRAJECTORIES:
             raise ConfigError(f"unknown trajectory {self.trajectory!r}; choose one of {list(TRAJECTORIES)}")
         if self.force not in (*FORCE_TYPES, "external"):

@@ -5,12 +5,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from app.control.controllers import controller_spec
+from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
 from app.control.laws import FORCE_ESTIMATE, LawParams
+from app.control.observation import ControllerModel
 from app.control.references import Reference, make_reference
+from app.control.student import ControllerError, ControllerFile, trusted
 from app.errors import ConfigError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
@@ -19,6 +22,7 @@ from app.sim.forces import ExternalForce, ForceProfile, make_force
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
+from app.sim.student_loop import CONTROLLER_STATUS_NAME, STATUS_CONTROLLER, StudentLoop
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
@@ -41,13 +45,18 @@ def _gain(values: tuple[float, ...]) -> str:
 class StopReason:
     """Why a run stopped early."""
 
-    status: str  #: diverged | singular | joint_limit
+    status: str  #: diverged | singular | joint_limit | controller_error
     t: float  #: simulation time of the last good state [s]
     message: str
 
 
 class Simulation:
-    """The closed loop of one Scenario; `advance` moves it on, `reset` puts it back to t = 0."""
+    """The closed loop of one Scenario; `advance` moves it on, `reset` puts it back to t = 0.
+
+    A scenario whose controller is a .py path runs that student's file (`app.control.student`):
+    the `controller` given here, or the file the command line trusted; the Python RK4 path
+    (`app.sim.student_loop`) then replaces the compiled loop, with the same API and outputs.
+    """
 
     def __init__(
         self,
@@ -55,10 +64,13 @@ class Simulation:
         robot: RobotModel | None = None,
         force: ForceProfile | None = None,
         max_rows: int | None = None,
+        controller: ControllerFile | None = None,
     ) -> None:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
         self._force_override = force
+        self.controller_file = controller
+        self.student: StudentLoop | None = None
         self.scenario = scenario
         self._configure(scenario)
         self.reset()
@@ -66,7 +78,8 @@ class Simulation:
     # -- configuration -----------------------------------------------------------------------
     def _configure(self, sc: Scenario) -> None:
         g = self.robot.geometry
-        spec = controller_spec(sc.controller)
+        student = is_controller_file(sc.controller)
+        spec = self.student.spec if student and self.student else controller_spec("none" if student else sc.controller)
         gains = sc.gains()
         psi_nominal = psi_from_model(self.robot.model)
         self.law = LawParams(
@@ -95,6 +108,24 @@ class Simulation:
         else:
             self.force = make_force(sc.force, (sc.force_x, sc.force_y), sc.force_period)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
+        self.student = self._student_loop(sc) if student else None
+
+    def _student_loop(self, sc: Scenario) -> StudentLoop:
+        """The Python loop of the scenario's controller file (its first-call returns kept on updates)."""
+        if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
+            self.controller_file = trusted(sc.controller)
+        model = ControllerModel.make(
+            self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)
+        )
+        loop = StudentLoop(self.controller_file.loaded(), model, self.law, self.plant, self.limits)
+        if self.student is not None and self.student.controller is loop.controller:
+            loop.returns = self.student.returns
+        return loop
+
+    @property
+    def controller_spec(self) -> ControllerSpec:
+        """What the running controller estimates and adapts (a file's: from what it returns)."""
+        return self.student.spec if self.student is not None else controller_spec(self.scenario.controller)
 
     def update(self, scenario: Scenario) -> None:
         """Take new settings now, keeping the state (live changes of gains, controller, force)."""
@@ -116,6 +147,16 @@ class Simulation:
         self.step_count = 0
         self.stop: StopReason | None = None
         self.recorder.clear()
+        self._call_at_record = True
+        if self.student is not None:
+            self.student = self._student_loop(sc)  # the file as loaded now
+            self.student.returns = None  # what it returns is probed afresh
+            try:
+                self.w = self.student.initial_state(y[cl.Q], sc)
+            except ControllerError as exc:
+                self.w = np.concatenate([y[:11], np.zeros(self.student.controller.n_states)])
+                self.stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, f"stopped at t = 0.000 s: {exc}")
+                self._call_at_record = False  # no state to call control() with
         self._record()
 
     @property
@@ -176,16 +217,28 @@ class Simulation:
         starts, hs, ends = self._plan(k0, n_steps)
         refs, forces, sensors = self._inputs(starts, hs)
         log_after = (ends > 0) & (ends % self.log_every == 0)
-        y, m, status, rows, n_rows, y_rejected = cl.rk4_steps(
-            self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
-        )
+        error = None
+        if self.student is not None:
+            w, m, status, rows, n_rows, y_rejected, error = self.student.steps(
+                self.w, starts, hs, refs, forces, sensors, log_after
+            )
+            self.w, y = w, self.y.copy()
+            y[:11] = w[:11]
+        else:
+            y, m, status, rows, n_rows, y_rejected = cl.rk4_steps(
+                self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
+            )
         self.y = y
         log_steps = ends[log_after]
         for j in range(n_rows):
             self.recorder.append(log_steps[j] * self.scenario.dt, rows[j])
         done_ends = ends[:m][ends[:m] > 0]
         self.step_count = int(done_ends[-1]) if done_ends.size else k0
-        if status != cl.STATUS_OK:
+        if status == STATUS_CONTROLLER:
+            t_fail = float(starts[m]) if m < len(starts) else self.t
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {t_fail:.3f} s: {error}")
+            self._record()
+        elif status != cl.STATUS_OK:
             self._stopped(status, float(starts[m]), y_rejected)
         return self.step_count - k0
 
@@ -210,7 +263,7 @@ class Simulation:
         scenario = self.scenario.to_dict()
         if self._force_override is not None:  # record what really pushed, not the scenario's default
             scenario["force"] = getattr(self.force, "name", "callable")
-        return Recording(self.recorder.array(), scenario, status, message)
+        return Recording(self.recorder.array(), scenario, status, message, self.controller_spec)
 
     # -- outputs -------------------------------------------------------------------------------
     def outputs(self) -> np.ndarray:
@@ -219,10 +272,17 @@ class Simulation:
         refs, forces, sensors = self._inputs(t, np.array([self.scenario.dt]))
         force_now = self.force.sample(t)[0]
         sensor_now = force_now + (sensors[0, 0] - forces[0, 0])
+        if self.student is not None:
+            row, error = self.student.outputs(self.t, self.w, refs[0, 0], force_now, sensor_now, self._call_at_record)
+            if error is not None and self.stop is None:
+                self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
+            return row
         return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
 
     def _record(self) -> None:
-        self.recorder.append(self.t, self.outputs())
+        last = self.recorder.last()
+        if last is None or last[0] < self.t - 1e-12:
+            self.recorder.append(self.t, self.outputs())
 
     def _divergence_cause(self) -> str:
         """The likeliest reason for a blow-up: a gain RK4 cannot follow at dt, the arm, or neither."""

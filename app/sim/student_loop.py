@@ -1,0 +1,180 @@
+"""The closed loop with a student's Python controller: plant and controller states by one RK4.
+
+The compiled loop (`app.sim.closed_loop.rk4_steps`) cannot call Python, so this path integrates
+in Python around compiled pieces: `obs` (`app.control.observation`), the controller's command,
+the plant's rates (`app.model.task_space.plant_rates`). It takes the same step plan and inputs
+and follows the same arithmetic and stop rules as the compiled loop, so a file implementing a
+built-in law reproduces it to round-off. State w = [q (7), eta_dot (4), the controller's states].
+
+Recorder rows are the compiled loop's (`closed_loop_outputs`) with the controller's returns in
+the controller columns: tau (as applied), f_x_hat/f_y_hat and f_x_est/f_y_est = F_hat (0 when the
+file returns none), the *_hat parameters = psi_hat (the nominal Psi when it returns none); V is
+(28) with the F~ term when it returns F_hat and the Psi~ term when it returns psi_hat.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from app.control.controllers import ControllerSpec, ForceSource
+from app.control.laws import LawParams
+from app.control.observation import ControllerModel, Observation
+from app.control.student import Command, ControllerError, LoadedController
+from app.model import task_space
+from app.sim import closed_loop as cl
+
+STATUS_CONTROLLER = 4
+CONTROLLER_STATUS_NAME = "controller_error"
+N_PLANT = 11
+_TAU = slice(cl.OUTPUT_COLUMNS.index("tau_r"), cl.OUTPUT_COLUMNS.index("tau_2") + 1)
+#: Columns that come from the controller: NaN in a row whose controller call failed.
+_CONTROLLER_COLUMNS = [
+    cl.OUTPUT_COLUMNS.index(c)
+    for c in cl.OUTPUT_COLUMNS
+    if c.endswith(("_hat", "_est")) or c in ("tau_r", "tau_l", "tau_1", "tau_2", "V")
+]
+
+
+class Steps(NamedTuple):
+    """What `StudentLoop.steps` did (the compiled loop's tuple, plus the controller's error)."""
+
+    w: np.ndarray  #: the last good state
+    done: int  #: sub-steps completed
+    status: int  #: closed_loop.STATUS_* or STATUS_CONTROLLER
+    rows: np.ndarray  #: recorder rows (n, len(OUTPUT_COLUMNS))
+    n_rows: int
+    w_rejected: np.ndarray  #: the state the failing step produced
+    error: str | None  #: the controller's one-line error
+
+
+class StudentLoop:
+    """RK4 of plant + controller states for one loaded controller file."""
+
+    def __init__(
+        self,
+        controller: LoadedController,
+        model: ControllerModel,
+        law: LawParams,
+        plant: cl.PlantParams,
+        limits: cl.Limits,
+    ) -> None:
+        self.controller = controller
+        self.model = model
+        self.law = law
+        self.plant = plant
+        self.limits = limits
+        self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
+
+    @property
+    def spec(self) -> ControllerSpec:
+        """The file's ControllerSpec: F_hat estimated when it returns F_hat, Psi adapted when psi_hat."""
+        force, psi = self.returns or (False, False)
+        return self.controller.spec(force, psi)
+
+    def initial_state(self, q0: np.ndarray, scenario: object) -> np.ndarray:
+        """w(0) = [q0, 0, initial_state(scenario)] (ControllerError from the file's initial_state)."""
+        return np.concatenate([q0, np.zeros(4), self.controller.initial_state(scenario)])
+
+    def command(self, t: float, w: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray) -> tuple[Observation, Command]:
+        """obs at state w and the controller's checked command."""
+        obs = Observation(t, w[:N_PLANT], ref, F_sensor, w[N_PLANT:], self.model)
+        cmd = self.controller.command(obs)
+        if self.returns is None:
+            self.returns = (cmd.F_hat is not None, cmd.psi_hat is not None)
+        return obs, cmd
+
+    def derivative(self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray) -> np.ndarray:
+        """w_dot: the plant under the controller's torques (motors saturate at tau_max), its states."""
+        obs, cmd = self.command(t, w, ref, F_sensor)
+        tau = np.minimum(np.maximum(cmd.tau, -self.law.tau_max), self.law.tau_max)
+        P, P_dot, u, rates = obs.bodies()
+        q, eta_dot = w[0:7].copy(), w[7:11].copy()  # not obs.q: the controller may have written to it
+        q_dot, eta_ddot = task_space.plant_rates(
+            q, eta_dot, P, P_dot, u, rates, self.plant.geo, self.plant.beta, tau, F
+        )
+        return np.concatenate((q_dot, eta_ddot, cmd.state_dot))
+
+    def steps(
+        self,
+        w0: np.ndarray,
+        starts: np.ndarray,
+        hs: np.ndarray,
+        refs: np.ndarray,
+        forces: np.ndarray,
+        sensors: np.ndarray,
+        log_after: np.ndarray,
+    ) -> Steps:
+        """RK4 over the planned sub-steps; stops before a step that leaves a bad state or fails."""
+        w = w0.copy()
+        rows = np.empty((int(np.count_nonzero(log_after)), len(cl.OUTPUT_COLUMNS)))
+        r = 0
+        seen = refs.copy()  # the controller sees read-only copies; the kernels get the originals
+        seen.flags.writeable = False
+        readings = sensors.copy()
+        readings.flags.writeable = False
+        f = self.derivative
+        for i in range(hs.shape[0]):
+            h, t = hs[i], starts[i]
+            try:
+                k1 = f(t, w, seen[i, 0], forces[i, 0], readings[i, 0])
+                k2 = f(t + 0.5 * h, w + 0.5 * h * k1, seen[i, 1], forces[i, 1], readings[i, 1])
+                k3 = f(t + 0.5 * h, w + 0.5 * h * k2, seen[i, 1], forces[i, 1], readings[i, 1])
+                k4 = f(t + h, w + h * k3, seen[i, 2], forces[i, 2], readings[i, 2])
+            except ControllerError as exc:
+                return Steps(w, i, STATUS_CONTROLLER, rows, r, w, str(exc))
+            w_next = w + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            status = self._check(w, w_next)
+            if status != cl.STATUS_OK:
+                return Steps(w, i, status, rows, r, w_next, None)
+            w = w_next
+            if log_after[i]:
+                rows[r], error = self.outputs(t + h, w, refs[i, 2], forces[i, 2], sensors[i, 2])
+                r += 1
+                if error is not None:
+                    return Steps(w, i + 1, STATUS_CONTROLLER, rows, r, w, error)
+        return Steps(w, hs.shape[0], cl.STATUS_OK, rows, r, w, None)
+
+    def _check(self, w: np.ndarray, w_next: np.ndarray) -> int:
+        """The compiled loop's check_state on the plant, plus finite controller states."""
+        y = np.zeros(cl.N_STATE)
+        y[:N_PLANT] = w_next[:N_PLANT]
+        status = int(cl.check_state(y, self.limits))
+        if status == cl.STATUS_OK and not np.isfinite(w_next[N_PLANT:]).all():
+            status = cl.STATUS_NONFINITE
+        if status == cl.STATUS_OK and np.sin(w[6]) * np.sin(w_next[6]) < 0.0:
+            status = cl.STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
+        return status
+
+    def outputs(
+        self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True
+    ) -> tuple[np.ndarray, str | None]:
+        """One recorder row for state w, and the controller's error (its columns NaN) if it failed."""
+        error = None
+        cmd = None
+        if call:
+            try:
+                ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
+                ro_ref.flags.writeable = ro_sensor.flags.writeable = False
+                _, cmd = self.command(t, w, ro_ref, ro_sensor)
+            except ControllerError as exc:
+                error = str(exc)
+        y = np.zeros(cl.N_STATE)
+        y[:N_PLANT] = w[:N_PLANT]
+        if cmd is not None and cmd.F_hat is not None:
+            y[cl.F_HAT] = cmd.F_hat
+        if cmd is not None and cmd.psi_hat is not None:
+            y[cl.PSI_HAT] = cmd.psi_hat
+        force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
+        law = self.law._replace(
+            force_source=int(ForceSource.ESTIMATE if force else ForceSource.NONE),
+            adapts=psi,
+            tau_max=np.full(4, np.inf),
+        )
+        row = cl.closed_loop_outputs(y, ref, F, F_sensor, law, self.plant)
+        if cmd is None:
+            row[_CONTROLLER_COLUMNS] = np.nan
+        else:
+            row[_TAU] = np.minimum(np.maximum(cmd.tau, -self.law.tau_max), self.law.tau_max)
+        return row, error

@@ -1,0 +1,1 @@
+"""Reference solutions of the exercises (full marks; tests hold them to the built-in laws)."""

@@ -1,0 +1,1 @@
+"""Exercise templates: what `mm-lab exercise LESSON --init FILE.py` writes."""
