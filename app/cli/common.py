@@ -26,6 +26,18 @@ def warn_if_compiling(quiet: bool = False) -> None:
         print("mm-lab: compiling the simulation kernels (first run after install only, 10-30 s)…", file=sys.stderr)
 
 
+def trust_controller_file(controller: str) -> Any:
+    """Load the controller file the command line named (None for a built-in); one-line error if it cannot."""
+    from app.control.controllers import is_controller_file
+    from app.control.student import trust
+
+    if not is_controller_file(controller):
+        return None
+    file = trust(controller)
+    file.loaded()  # raises the ControllerFileError (an MMLabError: exit 2) of a file that does not load
+    return file
+
+
 def check_writable(path: Path) -> None:
     """Fail before a long run, not after it, when an output file cannot be written."""
     try:

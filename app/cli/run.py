@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import check_writable, json_default, progress_bar, warn_if_compiling
+from app.cli.common import check_writable, json_default, progress_bar, trust_controller_file, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_from_args
 from app.errors import MMLabError
 
@@ -31,6 +31,8 @@ def register(sub: Any) -> None:
 
 
 def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: float) -> None:
+    if "controller_name" in summary:
+        print(f"controller: {summary['controller_name']} ({summary['scenario']['controller']})")
     print(f"status: {summary['status']} ({summary['message']})")
     print(f"end-effector error: final {summary['final_e_ee']:.3e} m, RMS {summary['rms_e_ee']:.3e} m")
     print(f"platform error:     final {summary['final_e_p']:.3e} m, RMS {summary['rms_e_p']:.3e} m")
@@ -51,6 +53,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     try:
         scenario = scenario_from_args(args)
+        controller = trust_controller_file(scenario.controller)
         robot = load_robot(args.urdf)
         for out_path in (args.out, args.summary):
             if out_path:
@@ -62,7 +65,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(str(exc))
     show = sys.stderr.isatty() and not args.quiet
     warn_if_compiling(args.quiet)
-    rec = Simulation(scenario, robot).run(progress=progress_bar if show else None)
+    rec = Simulation(scenario, robot, controller=controller).run(progress=progress_bar if show else None)
     stopped = rec.status != "ok"
     if show and stopped:
         sys.stderr.write("\n")  # the progress bar stopped short of 100 %
@@ -70,6 +73,8 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     criteria = convergence(rec, tol)
     summary["claims"] = [c.__dict__ for c in criteria]
     summary["scenario"] = rec.scenario
+    if rec.spec is not None and rec.spec.from_file:
+        summary["controller_name"] = rec.spec.title
     if args.out:
         rec.write_csv(args.out)
     if args.summary:

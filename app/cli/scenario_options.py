@@ -42,7 +42,12 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     from app.sim.forces import FORCE_TYPES
 
     g = p.add_argument_group("scenario (defaults: the paper's section 5)")
-    g.add_argument("--controller", choices=list(CONTROLLERS), help="default: adaptive (Theorem 3)")
+    g.add_argument(
+        "--controller",
+        type=_controller_choice,
+        metavar="{" + ",".join(CONTROLLERS) + ",FILE.py}",
+        help="default: adaptive (Theorem 3); FILE.py runs your own controller (README: Write your own controller)",
+    )
     g.add_argument("--trajectory", choices=list(TRAJECTORIES), help="default: paper")
     g.add_argument("--force", choices=list(FORCE_TYPES), help="default: constant")
     g.add_argument("--force-x", type=float, metavar="N", help="F_0 x [N], default 50")
@@ -79,13 +84,29 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--urdf", metavar="FILE", help="robot description (default: the paper's robot, shipped)")
 
 
+def _controller_choice(value: str) -> str:
+    """A built-in controller's name or a path ending in .py (argparse type)."""
+    from app.control.controllers import CONTROLLERS, is_controller_file
+
+    if value in CONTROLLERS or is_controller_file(value):
+        return value
+    raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {', '.join(CONTROLLERS)} or a FILE.py)")
+
+
 def scenario_from_args(args: argparse.Namespace) -> Any:
     """The Scenario the flags describe (a --from file first, explicit flags over it)."""
+    from app.control.controllers import is_controller_file
     from app.sim.scenario import Scenario
 
     base: dict[str, Any] = {}
     if getattr(args, "from_file", None):
         base = load_scenario_dict(Path(args.from_file))
+        named = base.get("controller")
+        if isinstance(named, str) and is_controller_file(named) and getattr(args, "controller", None) is None:
+            raise MMLabError(
+                f"--from: {args.from_file} ran the controller file {named}; mm-lab runs a controller file only "
+                f"when the command line names it: add --controller {named}"
+            )
     for flag, field in SCENARIO_FLAGS.items():
         value = getattr(args, flag, None)
         if value is None:

@@ -77,7 +77,7 @@ class LoadedController:
         if self.initial_state_fn is None:
             return np.zeros(self.n_states)
         value = self.call(self.initial_state_fn, scenario, "initial_state(scenario)")
-        return self._array(value, (self.n_states,), "initial_state(scenario)", self.initial_state_fn)
+        return self._array(value, (self.n_states,), "a state", self.initial_state_fn)
 
     def call(self, fn: Callable[[Any], Any], arg: Any, what: str) -> Any:
         """fn(arg); an exception becomes a one-line ControllerError naming the file and line."""
@@ -118,19 +118,21 @@ class LoadedController:
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
-            raise ControllerError(f"{self._line(fn)}: {what} must be numbers, got {type(value).__name__}") from None
+            raise ControllerError(f"{self._line(fn)} {what} that is not numbers ({type(value).__name__})") from None
         if arr.shape != shape:
             if arr.size == shape[0] and shape:
                 arr = arr.reshape(shape)  # a (4, 1) column or a (1, 4) row: accept it
             else:
-                raise ControllerError(f"{self._line(fn)}: {what} has shape {arr.shape}, expected {shape}")
+                raise ControllerError(f"{self._line(fn)} {what} of shape {arr.shape}, expected {shape}")
         # One dot product catches inf and nan (it overflows only past 1e154: then look closer).
         if not math.isfinite(arr.dot(arr)) and not np.isfinite(arr).all():
-            raise ControllerError(f"{self._line(fn)}: {what} is not finite: {np.array2string(arr, precision=4)}")
+            raise ControllerError(f"{self._line(fn)} a non-finite {what}: {np.array2string(arr, precision=4)}")
         return arr
 
     def _line(self, fn: Callable[[Any], Any]) -> str:
-        return f"{self.path}:{fn.__code__.co_firstlineno}"
+        """'FILE:LINE: control(obs) returned' for the function that produced a value."""
+        call = "control(obs)" if fn is self.control else "initial_state(scenario)"
+        return f"{self.path}:{fn.__code__.co_firstlineno}: {call} returned"
 
 
 def describe(exc: BaseException) -> str:
@@ -270,6 +272,8 @@ def trust(path: str | Path) -> ControllerFile:
     key = Path(path).resolve()
     if key not in _TRUSTED:
         _TRUSTED[key] = ControllerFile(path)
+    elif _TRUSTED[key].changed():
+        _TRUSTED[key].reload()
     return _TRUSTED[key]
 
 

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from app.control.controllers import ControllerSpec, ForceSource, controller_spec, is_controller_file
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import Recording
 
@@ -50,6 +51,7 @@ def summarize(rec: Recording) -> dict[str, Any]:
     f_err = _norms_diff(rec)
     psi_hat = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))
     tau = rec.columns("tau_r", "tau_l", "tau_1", "tau_2")
+    tau = tau[np.isfinite(tau).all(axis=1)]  # a controller file's failed call leaves NaN in its row
     return {
         "status": rec.status,
         "message": rec.message,
@@ -63,7 +65,7 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "rms_force_error": float(np.sqrt(np.mean(f_err**2))),
         "final_f_hat": [float(v) for v in rec.columns("f_x_hat", "f_y_hat")[-1]],
         "final_psi_hat": {n: float(v) for n, v in zip(PSI_NAMES, psi_hat[-1], strict=False)},
-        "max_abs_tau": [float(v) for v in np.abs(tau).max(axis=0)],
+        "max_abs_tau": [float(v) for v in np.abs(tau).max(axis=0)] if len(tau) else [0.0] * 4,
         "min_abs_sin_theta_2": float(np.abs(np.sin(rec.column("theta_2"))).min()),
         "V_start": float(rec.column("V")[0]),
         "V_end": float(rec.column("V")[-1]),
@@ -72,6 +74,16 @@ def summarize(rec: Recording) -> dict[str, Any]:
 
 def _norms_diff(rec: Recording) -> np.ndarray:
     return np.hypot(rec.column("f_x") - rec.column("f_x_hat"), rec.column("f_y") - rec.column("f_y_hat"))
+
+
+def _spec(rec: Recording) -> ControllerSpec:
+    """The recording's controller; a file's read back from a CSV claims tracking only."""
+    if rec.spec is not None:
+        return rec.spec
+    name = str(rec.scenario["controller"])
+    if is_controller_file(name):
+        return ControllerSpec(name, ForceSource.NONE, False, name, "a controller file", from_file=True)
+    return controller_spec(name)
 
 
 def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion]:
@@ -83,31 +95,35 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     adaptive (Th. 3): e -> 0, Psi_hat settles and, for a constant force, F_hat -> F.
     For a sine or square force Assumption 3 (F_dot -> 0) fails and Theorems 2 and 3 claim only that
     every signal stays bounded: the run must complete, nothing more is asserted.
+    A student's controller file claims tracking, plus F_hat -> F when it returns F_hat and
+    settling Psi_hat when it returns psi_hat (for a steady force, as Theorems 2 and 3).
     """
     tol = tol or Tolerances()
     sc = rec.scenario
+    spec = _spec(rec)
+    estimates = spec.force_source == ForceSource.ESTIMATE
     t = rec.column("t")
     last = t >= t[-1] - tol.window
     out = [
         Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok", yes_no=True)
     ]
     steady = sc["force"] in ("none", "constant")
-    exact_force = (
-        sc["controller"] == "measured" and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)
-    )
+    sensor = spec.force_source == ForceSource.SENSOR
+    exact_force = sensor and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)
     # Theorem 1 needs no Assumption 3: a perfect sensor gives e -> 0 for any bounded F. Without
     # compensation tracking converges only when nothing pushes.
-    tracks = (sc["controller"] == "none" and sc["force"] == "none") or exact_force
-    if not tracks and (sc["controller"] in ("none", "measured") or not steady):
+    uncompensated = spec.force_source == ForceSource.NONE and not spec.from_file
+    tracks = (uncompensated and sc["force"] == "none") or exact_force
+    if not tracks and (uncompensated or sensor or not steady):
         return out
     e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())
     e_p = float(_norms(rec, "e_x_p", "e_y_p")[last].max())
     out.append(Criterion("max |e_ee| in final window [m]", e_ee, tol.position, e_ee <= tol.position))
     out.append(Criterion("max |e_p| in final window [m]", e_p, tol.position, e_p <= tol.position))
-    if sc["controller"] in ("estimated", "adaptive") and steady:
+    if estimates and steady:
         f_err = float(_norms_diff(rec)[last].max())
         out.append(Criterion("max |F - F_hat| in final window [N]", f_err, tol.force, f_err <= tol.force))
-    if sc["controller"] == "adaptive":
+    if spec.adapts_parameters:
         psi = rec.columns(*(f"{n}_hat" for n in PSI_NAMES))[last]
         dt_rows = np.diff(t[last])
         ok = dt_rows > 0
