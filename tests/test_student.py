@@ -261,3 +261,9 @@ def test_cli_assert_converged_and_from_needs_the_file_named(tmp_path: Path, caps
     err = capsys.readouterr().err
     assert info.value.code == 2 and f"add --controller {THEOREM_2}" in err
     assert main(["run", "--from", str(out), "--controller", str(THEOREM_2), "--duration", "0.1", "--quiet"]) == 0
+
+
+def test_readme_shows_the_tested_theorem_2_file_verbatim() -> None:
+    section = (ROOT / "README.md").read_text().split("## Write your own controller\n")[1].split("\n## ")[0]
+    blocks = section.split("```python\n")[1:]
+    assert any(block.split("```")[0] == THEOREM_2.read_text() for block in blocks)

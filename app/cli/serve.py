@@ -108,6 +108,8 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 )
             args.lesson = resolve_lesson(args.lesson)
         scenario = scenario_from_args(args)
+        if scenario.controller.endswith(".py"):
+            raise MMLabError("--controller FILE.py runs headless only for now: mm-lab run --controller FILE.py")
         robot = load_robot(args.urdf)
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:
