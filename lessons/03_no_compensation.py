@@ -53,6 +53,10 @@ this value and it wobbles.
 2. Which would you raise to stiffen the end-effector, Λ or K, if you also care about how fast it
    settles and how hard the motors work?
 3. In which direction is the end-effector displaced, and why does e = X_d − X carry a minus sign?
+
+**Exercise** (in a terminal): write Eq. (26) with F̂ = 0 yourself. `mm-lab exercise 3 --init my_eq26.py`
+writes a template with your part marked; `mm-lab run --controller my_eq26.py` runs it and
+`mm-lab grade my_eq26.py --lesson 3` grades it (README: *Write your own controller*).
 """
 
 CLAIM = (

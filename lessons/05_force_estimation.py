@@ -60,6 +60,10 @@ that happens is the estimator meeting the paper's F = [50, 20] N at t = 0.
 2. Why does the settling time grow in proportion to K_f, but not below the critical value?
 3. The paper's Fig. 4 shows F̂ converging "within a small transient phase". Which K_f would you
    choose for a real robot, and what would you want to know first?
+
+**Exercise** (in a terminal): write Theorem 2, Eqs. (33)–(34) yourself. `mm-lab exercise 5 --init my_theorem2.py`
+writes a template with your part marked; `mm-lab run --controller my_theorem2.py` runs it and
+`mm-lab grade my_theorem2.py --lesson 5` grades it (README: *Write your own controller*).
 """
 
 CLAIM = (

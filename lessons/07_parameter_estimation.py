@@ -63,6 +63,10 @@ projection onto the known parameter set of Assumption 2; adding one is a classic
 3. Which parameters does the paper's straight platform line leave unexcited? Which does the arm's
    sway excite?
 4. Why is the wheel combination I_w + r²m_w still not learned on the exciting trajectory?
+
+**Exercise** (in a terminal): write Theorem 3, Eqs. (43)–(45) yourself. `mm-lab exercise 7 --init my_theorem3.py`
+writes a template with your part marked; `mm-lab run --controller my_theorem3.py` runs it and
+`mm-lab grade my_theorem3.py --lesson 7` grades it (README: *Write your own controller*).
 """
 
 CLAIM = (

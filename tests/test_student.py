@@ -267,3 +267,24 @@ def test_readme_shows_the_tested_theorem_2_file_verbatim() -> None:
     section = (ROOT / "README.md").read_text().split("## Write your own controller\n")[1].split("\n## ")[0]
     blocks = section.split("```python\n")[1:]
     assert any(block.split("```")[0] == THEOREM_2.read_text() for block in blocks)
+
+
+def test_f_sensor_is_the_measured_controllers_reading_noise_and_bias_included(tmp_path: Path) -> None:
+    """Theorem 1 written against obs.F_sensor reproduces `measured`, stage by stage, noise and all."""
+    path = write(
+        tmp_path,
+        """
+        def control(obs):
+            e, e_dot = obs.Xd - obs.X, obs.Xd_dot - obs.X_dot
+            X_dot_r, X_ddot_r = obs.Xd_dot + obs.lam * e, obs.Xd_ddot + obs.lam * e_dot
+            s = X_dot_r - obs.X_dot
+            tau_x = obs.M_x @ X_ddot_r + obs.C_x @ X_dot_r + obs.G_x + obs.K * s - obs.E_x @ obs.F_sensor
+            return {"tau": obs.J_e.T @ tau_x, "F_hat": obs.F_sensor}
+        """,
+    )
+    fields = {"duration": 1.0, "sensor_noise": 2.0, "sensor_bias": (3.0, -1.0), "seed": 7}
+    rec = run_file(path, **fields).run()
+    ref = Simulation(Scenario(controller="measured", **fields)).run()  # type: ignore[arg-type]
+    cols = [c for c in COLUMNS if c not in ("f_x_est", "f_y_est", "V")]  # `measured` has no estimator state
+    assert np.abs(rec.columns(*cols) - ref.columns(*cols)).max() < 1e-9
+    assert np.std(rec.column("f_x_hat")) > 1.0  # the noise is there
