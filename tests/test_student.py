@@ -19,8 +19,8 @@ from app.model import task_space
 from app.model.dynamics import controller_model
 from app.model.parameters import psi_from_model, psi_to_beta
 from app.model.robot import load_robot
+from app.sim.claims import convergence
 from app.sim.recorder import COLUMNS, read_csv
-from app.sim.runner import convergence
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 
@@ -235,7 +235,7 @@ def test_cli_runs_a_file_writes_outputs_and_exits_1_on_a_controller_error(
     rec = read_csv(out)
     assert rec.status == "controller_error" and 0.29 < rec.column("t")[-1] < 0.32
     assert json.loads(summary.read_text())["status"] == "controller_error"
-    assert out.read_text().splitlines()[2].startswith('# controller: "my force estimator (Theorem 2)" from ')
+    assert '# controller: "my force estimator (Theorem 2)" from ' in out.read_text()
 
 
 def test_cli_load_error_exits_2_before_running(tmp_path: Path) -> None:
@@ -255,7 +255,8 @@ def test_cli_assert_converged_and_from_needs_the_file_named(tmp_path: Path, caps
     out = tmp_path / "t2.csv"
     argv = ["run", "--controller", str(THEOREM_2), "--duration", "6", "--tol-window", "1", "--out", str(out)]
     assert main([*argv, "--assert-converged", "--quiet"]) == 0
-    assert tuple(out.read_text().splitlines()[4].split(",")) == COLUMNS
+    header = next(line for line in out.read_text().splitlines() if not line.startswith("#"))
+    assert tuple(header.split(",")) == COLUMNS
     with pytest.raises(SystemExit) as info:
         main(["run", "--from", str(out), "--duration", "0.1", "--quiet"])
     err = capsys.readouterr().err

@@ -89,6 +89,9 @@ class Recording:
     scenario: dict[str, Any]
     status: str
     message: str
+    #: the plant's true Psi (m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2) as simulated, so a figure of a
+    #: run on another URDF (serve --urdf) compares Psi_hat with that robot's, not the shipped one's
+    psi_true: tuple[float, ...] | None = None
     spec: ControllerSpec | None = None  #: the controller that ran (None: read from a file; see scenario)
 
     def column(self, name: str) -> np.ndarray:
@@ -108,6 +111,8 @@ class Recording:
             "# scenario: " + json.dumps(self.scenario, sort_keys=True),
             f"# status: {self.status}: {self.message}",
         ]
+        if self.psi_true is not None:
+            comments.insert(2, "# plant: " + json.dumps({"psi": list(self.psi_true)}))
         if self.spec is not None and self.spec.from_file:
             comments.insert(2, f"# controller: {json.dumps(self.spec.title)} from {self.spec.name}")
         with path.open("w") as fh:
@@ -120,6 +125,7 @@ def read_csv(path: str | Path) -> Recording:
     path = Path(path)
     scenario: dict[str, Any] = {}
     status, message = "unknown", ""
+    psi_true: tuple[float, ...] | None = None
     with path.open() as fh:
         lines = fh.readlines()
     n_comments = 0
@@ -129,10 +135,12 @@ def read_csv(path: str | Path) -> Recording:
         n_comments += 1
         if line.startswith("# scenario: "):
             scenario = json.loads(line[len("# scenario: ") :])
+        elif line.startswith("# plant: "):
+            psi_true = tuple(float(v) for v in json.loads(line[len("# plant: ") :])["psi"])
         elif line.startswith("# status: "):
             status, _, message = line[len("# status: ") :].strip().partition(": ")
     header = lines[n_comments].strip().split(",")
     data = np.loadtxt(lines[n_comments + 1 :], delimiter=",", ndmin=2)
     if tuple(header[: len(COLUMNS)]) != COLUMNS:
         raise ValueError(f"{path} is not an mm-lab recording (unexpected header)")
-    return Recording(data=data[:, : len(COLUMNS)], scenario=scenario, status=status, message=message)
+    return Recording(data[:, : len(COLUMNS)], scenario, status, message, psi_true)

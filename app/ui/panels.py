@@ -1,6 +1,6 @@
 """The control panel: Run, Controller, Force, Plant (and Lessons) tabs under a status line.
 
-All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call LabControl
+All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call Commands
 (set targets and flags); `show` writes a scenario into the widgets without echoing it back.
 
 Values arrive from the browser unchecked (viser casts the type, nothing else; a hand-made
@@ -23,8 +23,9 @@ import viser
 
 from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
+from app.sim.forces import force_types
 from app.sim.scenario import Scenario
-from app.ui.control import GUI_FORCE_TYPES, LabControl, gui_force_name
+from app.ui.commands import Commands
 from app.ui.sim_thread import SPEED_RANGE
 
 #: The section 5 gains the "paper defaults" button restores.
@@ -198,7 +199,7 @@ class LogSlider:
         """Show the current value in the label."""
         self.handle.label = self._label(self.value)
 
-    def on_change(self, fn: Callable[[float], None], accept: Callable[[Any], bool] | None = None) -> None:
+    def on_change(self, fn: Callable[[float], object], accept: Callable[[Any], bool] | None = None) -> None:
         """Call fn(value) when the user moves the slider (if `accept(handle)` passes)."""
 
         @self.handle.on_update
@@ -298,7 +299,7 @@ class Panels:
             self.K.set(sc.K[0])
             self.Kf.set(sc.Kf[0])
             self.Ku.set(sc.Ku[0])
-            set_value(self.force, gui_force_name(sc.force))
+            set_value(self.force, sc.force)
             set_value(self.force_x, float(min(max(sc.force_x, -150.0), 150.0)))
             set_value(self.force_y, float(min(max(sc.force_y, -150.0), 150.0)))
             set_value(self.force_period, float(min(max(sc.force_period, 1.0), 30.0)))
@@ -331,9 +332,8 @@ def controller_markdown(name: str) -> str:
     return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
 
 
-def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> Panels:
-    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `control`."""
-    sc = control.scenario
+def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
+    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `commands`."""
     echo = _Echo()
     bounds = Bounds(echo)
 
@@ -342,177 +342,218 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
     tabs = gui.add_tab_group()
 
     with tabs.add_tab("Run"):
-        play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
-        step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
-        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
-        speed = gui.add_slider(
-            "speed ×",
-            *SPEED_RANGE,
-            0.1,
-            control.speed,
-            marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
-            hint="Simulated seconds per real second",
-        )
-        sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
-        rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
-        trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
-        follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
-        trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
-        gui.add_markdown(SCENE_LEGEND)
-        download_csv = gui.add_button(
-            "Download CSV",
-            icon=viser.Icon.FILE_DOWNLOAD,
-            hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
-            "`mm-lab run --from FILE` replays it",
-        )
-        download_png = gui.add_button(
-            "Download figure",
-            icon=viser.Icon.PHOTO,
-            hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
-        )
-
+        run_tab = _run_tab(gui, commands, bounds)
     with tabs.add_tab("Controller"):
-        controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
-        controller_info = gui.add_markdown(controller_markdown(sc.controller))
-        compare = gui.add_dropdown(
-            "compare with",
-            COMPARE_CHOICES,
-            initial_value=control.compare or COMPARE_OFF,
-            hint="A translucent orange twin runs the same scenario and force under this controller "
-            "(the plots get a chart of both errors); choosing restarts both at t = 0",
-        )
-        lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
-        K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
-        Kf = LogSlider(
-            gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
-        )
-        Ku = LogSlider(
-            gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
-        )
-        paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
-
+        controller_tab = _controller_tab(gui, commands, bounds)
     with tabs.add_tab("Force"):
-        force = gui.add_dropdown("force", GUI_FORCE_TYPES, initial_value=gui_force_name(sc.force))
-        force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
-        force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
-        force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
-        gui.add_markdown(
-            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
-            "at most F_max, pushes it. Release: F = 0.  \n"
-            "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
-        )
-        k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.spring.k_s, "Drag spring stiffness [N/m].", bounds)
-        F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, control.spring.F_max)
-
+        force_tab = _force_tab(gui, commands, bounds)
     with tabs.add_tab("Plant"):
-        gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
-        payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
-        param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
-        sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
-        bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
-        bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
-        gui.add_markdown(
-            "payload: point mass at the end-effector · mass ×: every mass and inertia · "
-            "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
-            "controller reads."
-        )
-
+        plant_tab = _plant_tab(gui, commands, bounds)
     lessons_tab = tabs.add_tab("Lessons")
-
-    for handle, lo, hi in (
-        (speed, *SPEED_RANGE),
-        (force_x, -150.0, 150.0),
-        (force_y, -150.0, 150.0),
-        (force_period, 1.0, 30.0),
-        (F_max, *F_MAX_RANGE),
-        (payload, 0.0, 10.0),
-        (param_scale, 0.25, 3.0),
-        (sensor_noise, 0.0, 20.0),
-        (bias_x, *BIAS_RANGE),
-        (bias_y, *BIAS_RANGE),
-    ):
-        bounds.range(handle, lo, hi)
-    bounds.choice(trajectory, tuple(TRAJECTORIES))
-    bounds.choice(controller, tuple(CONTROLLERS))
-    bounds.choice(compare, COMPARE_CHOICES)
-    bounds.choice(force, GUI_FORCE_TYPES)
 
     panels = Panels(
         status=status,
         reset_now=reset_now,
         tabs=tabs,
-        play=play,
-        step=step,
-        reset=reset,
-        speed=speed,
-        sim_time=sim_time,
-        rtf=rtf,
-        trajectory=trajectory,
-        follow=follow,
-        trails=trails,
-        controller=controller,
-        controller_info=controller_info,
-        compare=compare,
-        lam=lam,
-        K=K,
-        Kf=Kf,
-        Ku=Ku,
-        paper_gains=paper_gains,
-        force=force,
-        force_x=force_x,
-        force_y=force_y,
-        force_period=force_period,
-        k_s=k_s,
-        F_max=F_max,
-        payload=payload,
-        param_scale=param_scale,
-        sensor_noise=sensor_noise,
-        bias_x=bias_x,
-        bias_y=bias_y,
+        **run_tab,
+        **controller_tab,
+        **force_tab,
+        **plant_tab,
         lessons_tab=lessons_tab,
-        download_csv=download_csv,
-        download_png=download_png,
         echo=echo,
         bounds=bounds,
         gate=gate,
     )
-    panels.controls = [
-        reset_now,
-        play,
-        step,
-        reset,
-        speed,
-        trajectory,
-        trails,
-        controller,
-        compare,
-        lam.handle,
-        K.handle,
-        Kf.handle,
-        Ku.handle,
-        paper_gains,
-        force,
-        force_x,
-        force_y,
-        force_period,
-        k_s.handle,
-        F_max,
-        payload,
-        param_scale,
-        sensor_noise,
-        bias_x,
-        bias_y,
-    ]
-    _wire(panels, control)
+    _limit(panels)
+    panels.controls = _lockable(panels)
+    _wire(panels, commands)
     return panels
 
 
-def guarded(p: Panels, control: LabControl, fn: Callable[..., object]) -> Callable[..., None]:
+def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Run tab: play, step, reset, speed, readouts, trajectory, view options, downloads."""
+    sc = commands.scenario
+    play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
+    step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
+    reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
+    speed = gui.add_slider(
+        "speed ×",
+        *SPEED_RANGE,
+        0.1,
+        commands.speed,
+        marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
+        hint="Simulated seconds per real second",
+    )
+    sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
+    rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
+    trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
+    follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
+    trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
+    gui.add_markdown(SCENE_LEGEND)
+    download_csv = gui.add_button(
+        "Download CSV",
+        icon=viser.Icon.FILE_DOWNLOAD,
+        hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
+        "`mm-lab run --from FILE` replays it",
+    )
+    download_png = gui.add_button(
+        "Download figure",
+        icon=viser.Icon.PHOTO,
+        hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
+    )
+    return {
+        "play": play,
+        "step": step,
+        "reset": reset,
+        "speed": speed,
+        "sim_time": sim_time,
+        "rtf": rtf,
+        "trajectory": trajectory,
+        "follow": follow,
+        "trails": trails,
+        "download_csv": download_csv,
+        "download_png": download_png,
+    }
+
+
+def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
+    sc = commands.scenario
+    controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
+    controller_info = gui.add_markdown(controller_markdown(sc.controller))
+    compare = gui.add_dropdown(
+        "compare with",
+        COMPARE_CHOICES,
+        initial_value=commands.compare or COMPARE_OFF,
+        hint="A translucent orange twin runs the same scenario and force under this controller "
+        "(the plots get a chart of both errors); choosing restarts both at t = 0",
+    )
+    lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
+    K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
+    Kf = LogSlider(
+        gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
+    )
+    Ku = LogSlider(
+        gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
+    )
+    paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
+    return {
+        "controller": controller,
+        "controller_info": controller_info,
+        "compare": compare,
+        "lam": lam,
+        "K": K,
+        "Kf": Kf,
+        "Ku": Ku,
+        "paper_gains": paper_gains,
+    }
+
+
+def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Force tab: the force profile, its amplitude and period, the drag spring."""
+    sc = commands.scenario
+    force = gui.add_dropdown("force", force_types(), initial_value=sc.force)
+    force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
+    force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
+    force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
+    gui.add_markdown(
+        "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
+        "at most F_max, pushes it. Release: F = 0.  \n"
+        "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
+    )
+    k_s = LogSlider(gui, "k_s", *K_S_RANGE, commands.spring.k_s, "Drag spring stiffness [N/m].", bounds)
+    F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, commands.spring.F_max)
+    return {
+        "force": force,
+        "force_x": force_x,
+        "force_y": force_y,
+        "force_period": force_period,
+        "k_s": k_s,
+        "F_max": F_max,
+    }
+
+
+def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+    """The Plant tab: how the real robot differs from the controller's model, and the force sensor."""
+    sc = commands.scenario
+    gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
+    payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
+    param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
+    sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
+    bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
+    bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
+    gui.add_markdown(
+        "payload: point mass at the end-effector · mass ×: every mass and inertia · "
+        "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
+        "controller reads."
+    )
+    return {
+        "payload": payload,
+        "param_scale": param_scale,
+        "sensor_noise": sensor_noise,
+        "bias_x": bias_x,
+        "bias_y": bias_y,
+    }
+
+
+def _limit(p: Panels) -> None:
+    """What each input may hold (`Bounds`): the slider ranges and the dropdown options."""
+    for handle, lo, hi in (
+        (p.speed, *SPEED_RANGE),
+        (p.force_x, -150.0, 150.0),
+        (p.force_y, -150.0, 150.0),
+        (p.force_period, 1.0, 30.0),
+        (p.F_max, *F_MAX_RANGE),
+        (p.payload, 0.0, 10.0),
+        (p.param_scale, 0.25, 3.0),
+        (p.sensor_noise, 0.0, 20.0),
+        (p.bias_x, *BIAS_RANGE),
+        (p.bias_y, *BIAS_RANGE),
+    ):
+        p.bounds.range(handle, lo, hi)
+    p.bounds.choice(p.trajectory, tuple(TRAJECTORIES))
+    p.bounds.choice(p.controller, tuple(CONTROLLERS))
+    p.bounds.choice(p.compare, COMPARE_CHOICES)
+    p.bounds.choice(p.force, force_types())
+
+
+def _lockable(p: Panels) -> list[Any]:
+    """Every input a locked panel disables (view options and downloads stay enabled)."""
+    return [
+        p.reset_now,
+        p.play,
+        p.step,
+        p.reset,
+        p.speed,
+        p.trajectory,
+        p.trails,
+        p.controller,
+        p.compare,
+        p.lam.handle,
+        p.K.handle,
+        p.Kf.handle,
+        p.Ku.handle,
+        p.paper_gains,
+        p.force,
+        p.force_x,
+        p.force_y,
+        p.force_period,
+        p.k_s.handle,
+        p.F_max,
+        p.payload,
+        p.param_scale,
+        p.sensor_noise,
+        p.bias_x,
+        p.bias_y,
+    ]
+
+
+def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
     """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
 
     For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
     """
-    safe = control.guard(fn)
+    safe = commands.guard(fn)
 
     def call(*args: Any) -> None:
         if p.echo.muted:
@@ -522,19 +563,19 @@ def guarded(p: Panels, control: LabControl, fn: Callable[..., object]) -> Callab
             return
         target = getattr(args[0], "target", None) if args else None
         if target is not None and not p.bounds.accept(target):
-            control.notify(f"refused a value outside what {target.label!r} offers")
+            commands.notify(f"refused a value outside what {target.label!r} offers")
             return
         safe(*args)
 
     return call
 
 
-def _wire(p: Panels, control: LabControl) -> None:
+def _wire(p: Panels, commands: Commands) -> None:
     """Callbacks: each one sets a target or posts a command, nothing slow."""
-    runner = control.runner
+    runner = commands.runner
 
     def live(fn: Callable[..., object]) -> Callable[..., None]:
-        return guarded(p, control, fn)
+        return guarded(p, commands, fn)
 
     def accept_log(handle: Any) -> bool:
         """LogSlider pre-check: the gate and the range (its callback receives the value, not the event)."""
@@ -544,62 +585,54 @@ def _wire(p: Panels, control: LabControl) -> None:
             p.gate.refused()
             return False
         if not p.bounds.accept(handle):
-            control.notify(f"refused a value outside what {handle.label!r} offers")
+            commands.notify(f"refused a value outside what {handle.label!r} offers")
             return False
         return True
 
-    def log_live(fn: Callable[[float], object]) -> Callable[[float], None]:
-        safe = control.guard(fn)
-
-        def call(value: float) -> None:
-            safe(value)
-
-        return call
-
     def on_play(_: Any) -> None:
-        control.set_paused(not runner.paused)
+        commands.set_paused(not runner.paused)
 
     for button in (p.reset, p.reset_now):
-        button.on_click(live(lambda _: control.reset()))
+        button.on_click(live(lambda _: commands.reset()))
     p.play.on_click(live(on_play))
-    p.step.on_click(live(lambda _: control.step(0.1)))
-    p.speed.on_update(live(lambda _: control.set_speed(float(p.speed.value))))
-    p.trajectory.on_update(live(lambda _: control.change(trajectory=p.trajectory.value)))
+    p.step.on_click(live(lambda _: commands.step(0.1)))
+    p.speed.on_update(live(lambda _: commands.set_speed(float(p.speed.value))))
+    p.trajectory.on_update(live(lambda _: commands.change(trajectory=p.trajectory.value)))
 
     def on_controller(_: Any) -> None:
         p.controller_info.content = controller_markdown(p.controller.value)
-        control.change(controller=p.controller.value)
+        commands.change(controller=p.controller.value)
 
     p.controller.on_update(live(on_controller))
     p.compare.on_update(
-        live(lambda _: control.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+        live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
     )
-    p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log)
-    p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log)
-    p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log)
-    p.Ku.on_change(log_live(lambda v: control.change(Ku=(v,))), accept_log)
+    p.lam.on_change(commands.guard(lambda v: commands.change(lam=(v,))), accept_log)
+    p.K.on_change(commands.guard(lambda v: commands.change(K=(v,))), accept_log)
+    p.Kf.on_change(commands.guard(lambda v: commands.change(Kf=(v,))), accept_log)
+    p.Ku.on_change(commands.guard(lambda v: commands.change(Ku=(v,))), accept_log)
 
     def on_paper(_: Any) -> None:
-        sc = control.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
+        sc = commands.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
         p.show(sc)
 
     p.paper_gains.on_click(live(on_paper))
-    p.force.on_update(live(lambda _: control.change(force=p.force.value)))
-    p.force_x.on_update(live(lambda _: control.change(force_x=float(p.force_x.value))))
-    p.force_y.on_update(live(lambda _: control.change(force_y=float(p.force_y.value))))
-    p.force_period.on_update(live(lambda _: control.change(force_period=float(p.force_period.value))))
+    p.force.on_update(live(lambda _: commands.change(force=p.force.value)))
+    p.force_x.on_update(live(lambda _: commands.change(force_x=float(p.force_x.value))))
+    p.force_y.on_update(live(lambda _: commands.change(force_y=float(p.force_y.value))))
+    p.force_period.on_update(live(lambda _: commands.change(force_period=float(p.force_period.value))))
 
     def on_spring(_: Any = None) -> None:
-        control.set_spring(p.k_s.value, float(p.F_max.value))
+        commands.set_spring(p.k_s.value, float(p.F_max.value))
 
-    p.k_s.on_change(log_live(on_spring), accept_log)
+    p.k_s.on_change(commands.guard(on_spring), accept_log)
     p.F_max.on_update(live(on_spring))
-    p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
-    p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))
-    p.sensor_noise.on_update(live(lambda _: control.change(sensor_noise=float(p.sensor_noise.value))))
+    p.payload.on_update(live(lambda _: commands.change(payload=float(p.payload.value))))
+    p.param_scale.on_update(live(lambda _: commands.change(param_scale=float(p.param_scale.value))))
+    p.sensor_noise.on_update(live(lambda _: commands.change(sensor_noise=float(p.sensor_noise.value))))
 
     def on_bias(_: Any) -> None:
-        control.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
+        commands.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
 
     p.bias_x.on_update(live(on_bias))
     p.bias_y.on_update(live(on_bias))

@@ -1,4 +1,4 @@
-"""Headless runs: a Scenario to a Recording, its summary, and each controller's claim checked."""
+"""What a run achieved and what its controller claims: summaries and convergence criteria (--assert-converged)."""
 
 from __future__ import annotations
 
@@ -100,21 +100,23 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     """
     tol = tol or Tolerances()
     sc = rec.scenario
-    spec = _spec(rec)
-    estimates = spec.force_source == ForceSource.ESTIMATE
     t = rec.column("t")
     last = t >= t[-1] - tol.window
     out = [
         Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok", yes_no=True)
     ]
+    spec = _spec(rec)
+    estimates = spec.force_source == ForceSource.ESTIMATE
     steady = sc["force"] in ("none", "constant")
-    sensor = spec.force_source == ForceSource.SENSOR
-    exact_force = sensor and not any(sc.get("sensor_bias", (0, 0))) and not sc.get("sensor_noise", 0)
+    exact_force = (
+        spec.force_source == ForceSource.SENSOR
+        and not any(sc.get("sensor_bias", (0, 0)))
+        and not sc.get("sensor_noise", 0)
+    )
     # Theorem 1 needs no Assumption 3: a perfect sensor gives e -> 0 for any bounded F. Without
     # compensation tracking converges only when nothing pushes.
-    uncompensated = spec.force_source == ForceSource.NONE and not spec.from_file
-    tracks = (uncompensated and sc["force"] == "none") or exact_force
-    if not tracks and (uncompensated or sensor or not steady):
+    tracks = (spec.force_source == ForceSource.NONE and sc["force"] == "none") or exact_force
+    if not tracks and (not (estimates or spec.from_file) or not steady):
         return out
     e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())
     e_p = float(_norms(rec, "e_x_p", "e_y_p")[last].max())
