@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from app.control.controllers import CONTROLLERS
+from app.control.controllers import CONTROLLERS, is_controller_file
 from app.control.gains import Gains
 from app.errors import ConfigError
 from app.model.dynamics import SINGULAR_SIN_THETA2
@@ -38,7 +38,7 @@ MAX_ROWS = 5_000_000
 class Scenario:
     """Everything that defines a run. Defaults are the paper's section 5 with Theorem 3."""
 
-    controller: str = "adaptive"  #: none | measured | estimated | adaptive
+    controller: str = "adaptive"  #: none | measured | estimated | adaptive | path/to/file.py (app.control.student)
     trajectory: str = "paper"  #: paper | circle | exciting | hold
     force: str = "constant"  #: none | constant | sine | square | drag (the live handle)
     force_x: float = 50.0  #: F_0 x component [N]
@@ -66,6 +66,8 @@ class Scenario:
         if self.force in _FORCE_ALIASES:
             object.__setattr__(self, "force", _FORCE_ALIASES[self.force])
         for s in SCENARIO_SETTINGS:
+            if s.field == "controller" and isinstance(self.controller, str) and is_controller_file(self.controller):
+                continue  # a student's controller file: loaded and checked by app.control.student
             s.check(getattr(self, s.field))
         self._check_together()
         self.gains()  # validates the gains
