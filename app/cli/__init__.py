@@ -1,4 +1,4 @@
-"""`mm-lab run | serve | figures`: the command line (argparse, so flags are exactly the documented ones).
+"""`mm-lab run | serve | figures | publish`: the command line (argparse, so flags are exactly the documented ones).
 
 Each command is a module with `register(subparsers)`; `COMMANDS` lists them in `--help` order.
 """
@@ -10,12 +10,12 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from app.cli import figures, run, serve
+from app.cli import figures, publish, run, serve
 from app.cli.common import Parser
 from app.cli.lesson import lesson_main
 from app.errors import MMLabError
 
-COMMANDS: tuple[ModuleType, ...] = (run, serve, figures)
+COMMANDS: tuple[ModuleType, ...] = (run, serve, figures, publish)
 
 __all__ = ["COMMANDS", "build_parser", "lesson_main", "main"]
 

@@ -1,0 +1,119 @@
+"""The published page's charts as data: which signals, in which colours, on which axis.
+
+The page draws them itself (page.js, a canvas per chart) with a cursor at the replay's time; this
+module only picks and thins the numbers. Colours and titles follow the live app's charts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.control.controllers import controller_spec
+from app.model.parameters import PSI_NAMES
+from app.sim.recorder import COLUMN_INDEX as C
+from app.sim.scenario import Scenario
+
+#: At most this many points per series (a 60 s download holds 6000 rows; a chart is ~500 px wide).
+MAX_POINTS = 2000
+#: Significant digits kept per value (the charts need ~3; the CSV holds the full numbers).
+DIGITS = 5
+
+_PSI_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+_TORQUE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
+
+Values = Callable[[np.ndarray, np.ndarray], list[np.ndarray]]
+
+
+@dataclass(frozen=True)
+class PageChart:
+    """One chart of the page: title, series (label, colour, dashed), values, y axis."""
+
+    title: str
+    series: tuple[tuple[str, str, bool], ...]
+    values: Values  #: (rows, psi_true) -> one array per series
+    unit: str
+    asinh: bool = False  #: arcsinh y axis with fixed ticks (the live app's Psi_hat/Psi chart)
+    y_range: tuple[float, float] | None = None  #: fixed y range (default: the data's)
+    ticks: tuple[float, ...] = ()  #: fixed y ticks (default: the page's own)
+    height: float = 1.0  #: x the page's chart height
+
+
+def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
+    return np.hypot(rows[:, C[a]], rows[:, C[b]])
+
+
+ERRORS = PageChart(
+    "Tracking errors ‖e_ee‖, ‖e_p‖ [m]",
+    (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
+    lambda r, _: [_norm(r, "e_x_ee", "e_y_ee"), _norm(r, "e_x_p", "e_y_p")],
+    "m",
+)
+FORCE = PageChart(
+    "Force F (red) and estimate F̂ (blue) [N]",
+    (("F_x", "#d62728", False), ("F_y", "#ff9896", False), ("F̂_x", "#1f4e9c", True), ("F̂_y", "#6fa8dc", True)),
+    lambda r, _: [r[:, C[k]] for k in ("f_x", "f_y", "f_x_hat", "f_y_hat")],
+    "N",
+)
+PSI = PageChart(
+    "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; arcsinh axis)",
+    tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
+    lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
+    "ratio",
+    asinh=True,
+    y_range=(-300.0, 300.0),
+    ticks=(-100.0, -10.0, -1.0, 0.0, 1.0, 10.0, 100.0),
+    height=1.4,
+)
+TORQUES = PageChart(
+    "Torques τ [N m]",
+    tuple((name, color, False) for name, color in zip(("τ_r", "τ_l", "τ_1", "τ_2"), _TORQUE_COLORS, strict=True)),
+    lambda r, _: [r[:, C[k]] for k in ("tau_r", "tau_l", "tau_1", "tau_2")],
+    "N m",
+)
+
+
+def page_charts(scenario: Scenario) -> tuple[PageChart, ...]:
+    """The charts of a run: Ψ̂/Ψ only when its controller adapts Ψ (Theorem 3)."""
+    adapts = controller_spec(scenario.controller).adapts_parameters
+    return (ERRORS, FORCE, *((PSI,) if adapts else ()), TORQUES)
+
+
+def thin(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Indices of every k-th of n rows so at most ~max_points remain, first and last kept."""
+    if n <= max_points:
+        return np.arange(n)
+    idx = np.arange(0, n, int(np.ceil(n / max_points)))
+    return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+
+def _rounded(values: np.ndarray) -> list[float | None]:
+    """JSON-ready values, DIGITS significant; non-finite ones become null (a gap)."""
+    return [float(f"{v:.{DIGITS}g}") if np.isfinite(v) else None for v in values.tolist()]
+
+
+def chart_payload(rows: np.ndarray, scenario: Scenario, psi_true: np.ndarray) -> dict[str, Any]:
+    """{'t': times, 'charts': [{title, unit, series: [{label, color, dash, y}], ...}]} for page.js."""
+    keep = thin(rows.shape[0])
+    picked = rows[keep]
+    charts = []
+    for chart in page_charts(scenario):
+        ys = chart.values(picked, psi_true)
+        charts.append(
+            {
+                "title": chart.title,
+                "unit": chart.unit,
+                "asinh": chart.asinh,
+                "range": chart.y_range,
+                "ticks": list(chart.ticks),
+                "height": chart.height,
+                "series": [
+                    {"label": label, "color": color, "dash": dashed, "y": _rounded(np.asarray(y, dtype=float))}
+                    for (label, color, dashed), y in zip(chart.series, ys, strict=True)
+                ],
+            }
+        )
+    return {"t": [round(float(v), 6) for v in picked[:, 0]], "charts": charts}
