@@ -68,6 +68,8 @@ def parse_recording(data: bytes, name: str) -> SavedRun:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise RecordingFileError(f"{name} is not an mm-lab recording (not a text file)") from None
+    if not text.strip():
+        raise RecordingFileError(f"{name} is empty")
     lines = text.split("\n")
     n_comments = 0
     while n_comments < len(lines) and lines[n_comments].startswith("#"):
@@ -92,7 +94,8 @@ def _check_complete(rows: np.ndarray, scenario: Scenario, status: str, name: str
     t_end = float(rows[-1, 0])
     if status == "ok" and t_end < scenario.duration - 1.5 * scenario.log_dt:
         raise RecordingFileError(
-            f"{name} ends at t = {t_end:g} s but says its run completed {scenario.duration:g} s (a truncated file?)"
+            f"{name} ends at t = {t_end:g} s, before its scenario's {scenario.duration:g} s, yet its status "
+            "says the run completed (a truncated file?)"
         )
 
 

@@ -65,7 +65,7 @@ PSI = PageChart(
     "ratio",
     asinh=True,
     y_range=(-300.0, 300.0),
-    ticks=(-100.0, -10.0, -1.0, 0.0, 1.0, 10.0, 100.0),
+    ticks=(-100.0, -10.0, -1.0, 1.0, 10.0, 100.0),  # no 0: its label would sit on those of ±1
     height=1.4,
 )
 TORQUES = PageChart(

@@ -1,7 +1,7 @@
 // mm-lab published run: the side panel (title, status, time, charts with a cursor, scenario).
 // The replay's time is read from viser's player: its scrub bar is a Mantine slider whose thumb
 // carries aria-valuenow = the playback time [s] (viser/client/src/FilePlayback.tsx). Clicking a
-// chart seeks by pressing that slider where the time is; viser then pauses, as when it is dragged.
+// chart seeks there through the player's time box; viser then pauses, as when it is scrubbed.
 // Text from the data is only ever set with textContent (a scenario's notes are free-form).
 (() => {
   "use strict";
@@ -192,17 +192,24 @@
     return Math.min(t1, t0 + (isFinite(v) ? v : 0));
   }
 
-  function seek(time) {
-    const thumb = slider();
-    const root = thumb && thumb.closest(".mantine-Slider-root");
-    if (!root) return;
-    const max = parseFloat(thumb.getAttribute("aria-valuemax")) || t1 - t0;
-    const r = root.getBoundingClientRect();
-    const frac = Math.min(1, Math.max(0, (time - t0) / max));
-    const opts = { bubbles: true, clientX: r.left + frac * r.width, clientY: r.top + r.height / 2, button: 0 };
-    root.dispatchEvent(new MouseEvent("mousedown", opts));
-    document.dispatchEvent(new MouseEvent("mouseup", opts));
+  // Seeking types the time into the player's time box, as a user would: its onChange jumps there
+  // exactly and pauses (the scrub bar could only be pressed to the nearest pixel). The box keeps
+  // the focus it takes (a blur would re-commit its 0.1 s display); `ours` marks that focus as ours.
+  let ours = null;
+  function timeBox() {
+    return document.querySelector("input.mantine-NumberInput-input");
   }
+  function seek(time) {
+    const box = timeBox();
+    if (!box) return;
+    if (document.activeElement !== box) ours = box;
+    const setValue = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, "value").set;
+    const value = Math.min(t1 - t0, Math.max(0, time - t0));
+    const text = String(+value.toFixed(6)); // "4.5" when the box shows "4.5" would be no change: "4.500000"
+    setValue.call(box, text === box.value ? value.toFixed(6) : text);
+    box.dispatchEvent(new Event("input", { bubbles: true }));
+  }
+  document.addEventListener("pointerdown", (ev) => { if (ev.target === ours) ours = null; }, true);
 
   for (const c of charts) {
     c.canvas.addEventListener("click", (ev) => {
@@ -212,13 +219,23 @@
       seek(t0 + Math.min(1, Math.max(0, frac)) * (t1 - t0));
     });
   }
-  window.addEventListener("keydown", (ev) => {
-    if (ev.key !== "ArrowLeft" && ev.key !== "ArrowRight") return;
-    if (ev.target && /^(INPUT|TEXTAREA|SELECT)$/.test(ev.target.tagName)) return;
-    const i = index(replayTime());
-    seek(t[Math.min(t.length - 1, Math.max(0, i + (ev.key === "ArrowRight" ? 1 : -1)))]);
-    ev.preventDefault();
-  });
+  // , and . step one row, as in video players (viser's camera takes the arrow keys).
+  window.addEventListener(
+    "keydown",
+    (ev) => {
+      if (ev.key !== "," && ev.key !== ".") return;
+      const target = ev.target;
+      const typing = target && /^(INPUT|TEXTAREA|SELECT)$/.test(target.tagName) && target !== ours;
+      if (typing || ev.ctrlKey || ev.metaKey || ev.altKey) return;
+      ev.preventDefault();
+      ev.stopPropagation();
+      const now = replayTime();
+      const i = index(now);
+      const back = t[i] < now - 1e-6 ? i : i - 1; // from between two rows, "," goes to the row before
+      seek(t[Math.min(t.length - 1, Math.max(0, ev.key === "." ? i + 1 : back))]);
+    },
+    true,
+  );
 
   // -- details below the charts ------------------------------------------------------------
   el("h2", side, "Scenario");

@@ -26,7 +26,7 @@ from app.ui.publish.replay import replay_html
 
 HINT = (
     "Play/pause, the scrub bar and the speed menu are under the 3D view (space: play/pause). "
-    "Click a chart to jump there (it pauses); ← → step one row. Drag to orbit, scroll to zoom."
+    "Click a chart to jump there (it pauses); while paused , and . step one row. Drag to orbit, scroll to zoom."
 )
 
 
