@@ -157,11 +157,7 @@ def test_clicking_a_chart_seeks_and_pauses(
 ) -> None:
     page_, blocked, _ = page
     wait_for(lambda: _time(page_) > 0.05, what="the replay to start playing")
-    chart = page_.locator(".mmlab-chart canvas").nth(1)
-    box = chart.bounding_box()
-    left, right = 52, 8  # the chart's plot margins (page.js PAD)
-    x = box["x"] + left + 0.75 * (box["width"] - left - right)
-    page_.mouse.click(x, box["y"] + box["height"] / 2)
+    _click_chart(page_, 4.5, 6.0)
     wait_for(lambda: abs(_time(page_) - 4.5) < 0.1, what="the replay to jump to t = 4.5 s")
     seeked = _time(page_)
     time.sleep(0.8)
@@ -175,10 +171,19 @@ def test_clicking_a_chart_seeks_and_pauses(
     assert blocked == []
 
 
+def _click_chart(page: Any, t: float, t_end: float) -> None:
+    """Click the force chart at time t of a run that ends at t_end (seeks the replay)."""
+    box = page.locator(".mmlab-chart canvas").nth(1).bounding_box()
+    left, right = 52, 8  # the chart's plot margins (page.js PAD)
+    page.mouse.click(box["x"] + left + t / t_end * (box["width"] - left - right), box["y"] + box["height"] / 2)
+
+
 def _save_screenshot(page: Any, path: Path) -> None:
-    """The README's picture: without the software-WebGL notice of this headless machine."""
+    """The README's picture at t ~ 2.5 s, half a second after a flip, without this machine's software-WebGL notice."""
     for button in page.locator(".mantine-Notification-root button").all():
         button.click()
-    time.sleep(0.5)
+    _click_chart(page, 2.5, 6.0)
+    wait_for(lambda: abs(_time(page) - 2.5) < 0.1, what="the replay to jump to t = 2.5 s")
+    time.sleep(1.0)  # SwiftShader: let the 3D view catch up
     path.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(path))
