@@ -13,4 +13,5 @@ lessons_view.py the Lessons tab
 scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
+publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 """
