@@ -16,6 +16,7 @@ lessons_view.py the Lessons tab
 scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
+publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 links.py        links that open the app on a scenario (?lesson=5&kf=0.001), parsed like any input
 page_script.py  the page's own script: key presses and the page's URL reach the server as tokens
 
