@@ -30,6 +30,11 @@ _MAX_CHUNK = 1000
 NEAR_SINGULAR_SIN = 0.2
 #: A divergence is blamed on a gain when it sets a rate this close to RK4's step limit (or beyond).
 STIFF_RATIO = 0.8
+#: A live change of trajectory that moves X_d(t) by more than this [m] is a reference jump ...
+REFERENCE_JUMP = 0.05
+#: ... and a stop this soon after it [s] names the jump as its cause (the controller pulls the
+#: robot toward the new path at full gain: paper -> hold at 15 s asks for 3 m at once).
+JUMP_MEMORY = 30.0
 
 
 def _gain(values: tuple[float, ...]) -> str:
@@ -46,6 +51,32 @@ class StopReason:
     message: str
 
 
+@dataclass(frozen=True)
+class ReferenceJump:
+    """A live trajectory change that moved the reference X_d(t) at once (Simulation.update)."""
+
+    t: float  #: when [s]
+    size: float  #: largest jump of the end-effector's or the platform point's X_d [m]
+    old: str  #: trajectory before
+    new: str  #: trajectory after
+
+    def describe(self) -> str:
+        """The cause, in words, for a stop message."""
+        return (
+            f"The reference jumped: at t = {self.t:.2f} s the trajectory changed from {self.old} to "
+            f"{self.new} mid-run and X_d moved {self.size:.2f} m at once, so the controller drove the "
+            "robot at full gain toward a path far from it; change the trajectory from t = 0 instead "
+            "(the live app restarts the run when you choose one)"
+        )
+
+
+def reference_jump(old: Reference, new: Reference, t: float) -> float:
+    """max(|Δx_ee, Δy_ee|, |Δx_p, Δy_p|) between two references at time t [m]."""
+    X_old, X_new = old.sample(np.array([t]))[0][0], new.sample(np.array([t]))[0][0]
+    d = X_new - X_old
+    return float(max(np.hypot(d[0], d[1]), np.hypot(d[2], d[3])))
+
+
 class Simulation:
     """The closed loop of one Scenario; `advance` moves it on, `reset` puts it back to t = 0."""
 
@@ -59,6 +90,7 @@ class Simulation:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
         self._force_override = force
+        self.jump: ReferenceJump | None = None  #: the last live reference jump since t = 0
         self.scenario = scenario
         self._configure(scenario)
         self.reset()
@@ -97,9 +129,18 @@ class Simulation:
         self.log_every = max(1, round(sc.log_dt / sc.dt))
 
     def update(self, scenario: Scenario) -> None:
-        """Take new settings now, keeping the state (live changes of gains, controller, force)."""
+        """Take new settings now, keeping the state (live changes of gains, controller, force).
+
+        A new trajectory is taken as it is at the current t: if that moves X_d by more than
+        REFERENCE_JUMP, the jump is remembered and a stop soon after names it.
+        """
+        old_name, old_reference = self.scenario.trajectory, self.reference
         self.scenario = scenario
         self._configure(scenario)
+        if scenario.trajectory != old_name and self.step_count > 0:
+            size = reference_jump(old_reference, self.reference, self.t)
+            if size > REFERENCE_JUMP:
+                self.jump = ReferenceJump(self.t, size, old_name, scenario.trajectory)
 
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0; the recording restarts."""
@@ -115,6 +156,7 @@ class Simulation:
         self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
         self.stop: StopReason | None = None
+        self.jump = None
         self.recorder.clear()
         self._record()
 
@@ -274,10 +316,12 @@ class Simulation:
         name = cl.STATUS_NAMES[status]
         q = y_rejected[cl.Q]  # the state the failing step reached, which the message is about
         sc = self.scenario
+        jump = self.jump if self.jump is not None and t_fail - self.jump.t <= JUMP_MEMORY else None
         if status == cl.STATUS_NONFINITE:
+            cause = jump.describe() if jump is not None else self._divergence_cause()
             msg = (
                 f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
-                f"{cl.MAX_RATE:g} rad/s). {self._divergence_cause()}"
+                f"{cl.MAX_RATE:g} rad/s). {cause}"
             )
         elif status == cl.STATUS_SINGULAR:
             pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
@@ -292,6 +336,8 @@ class Simulation:
                 f"joint limit at t = {t_fail:.3f} s: theta_1 = {q[5]:.3f}, theta_2 = {q[6]:.3f} rad; "
                 f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
             )
+        if jump is not None and status != cl.STATUS_NONFINITE:
+            msg += f". {jump.describe()}"
         self.stop = StopReason(name, self.t, msg)
         last = self.recorder.last()
         if last is None or last[0] < self.t - 1e-12:

@@ -101,14 +101,27 @@ class LabControl:
 
     # -- settings --------------------------------------------------------------------------------
     def change(self, **fields: Any) -> Scenario:
-        """Change some scenario fields live (validated; a ConfigError propagates to `guard`)."""
+        """Change some scenario fields live (validated; a ConfigError propagates to `guard`).
+
+        A new trajectory restarts the run at t = 0: taken mid-run, its X_d(t) is metres from the
+        robot (paper -> hold at 15 s: 3 m) and the controller's pull at full gain blows the run up.
+        """
         with self._lock:
             if "force" in fields:
                 fields["force"] = scenario_force_name(fields["force"])
             scenario = self._scenario.replace(**fields)
+            restart = scenario.trajectory != self._scenario.trajectory
             self._scenario = scenario
             self.version += 1
-            self.runner.update(scenario)  # under the lock: two quick changes reach the sim in order
+            # under the lock: two quick changes reach the sim in order
+            (self.runner.load if restart else self.runner.update)(scenario)
+        if restart:
+            self.runner.paused = False
+            self.notify(
+                f"trajectory {scenario.trajectory}: the run restarted at t = 0 (a new path starts at its own "
+                "X_d(0); switched mid-run, the reference would jump by metres)",
+                warning=False,
+            )
         return scenario
 
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
