@@ -51,8 +51,9 @@ class LessonsView:
         self.choice = gui.add_dropdown("lesson", (_NONE, *self._labels), initial_value=_NONE)
         self.previous = gui.add_button("Previous", icon=viser.Icon.ARROW_LEFT)
         self.next = gui.add_button("Next", icon=viser.Icon.ARROW_RIGHT)
-        self.text = gui.add_markdown("Choosing a lesson loads its settings and restarts the simulation at t = 0.")
+        # The score above the text: a student dragging the handle reads it without scrolling.
         self.score = gui.add_markdown("")  #: the live challenge score of a lesson that has one
+        self.text = gui.add_markdown("Choosing a lesson loads its settings and restarts the simulation at t = 0.")
         self.controls = [self.choice, self.previous, self.next]
         self._echo = False
 
@@ -99,12 +100,16 @@ class LessonsView:
         return -1 if self.current is None else self.lessons.index(self.current)
 
     def go(self, delta: int) -> None:
-        """Load the previous (-1) or next (+1) lesson."""
+        """Load the previous (-1) or next (+1) lesson; past the first or the last, stay (no reload)."""
         if not self.lessons:
             return
         i = min(max(self.index() + delta, 0), len(self.lessons) - 1)
         if self.index() == -1 and delta < 0:
             i = 0
+        if i == self.index():  # reloading would restart the run and lose a challenge's score
+            where = "last" if delta > 0 else "first"
+            self.control.notify(f"lesson {self.lessons[i].number} is the {where} lesson", warning=False)
+            return
         self.choose(self.lessons[i].slug)
 
     def choose(self, slug: str) -> Lesson:

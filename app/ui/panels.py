@@ -12,9 +12,7 @@ setting from a browser that has not been unlocked.
 
 from __future__ import annotations
 
-import math
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,7 +23,11 @@ from app.control.controllers import CONTROLLERS
 from app.control.references import TRAJECTORIES
 from app.sim.scenario import Scenario
 from app.ui.control import GUI_FORCE_TYPES, LabControl, gui_force_name
+from app.ui.page import page_extras
 from app.ui.sim_thread import SPEED_RANGE
+from app.ui.widgets import Bounds, Echo, LogSlider, set_value
+
+__all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
 
 #: The section 5 gains the "paper defaults" button restores.
 PAPER = Scenario()
@@ -44,9 +46,6 @@ SCENE_LEGEND = (
     "unlocked teacher has one."
 )
 
-_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-
-
 #: "compare with": no twin, or a twin under one of the four controllers.
 COMPARE_OFF = "no twin"
 COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
@@ -62,75 +61,6 @@ def _clip(value: float, bounds: tuple[float, float]) -> float:
     return float(min(max(value, bounds[0]), bounds[1]))
 
 
-def _fmt(value: float) -> str:
-    """Three significant digits, scientific below 0.01."""
-    return f"{value:.2g}" if abs(value) < 0.01 else f"{value:.3g}"
-
-
-def set_value(handle: Any, value: Any) -> None:
-    """handle.value = value (viser's generic property setter confuses mypy)."""
-    handle.value = value
-
-
-class _Echo(threading.local):
-    """Per-thread flag: widget writes made by `show` must not be sent back to the simulation."""
-
-    muted = False
-
-
-class Bounds:
-    """What each input may hold: a numeric range or a set of options; the last accepted value."""
-
-    def __init__(self, echo: _Echo) -> None:
-        self._echo = echo
-        self._rules: dict[int, tuple[float, float] | tuple[str, ...]] = {}
-        self._good: dict[int, Any] = {}
-
-    def range(self, handle: Any, lo: float, hi: float) -> Any:
-        """`handle` holds a number in [lo, hi]."""
-        self._rules[id(handle)] = (float(lo), float(hi))
-        self._good[id(handle)] = handle.value
-        return handle
-
-    def choice(self, handle: Any, options: Sequence[str]) -> Any:
-        """`handle` holds one of `options`."""
-        self._rules[id(handle)] = tuple(str(o) for o in options)
-        self._good[id(handle)] = handle.value
-        return handle
-
-    def accept(self, handle: Any) -> bool:
-        """Check the value the browser sent: clamp it (True), or restore the last good one (False)."""
-        rule = self._rules.get(id(handle))
-        if rule is None:
-            return True
-        value = handle.value
-        if rule and isinstance(rule[0], str):
-            ok = isinstance(value, str) and value in rule
-        else:
-            lo, hi = float(rule[0]), float(rule[1])
-            ok = isinstance(value, (int, float)) and math.isfinite(value)
-            if ok and not lo <= value <= hi:
-                self._write(handle, min(max(float(value), lo), hi))
-        if not ok:
-            self._write(handle, self._good[id(handle)])
-            return False
-        self._good[id(handle)] = handle.value
-        return True
-
-    def remember(self, handle: Any) -> None:
-        """The server wrote this value itself: it is the one to restore."""
-        if id(handle) in self._good:
-            self._good[id(handle)] = handle.value
-
-    def _write(self, handle: Any, value: Any) -> None:
-        previous = self._echo.muted
-        self._echo.muted = True
-        try:
-            set_value(handle, value)
-        finally:
-            self._echo.muted = previous
-
-
 @dataclass(frozen=True)
 class Gate:
     """Who may change settings from this panel: `allowed()`, else `refused()` is called instead."""
@@ -140,73 +70,6 @@ class Gate:
 
 
 OPEN = Gate(lambda: True, lambda: None)
-
-
-class LogSlider:
-    """A slider over log10 of a positive setting; its label shows the value itself.
-
-    The number box next to viser's slider shows the slider's own value, here log10 of the setting
-    (the label and the hint say so); marks label the decades.
-    """
-
-    def __init__(
-        self, gui: viser.GuiApi, name: str, lo: float, hi: float, value: float, hint: str, bounds: Bounds | None = None
-    ) -> None:
-        self.name = name
-        self.lo, self.hi = lo, hi
-        self.bounds = bounds
-        e_lo, e_hi = math.log10(lo), math.log10(hi)
-        decades = range(math.ceil(e_lo - 1e-9), math.floor(e_hi + 1e-9) + 1)
-        # Past 5 decades every other one is labelled: the labels would overlap (K_f spans 7).
-        every = 2 if len(decades) > 5 else 1
-        marks = tuple(
-            (float(d), f"10{str(d).translate(_SUPERSCRIPT)}") if (d - decades[0]) % every == 0 else float(d)
-            for d in decades
-        )
-        self.handle = gui.add_slider(
-            self._label(value),
-            min=round(e_lo, 2),
-            max=round(e_hi, 2),
-            step=0.05,
-            initial_value=self._exponent(value),
-            marks=marks,
-            hint=f"{hint} Log scale: the box shows log₁₀ {name}.",
-        )
-        if bounds is not None:
-            bounds.range(self.handle, round(e_lo, 2), round(e_hi, 2))
-
-    def _exponent(self, value: float) -> float:
-        value = min(max(value, self.lo), self.hi)
-        return round(math.log10(value), 2)
-
-    def _label(self, value: float) -> str:
-        return f"{self.name} = {_fmt(value)}"
-
-    @property
-    def value(self) -> float:
-        """The setting (10 ** slider value)."""
-        return float(10.0**self.handle.value)
-
-    def set(self, value: float) -> None:
-        """Move the slider to `value` (clipped to the range)."""
-        set_value(self.handle, self._exponent(value))
-        if self.bounds is not None:
-            self.bounds.remember(self.handle)
-        self.relabel()
-
-    def relabel(self) -> None:
-        """Show the current value in the label."""
-        self.handle.label = self._label(self.value)
-
-    def on_change(self, fn: Callable[[float], None], accept: Callable[[Any], bool] | None = None) -> None:
-        """Call fn(value) when the user moves the slider (if `accept(handle)` passes)."""
-
-        @self.handle.on_update
-        def _(_: Any) -> None:
-            if accept is not None and not accept(self.handle):
-                return
-            self.relabel()
-            fn(self.value)
 
 
 @dataclass
@@ -252,10 +115,12 @@ class Panels:
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
     download_png: viser.GuiButtonHandle
-    echo: _Echo
+    echo: Echo
     bounds: Bounds
     gate: Gate = OPEN
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
+    locked: bool = False  #: settings disabled (presenter mode's viewers)
+    stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
 
     @contextmanager
     def muted(self) -> Iterator[None]:
@@ -269,9 +134,22 @@ class Panels:
 
     def set_locked(self, locked: bool) -> None:
         """Disable (True) or enable every setting; view options and downloads stay enabled."""
+        self.locked = locked
         for handle in self.controls:
             if handle.disabled != locked:
                 handle.disabled = locked
+        self.show_stopped(self.stopped)
+
+    def show_stopped(self, stopped: bool) -> None:
+        """After a stop Play and Step do nothing: disabled; one Reset (the red one under the status line)."""
+        self.stopped = stopped
+        if self.reset_now.visible != stopped:
+            self.reset_now.visible = stopped
+        if self.reset.visible == stopped:
+            self.reset.visible = not stopped
+        for handle in (self.play, self.step):
+            if handle.disabled != (stopped or self.locked):
+                handle.disabled = stopped or self.locked
 
     def show_run(self, speed: float, k_s: float, F_max: float) -> None:
         """Write the speed and the drag spring into the widgets."""
@@ -334,7 +212,7 @@ def controller_markdown(name: str) -> str:
 def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> Panels:
     """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `control`."""
     sc = control.scenario
-    echo = _Echo()
+    echo = Echo()
     bounds = Bounds(echo)
 
     status = gui.add_markdown("**mm-lab** · starting…")
@@ -486,16 +364,16 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         trails,
         controller,
         compare,
-        lam.handle,
-        K.handle,
-        Kf.handle,
-        Ku.handle,
+        *lam.inputs,
+        *K.inputs,
+        *Kf.inputs,
+        *Ku.inputs,
         paper_gains,
         force,
         force_x,
         force_y,
         force_period,
-        k_s.handle,
+        *k_s.inputs,
         F_max,
         payload,
         param_scale,
@@ -503,6 +381,7 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         bias_x,
         bias_y,
     ]
+    gui.add_html(page_extras(css=[s.hidden_box_css for s in (lam, K, Kf, Ku, k_s)]))
     _wire(panels, control)
     return panels
 
@@ -574,10 +453,10 @@ def _wire(p: Panels, control: LabControl) -> None:
     p.compare.on_update(
         live(lambda _: control.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
     )
-    p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log)
-    p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log)
-    p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log)
-    p.Ku.on_change(log_live(lambda v: control.change(Ku=(v,))), accept_log)
+    p.lam.on_change(log_live(lambda v: control.change(lam=(v,))), accept_log, control.notify)
+    p.K.on_change(log_live(lambda v: control.change(K=(v,))), accept_log, control.notify)
+    p.Kf.on_change(log_live(lambda v: control.change(Kf=(v,))), accept_log, control.notify)
+    p.Ku.on_change(log_live(lambda v: control.change(Ku=(v,))), accept_log, control.notify)
 
     def on_paper(_: Any) -> None:
         sc = control.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
@@ -592,7 +471,7 @@ def _wire(p: Panels, control: LabControl) -> None:
     def on_spring(_: Any = None) -> None:
         control.set_spring(p.k_s.value, float(p.F_max.value))
 
-    p.k_s.on_change(log_live(on_spring), accept_log)
+    p.k_s.on_change(log_live(on_spring), accept_log, control.notify)
     p.F_max.on_update(live(on_spring))
     p.payload.on_update(live(lambda _: control.change(payload=float(p.payload.value))))
     p.param_scale.on_update(live(lambda _: control.change(param_scale=float(p.param_scale.value))))

@@ -150,7 +150,7 @@ class Seat:
         p = self.panels
         notice, warning = self._current_notice()
         p.status.content = status_markdown(snap, arm_limits, notice, notice_icon="⚠️" if warning else "ℹ️")
-        p.reset_now.visible = snap.stop is not None
+        p.show_stopped(snap.stop is not None)
         set_value(p.sim_time, round(snap.t, 2))
         set_value(p.rtf, round(snap.rtf, 2))
         paused = self.control.runner.paused or snap.stop is not None

@@ -65,9 +65,9 @@ def status_markdown(
 ) -> str:
     """The status line: state, time, speed, then warnings (one per line)."""
     if snapshot.stop is not None:
-        head = f"**⛔ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
+        head = f"**■ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
     elif snapshot.paused:
-        head = f"**⏸ Paused** · t = {snapshot.t:.2f} s"
+        head = f"**‖ Paused** · t = {snapshot.t:.2f} s"
     else:
         head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
     lines = [head]

@@ -1,0 +1,46 @@
+"""What the page needs beyond viser's widgets: a style sheet and one small script, as constant HTML.
+
+viser 1.1.1 renders `gui.add_html` with innerHTML (so a `<style>` applies) and gives a text input
+no id, so its `<label for=...>` names nothing and a screen reader cannot name the field (the
+passcode, the value boxes of the log sliders). The script links such labels: it gives the input in
+the label's row the id the label points at, again whenever viser re-renders the panel.
+
+Everything here is the project's own constant text: nothing a browser sent goes into it.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Sequence
+
+#: Links every `<label for=X>` without an element X to the input in its row (viser's text inputs).
+_LINK_LABELS = """
+if (!window.mmLabLabels) {
+  window.mmLabLabels = true;
+  var due = false;
+  var link = function () {
+    due = false;
+    document.querySelectorAll('label[for]').forEach(function (label) {
+      if (document.getElementById(label.htmlFor)) return;
+      var row = label.closest('.mantine-Flex-root');
+      var input = row ? row.querySelector('input:not([type=hidden]), textarea') : null;
+      if (input) input.id = label.htmlFor;
+    });
+  };
+  new MutationObserver(function () {
+    if (!due) { due = true; requestAnimationFrame(link); }
+  }).observe(document.body, { childList: true, subtree: true });
+  link();
+}
+"""
+
+
+def page_extras(css: Sequence[str] = ()) -> str:
+    """HTML for `gui.add_html`: the style rules `css` and the label-linking script (runs once per page)."""
+    script = " ".join(line.strip() for line in _LINK_LABELS.strip().splitlines())
+    # An image that fails to load runs its onerror: the one way to run a script from viser's HTML
+    # (innerHTML does not run <script> elements). "data:," is empty: no request, no console error.
+    return (
+        f"<style>{' '.join(css)}</style>"
+        f'<img src="data:," alt="" style="display:none" onerror="{html.escape(script, quote=True)}">'
+    )
