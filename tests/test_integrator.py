@@ -141,3 +141,32 @@ def test_live_update_keeps_state_and_reset_restores() -> None:
     assert np.array_equal(sim.y, y_before) and sim.law.Kf[0] == 1e-2
     sim.reset()
     assert sim.t == 0.0 and np.allclose(sim.y[:7], sim.scenario.q0) and len(sim.recorder) == 1
+
+
+@pytest.mark.parametrize("controller", ["none", "measured", "estimated", "adaptive"])
+def test_rows_logged_in_the_loop_equal_the_outputs_of_their_state(controller: str) -> None:
+    """Every row rk4_steps logs is closed_loop_outputs of the state it logs, bit for bit.
+
+    The loop reuses one workspace for all stages and rows (and passes it without reference counts);
+    a row computed from stale or freed scratch would differ here.
+    """
+    sc = Scenario(controller=controller, force="sine", sensor_bias=(0.5, -0.3), sensor_noise=0.2)
+    sim = Simulation(sc)
+    n = 300
+    starts, hs, _ = sim._plan(0, n)
+    refs, forces, sensors = sim._inputs(starts, hs)
+    log_after = np.zeros(n, dtype=bool)
+    log_after[::7] = True
+    _, done, status, rows, n_rows, _ = cl.rk4_steps(
+        sim.y, hs, refs, forces, sensors, log_after, sim.law, sim.plant, sim.limits
+    )
+    assert (done, status, n_rows) == (n, cl.STATUS_OK, log_after.sum())
+    col = {name: i for i, name in enumerate(cl.OUTPUT_COLUMNS)}
+    for row, i in zip(rows, np.flatnonzero(log_after), strict=True):
+        state = np.zeros(cl.N_STATE)
+        state[cl.Q] = row[col["x_c"] : col["theta_2"] + 1]
+        state[cl.ETA] = row[col["theta_r_dot"] : col["theta_2_dot"] + 1]
+        state[cl.F_HAT] = row[col["f_x_est"] : col["f_y_est"] + 1]
+        state[cl.PSI_HAT] = row[col["m_c_hat"] : col["I_2_hat"] + 1] if sim.law.adapts else sim.y[cl.PSI_HAT]
+        expected = cl.closed_loop_outputs(state, refs[i, 2], forces[i, 2], sensors[i, 2], sim.law, sim.plant)
+        np.testing.assert_array_equal(row, expected)

@@ -14,7 +14,8 @@ import numpy as np
 from numba import njit
 
 from app.model import planar
-from app.model.planar import ARM_BASE, EE
+from app.model.linalg import matvec_into, rmatvec_into
+from app.model.planar import ARM_BASE, EE, N_BETA, row_dot
 
 FORCE_NONE, FORCE_SENSOR, FORCE_ESTIMATE = 0, 1, 2
 
@@ -34,60 +35,117 @@ class LawParams(NamedTuple):
     tau_max: np.ndarray  #: (4,) motor torque limits [N m]; inf = none
 
 
-@njit(cache=True)
-def filtered_error(X, X_dot, Xd, Xd_dot, Xd_ddot, lam):  # type: ignore[no-untyped-def]
-    """e, e_dot (23), X_dot_r, X_ddot_r (24) and s = e_dot + Lambda e (25)."""
-    e = Xd - X
-    e_dot = Xd_dot - X_dot
-    X_dot_r = Xd_dot + lam * e
-    X_ddot_r = Xd_ddot + lam * e_dot
-    return e, e_dot, X_dot_r, X_ddot_r, X_dot_r - X_dot
+class LawWork(NamedTuple):
+    """The law's intermediate and output arrays, allocated once per integration (not per stage)."""
+
+    X_dot: np.ndarray  #: (4,) J_e eta_dot
+    e: np.ndarray  #: (4,) e (23)
+    e_dot: np.ndarray  #: (4,)
+    X_dot_r: np.ndarray  #: (4,) (24)
+    X_ddot_r: np.ndarray  #: (4,)
+    s: np.ndarray  #: (4,) (25)
+    eta_dot_r: np.ndarray  #: (4,) J_e^-1 X_dot_r
+    eta_ddot_r: np.ndarray  #: (4,)
+    rhs: np.ndarray  #: (4,) X_ddot_r - J_e_dot eta_dot_r
+    w: np.ndarray  #: (4,) J_e^-1 s
+    Y: np.ndarray  #: (4, 10) Y_c in beta coordinates at (eta_ddot_r, eta_dot_r)
+    beta: np.ndarray  #: (10,) Pi Psi of the model used
+    Yw: np.ndarray  #: (10,) Y_beta^T J_e^-1 s
+    tau: np.ndarray  #: (4,) output: motor torques
+    F_used: np.ndarray  #: (2,) output: the force the law compensates
+    F_hat_dot: np.ndarray  #: (2,) output
+    psi_hat_dot: np.ndarray  #: (8,) output
 
 
 @njit(cache=True)
-def reference_velocity(P, P_dot, X_dot_r, X_ddot_r):  # type: ignore[no-untyped-def]
+def law_work():  # type: ignore[no-untyped-def]
+    """Scratch and outputs for `control_law_into`."""
+    v = [np.empty(4) for _ in range(10)]
+    return LawWork(
+        v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9],
+        np.empty((4, N_BETA)), np.empty(N_BETA), np.empty(N_BETA),
+        np.empty(4), np.empty(2), np.empty(2), np.empty(8),
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def filtered_error_into(X, X_dot, Xd, Xd_dot, Xd_ddot, lam, work):  # type: ignore[no-untyped-def]
+    """e, e_dot (23), X_dot_r, X_ddot_r (24) and s = e_dot + Lambda e (25), into work."""
+    for i in range(4):
+        work.e[i] = Xd[i] - X[i]
+        work.e_dot[i] = Xd_dot[i] - X_dot[i]
+        work.X_dot_r[i] = Xd_dot[i] + lam[i] * work.e[i]
+        work.X_ddot_r[i] = Xd_ddot[i] + lam[i] * work.e_dot[i]
+        work.s[i] = work.X_dot_r[i] - X_dot[i]
+
+
+@njit(cache=True, inline="always")
+def reference_velocity_into(P, P_dot, work):  # type: ignore[no-untyped-def]
     """eta_dot_r = J_e^-1 X_dot_r and eta_ddot_r = J_e^-1 (X_ddot_r - J_e_dot eta_dot_r), from (21)."""
-    eta_dot_r = planar.solve_extended_jacobian(P, X_dot_r)
-    J_dot_eta_r = np.empty(4)
-    J_dot_eta_r[0:2] = planar.matvec(P_dot[EE], eta_dot_r)
-    J_dot_eta_r[2:4] = planar.matvec(P_dot[ARM_BASE], eta_dot_r)
-    eta_ddot_r = planar.solve_extended_jacobian(P, X_ddot_r - J_dot_eta_r)
-    return eta_dot_r, eta_ddot_r
+    planar.solve_extended_jacobian_into(P, work.X_dot_r, work.eta_dot_r)
+    for i in range(2):
+        work.rhs[i] = work.X_ddot_r[i] - row_dot(P_dot, EE, i, work.eta_dot_r)
+        work.rhs[2 + i] = work.X_ddot_r[2 + i] - row_dot(P_dot, ARM_BASE, i, work.eta_dot_r)
+    planar.solve_extended_jacobian_into(P, work.rhs, work.eta_ddot_r)
+
+
+@njit(cache=True, inline="always")
+def _torque_into(P, law, work):  # type: ignore[no-untyped-def]
+    """tau = sat(Y_c Psi + J_e^T K s - J^T F_used), with Y_c Psi = Y_beta (Pi Psi) computed as two products."""
+    tau, s, F = work.tau, work.s, work.F_used
+    matvec_into(work.Y, work.beta, tau)
+    for j in range(4):
+        ee = P[EE, 0, j] * (law.K[0] * s[0] - F[0]) + P[EE, 1, j] * (law.K[1] * s[1] - F[1])
+        base = P[ARM_BASE, 0, j] * (law.K[2] * s[2]) + P[ARM_BASE, 1, j] * (law.K[3] * s[3])
+        t = tau[j] + (ee + base)
+        if t < -law.tau_max[j]:  # comparisons, not min/max: a NaN must pass through to the check
+            t = -law.tau_max[j]
+        if t > law.tau_max[j]:
+            t = law.tau_max[j]
+        tau[j] = t
 
 
 @njit(cache=True)
-def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law):  # type: ignore[no-untyped-def]
-    """tau, F_hat_dot, Psi_hat_dot and the errors (e, e_dot, s) for one state.
+def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law, work):  # type: ignore[no-untyped-def]
+    """tau, F_hat_dot, Psi_hat_dot, F_used and the errors (e, e_dot, s) for one state, into work.
 
     tau_x = Y Psi + K s - E_x F_hat (26)/(33)/(43) with tau = J_e^T tau_x; since
     J_e^T Y = Y_c (the reduced regressor at eta_dot_r, eta_ddot_r) and J_e^T E_x = J^T,
     tau = Y_c Psi + J_e^T K s - J^T F_hat needs no inverse transpose.
     """
     X, P, P_dot, u, rates = kin
-    X_dot = np.empty(4)
-    X_dot[0:2] = planar.matvec(P[EE], eta_dot)
-    X_dot[2:4] = planar.matvec(P[ARM_BASE], eta_dot)
-    e, e_dot, X_dot_r, X_ddot_r, s = filtered_error(X, X_dot, Xd, Xd_dot, Xd_ddot, law.lam)
-    eta_dot_r, eta_ddot_r = reference_velocity(P, P_dot, X_dot_r, X_ddot_r)
-    # Y_c Psi = Y_beta (Pi Psi): two small products instead of forming the (4, 8) matrix.
-    Y_beta = planar.reduced_regressor(P, P_dot, u, rates, law.geo, eta_ddot_r, eta_dot_r)
-    psi = psi_hat if law.adapts else law.psi_nominal
-    if law.force_source == FORCE_SENSOR:
-        F_used = F_sensor
-    elif law.force_source == FORCE_ESTIMATE:
-        F_used = F_hat
-    else:
-        F_used = np.zeros(2)
-    Ks = law.K * s
-    tau = planar.matvec(Y_beta, planar.matvec(law.Pi, psi))
-    tau += planar.rmatvec(P[EE], Ks[0:2] - F_used) + planar.rmatvec(P[ARM_BASE], Ks[2:4])
-    tau = np.minimum(np.maximum(tau, -law.tau_max), law.tau_max)
-    F_hat_dot = np.zeros(2)
-    if law.force_source == FORCE_ESTIMATE:
-        F_hat_dot = -s[0:2] / law.Kf  # force_adaptation, (34)/(44): E_x^T s = s_ee
-    psi_hat_dot = np.zeros(8)
+    for i in range(2):
+        work.X_dot[i] = row_dot(P, EE, i, eta_dot)
+        work.X_dot[2 + i] = row_dot(P, ARM_BASE, i, eta_dot)
+    filtered_error_into(X, work.X_dot, Xd, Xd_dot, Xd_ddot, law.lam, work)
+    reference_velocity_into(P, P_dot, work)
+    planar.reduced_regressor_into(P, P_dot, u, rates, law.geo, work.eta_ddot_r, work.eta_dot_r, work.Y)
+    matvec_into(law.Pi, psi_hat if law.adapts else law.psi_nominal, work.beta)
+    for i in range(2):
+        if law.force_source == FORCE_SENSOR:
+            work.F_used[i] = F_sensor[i]
+        elif law.force_source == FORCE_ESTIMATE:
+            work.F_used[i] = F_hat[i]
+        else:
+            work.F_used[i] = 0.0
+        # force_adaptation, (34)/(44): E_x^T s = s_ee
+        work.F_hat_dot[i] = -work.s[i] / law.Kf[i] if law.force_source == FORCE_ESTIMATE else 0.0
+    _torque_into(P, law, work)
     if law.adapts:
         # parameter_adaptation, (45): Y^T s = Pi^T Y_beta^T J_e^-1 s
-        w = planar.solve_extended_jacobian(P, s)
-        psi_hat_dot = planar.rmatvec(law.Pi, planar.rmatvec(Y_beta, w)) / law.Ku
-    return tau, F_hat_dot, psi_hat_dot, F_used, e, e_dot, s
+        planar.solve_extended_jacobian_into(P, work.s, work.w)
+        rmatvec_into(work.Y, work.w, work.Yw)
+        rmatvec_into(law.Pi, work.Yw, work.psi_hat_dot)
+        for i in range(8):
+            work.psi_hat_dot[i] /= law.Ku[i]
+    else:
+        for i in range(8):
+            work.psi_hat_dot[i] = 0.0
+
+
+@njit(cache=True)
+def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law):  # type: ignore[no-untyped-def]
+    """tau, F_hat_dot, Psi_hat_dot, F_used and the errors (e, e_dot, s) for one state (see `control_law_into`)."""
+    w = law_work()
+    control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law, w)
+    return w.tau, w.F_hat_dot, w.psi_hat_dot, w.F_used, w.e, w.e_dot, w.s

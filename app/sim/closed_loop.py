@@ -14,8 +14,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from app.control.laws import FORCE_ESTIMATE, control_law
+from app.control.laws import FORCE_ESTIMATE, LawWork, control_law_into, law_work
 from app.model import planar
+from app.model.linalg import borrowed, quadratic_form
 
 N_STATE = 21
 Q, ETA, F_HAT, PSI_HAT = slice(0, 7), slice(7, 11), slice(11, 13), slice(13, 21)
@@ -59,17 +60,41 @@ class Limits(NamedTuple):
     singular_sin: float  #: stop when |sin(theta_2)| falls below this
 
 
+class Workspace(NamedTuple):
+    """Every array a stage evaluation writes, allocated once per `rk4_steps` call (not per stage)."""
+
+    kin: planar.Kinematics
+    law: LawWork
+    dyn: planar.DynamicsWork
+    k: np.ndarray  #: (4, N_STATE) the RK4 stage derivatives k1..k4
+    y_stage: np.ndarray  #: (N_STATE,) the state a stage is evaluated at
+    M: np.ndarray  #: (4, 4) the plant's M_c (recorder rows)
+
+
 @njit(cache=True)
-def lyapunov(kin, s, e, F_tilde, psi_tilde, beta_true, law):  # type: ignore[no-untyped-def]
+def workspace():  # type: ignore[no-untyped-def]
+    """A fresh Workspace."""
+    return Workspace(
+        planar.kinematics_work(),
+        law_work(),
+        planar.dynamics_work(),
+        np.empty((4, N_STATE)),
+        np.empty(N_STATE),
+        np.empty((4, 4)),
+    )
+
+
+@njit(cache=True)
+def lyapunov(w, M_c, e, F_tilde, psi_tilde, law):  # type: ignore[no-untyped-def]
     """V of (28), (36) or (47): 1/2 s^T M_x s + e^T Lambda K e [+ 1/2 F~^T K_f F~] [+ 1/2 Psi~^T K_u Psi~].
 
     A diagnostic of the simulator, not part of any controller: it uses the true M_x
-    (s^T M_x s = w^T M_c w with w = J_e^-1 s), the true force and the true Psi.
+    (s^T M_x s = w^T M_c w with w = J_e^-1 s and the true M_c), the true force and the true Psi.
     """
-    _X, P, P_dot, u, rates = kin
-    w = planar.solve_extended_jacobian(P, s)
-    M_c = planar.reduced_inertia(P, P_dot, u, rates, law.geo, beta_true)
-    V = 0.5 * planar.dot(w, planar.matvec(M_c, w)) + np.sum(law.lam * law.K * e * e)
+    eKe = 0.0
+    for i in range(4):
+        eKe += law.lam[i] * law.K[i] * e[i] * e[i]
+    V = 0.5 * quadratic_form(M_c, w) + eKe
     if law.force_source == FORCE_ESTIMATE:
         V += 0.5 * np.sum(law.Kf * F_tilde * F_tilde)
     if law.adapts:
@@ -78,21 +103,29 @@ def lyapunov(kin, s, e, F_tilde, psi_tilde, beta_true, law):  # type: ignore[no-
 
 
 @njit(cache=True)
+def derivative_into(y, ref, F, F_sensor, law, plant, ws, y_dot):  # type: ignore[no-untyped-def]
+    """y_dot of the closed loop into y_dot (the torques applied are left in ws.law.tau)."""
+    q, eta_dot = y[0:7], y[7:11]
+    kin = ws.kin
+    planar.body_kinematics_into(q, eta_dot, plant.geo, kin)
+    control_law_into(kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law, ws.law)
+    planar.forward_dynamics_into(
+        kin.P, kin.P_dot, kin.u, kin.rates, plant.geo, plant.beta, eta_dot, ws.law.tau, F, ws.dyn, y_dot[7:11]
+    )
+    planar.nullspace_velocity_into(q, eta_dot, plant.geo, y_dot[0:7])
+    for i in range(2):
+        y_dot[11 + i] = ws.law.F_hat_dot[i]
+    for i in range(8):
+        y_dot[13 + i] = ws.law.psi_hat_dot[i]
+
+
+@njit(cache=True)
 def closed_loop_derivative(y, ref, F, F_sensor, law, plant):  # type: ignore[no-untyped-def]
     """y_dot of the closed loop and the torques applied, for references ref (3, 4) and forces F."""
-    q, eta_dot = y[0:7], y[7:11]
-    kin = planar.body_kinematics(q, eta_dot, plant.geo)
-    tau, F_hat_dot, psi_hat_dot, _, _, _, _ = control_law(
-        kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law
-    )
-    _, P, P_dot, u, rates = kin
-    eta_ddot = planar.forward_dynamics(P, P_dot, u, rates, plant.geo, plant.beta, eta_dot, tau, F)
+    ws = workspace()
     y_dot = np.empty(N_STATE)
-    y_dot[0:7] = planar.nullspace_velocity(q, eta_dot, plant.geo)
-    y_dot[7:11] = eta_ddot
-    y_dot[11:13] = F_hat_dot
-    y_dot[13:21] = psi_hat_dot
-    return y_dot, tau
+    derivative_into(y, ref, F, F_sensor, law, plant, ws, y_dot)
+    return y_dot, ws.law.tau
 
 
 @njit(cache=True)
@@ -112,6 +145,42 @@ def check_state(y, limits):  # type: ignore[no-untyped-def]
     return STATUS_OK
 
 
+@njit(cache=True)
+def rk4_step_into(y, h, refs, forces, sensors, law, plant, ws, y_next):  # type: ignore[no-untyped-def]
+    """One classical RK4 step of size h from y into y_next; refs, forces, sensors at the 3 stage times."""
+    k, ys = ws.k, ws.y_stage
+    derivative_into(y, refs[0], forces[0], sensors[0], law, plant, ws, k[0])
+    for stage, (c, node) in enumerate(((0.5 * h, 1), (0.5 * h, 1), (h, 2))):
+        for j in range(N_STATE):
+            ys[j] = y[j] + c * k[stage, j]
+        derivative_into(ys, refs[node], forces[node], sensors[node], law, plant, ws, k[stage + 1])
+    c = h / 6.0
+    for j in range(N_STATE):
+        y_next[j] = y[j] + c * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
+
+
+@njit(cache=True)
+def _integrate(y, y_next, hs, refs, forces, sensors, log_after, law, plant, limits, ws, rows):  # type: ignore[no-untyped-def]
+    """The loop of `rk4_steps` on arrays it owns; returns (steps_done, status, rows_done)."""
+    # Borrow the arguments (their owner, the caller, keeps them alive): the stages then pass
+    # arrays with no reference counting (see linalg.borrowed). rows is written, never borrowed.
+    ws, law, plant, y, y_next = borrowed((ws, law, plant, y, y_next))
+    refs, forces, sensors = borrowed((refs, forces, sensors))
+    r = 0
+    for i in range(hs.shape[0]):
+        rk4_step_into(y, hs[i], refs[i], forces[i], sensors[i], law, plant, ws, y_next)
+        status = check_state(y_next, limits)
+        if status == STATUS_OK and np.sin(y[6]) * np.sin(y_next[6]) < 0.0:
+            status = STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
+        if status != STATUS_OK:
+            return i, status, r
+        y[:] = y_next
+        if log_after[i]:
+            outputs_into(y, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant, ws, rows[r])
+            r += 1
+    return hs.shape[0], STATUS_OK, r
+
+
 # nogil: the live app runs one simulation thread per student (lab mode); released, the compiled
 # loop runs on a second core while Python (the web server, the render loop) holds the GIL.
 @njit(cache=True, nogil=True)
@@ -122,60 +191,48 @@ def rk4_steps(y0, hs, refs, forces, sensors, log_after, law, plant, limits):  # 
     Returns (y, steps_done, status, rows, rows_done, y_rejected); y is the last good state, never a
     bad one; y_rejected is the state the failing step produced (for the stop message).
     """
-    y = y0.copy()
     n_rows = 0
     for i in range(log_after.shape[0]):
         if log_after[i]:
             n_rows += 1
+    y, y_next = y0.copy(), np.empty(N_STATE)
     rows = np.empty((n_rows, len(OUTPUT_COLUMNS)))
-    r = 0
-    for i in range(hs.shape[0]):
-        h = hs[i]
-        k1, _ = closed_loop_derivative(y, refs[i, 0], forces[i, 0], sensors[i, 0], law, plant)
-        k2, _ = closed_loop_derivative(y + 0.5 * h * k1, refs[i, 1], forces[i, 1], sensors[i, 1], law, plant)
-        k3, _ = closed_loop_derivative(y + 0.5 * h * k2, refs[i, 1], forces[i, 1], sensors[i, 1], law, plant)
-        k4, _ = closed_loop_derivative(y + h * k3, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
-        y_next = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        status = check_state(y_next, limits)
-        if status == STATUS_OK and np.sin(y[6]) * np.sin(y_next[6]) < 0.0:
-            status = STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
-        if status != STATUS_OK:
-            return y, i, status, rows, r, y_next
-        y = y_next
-        if log_after[i]:
-            rows[r] = closed_loop_outputs(y, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant)
-            r += 1
-    return y, hs.shape[0], STATUS_OK, rows, r, y
+    done, status, r = _integrate(y, y_next, hs, refs, forces, sensors, log_after, law, plant, limits, workspace(), rows)
+    return y, done, status, rows, r, (y if status == STATUS_OK else y_next)
+
+
+@njit(cache=True)
+def outputs_into(y, ref, F, F_sensor, law, plant, ws, out):  # type: ignore[no-untyped-def]
+    """One recorder row (OUTPUT_COLUMNS) for state y, into out."""
+    q, eta_dot = y[0:7], y[7:11]
+    kin, lw = ws.kin, ws.law
+    planar.body_kinematics_into(q, eta_dot, plant.geo, kin)
+    control_law_into(kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law, lw)
+    planar.reduced_inertia_into(kin.P, kin.u, plant.geo, plant.beta, ws.M)
+    planar.solve_extended_jacobian_into(kin.P, lw.s, lw.w)
+    V = lyapunov(lw.w, ws.M, lw.e, F - y[11:13], plant.psi - y[13:21], law)
+    out[0:7] = q
+    out[7:11] = kin.X
+    out[11:15] = ref[0]
+    out[15:17] = F
+    out[17:19] = lw.F_used
+    out[19:27] = y[13:21] if law.adapts else law.psi_nominal
+    out[27:31] = lw.tau
+    out[31] = V
+    out[32:36] = eta_dot
+    out[36:40] = lw.e
+    out[40:44] = lw.e_dot
+    out[44:48] = lw.s
+    out[48:50] = y[11:13]
+    out[50] = planar.extended_jacobian_det(kin.P)
+    out[51] = 0.5 * quadratic_form(ws.M, eta_dot)
 
 
 @njit(cache=True)
 def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-untyped-def]
     """One recorder row (OUTPUT_COLUMNS) for state y."""
-    q, eta_dot = y[0:7], y[7:11]
-    kin = planar.body_kinematics(q, eta_dot, plant.geo)
-    tau, _, _, F_used, e, e_dot, s = control_law(
-        kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law
-    )
-    X, P, P_dot, u, rates = kin
-    psi_model = y[13:21] if law.adapts else law.psi_nominal
-    V = lyapunov(kin, s, e, F - y[11:13], plant.psi - y[13:21], plant.beta, law)
-    M_c = planar.reduced_inertia(P, P_dot, u, rates, plant.geo, plant.beta)
     out = np.empty(len(OUTPUT_COLUMNS))
-    out[0:7] = q
-    out[7:11] = X
-    out[11:15] = ref[0]
-    out[15:17] = F
-    out[17:19] = F_used
-    out[19:27] = psi_model
-    out[27:31] = tau
-    out[31] = V
-    out[32:36] = eta_dot
-    out[36:40] = e
-    out[40:44] = e_dot
-    out[44:48] = s
-    out[48:50] = y[11:13]
-    out[50] = np.linalg.det(planar.extended_jacobian(P))
-    out[51] = 0.5 * eta_dot @ M_c @ eta_dot
+    outputs_into(y, ref, F, F_sensor, law, plant, workspace(), out)
     return out
 
 
