@@ -69,39 +69,37 @@ def law_work():  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def filtered_error_into(X, X_dot, Xd, Xd_dot, Xd_ddot, lam, work):  # type: ignore[no-untyped-def]
-    """e, e_dot (23), X_dot_r, X_ddot_r (24) and s = e_dot + Lambda e (25), into work."""
+def filtered_error_into(X, X_dot, Xd, Xd_dot, Xd_ddot, lam, e, e_dot, X_dot_r, X_ddot_r, s):  # type: ignore[no-untyped-def]
+    """e, e_dot (23), X_dot_r, X_ddot_r (24) and s = e_dot + Lambda e (25)."""
     for i in range(4):
-        work.e[i] = Xd[i] - X[i]
-        work.e_dot[i] = Xd_dot[i] - X_dot[i]
-        work.X_dot_r[i] = Xd_dot[i] + lam[i] * work.e[i]
-        work.X_ddot_r[i] = Xd_ddot[i] + lam[i] * work.e_dot[i]
-        work.s[i] = work.X_dot_r[i] - X_dot[i]
+        e[i] = Xd[i] - X[i]
+        e_dot[i] = Xd_dot[i] - X_dot[i]
+        X_dot_r[i] = Xd_dot[i] + lam[i] * e[i]
+        X_ddot_r[i] = Xd_ddot[i] + lam[i] * e_dot[i]
+        s[i] = X_dot_r[i] - X_dot[i]
 
 
 @njit(cache=True, inline="always")
-def reference_velocity_into(P, P_dot, work):  # type: ignore[no-untyped-def]
+def reference_velocity_into(P, P_dot, X_dot_r, X_ddot_r, eta_dot_r, eta_ddot_r, rhs):  # type: ignore[no-untyped-def]
     """eta_dot_r = J_e^-1 X_dot_r and eta_ddot_r = J_e^-1 (X_ddot_r - J_e_dot eta_dot_r), from (21)."""
-    planar.solve_extended_jacobian_into(P, work.X_dot_r, work.eta_dot_r)
+    planar.solve_extended_jacobian_into(P, X_dot_r, eta_dot_r)
     for i in range(2):
-        work.rhs[i] = work.X_ddot_r[i] - row_dot(P_dot, EE, i, work.eta_dot_r)
-        work.rhs[2 + i] = work.X_ddot_r[2 + i] - row_dot(P_dot, ARM_BASE, i, work.eta_dot_r)
-    planar.solve_extended_jacobian_into(P, work.rhs, work.eta_ddot_r)
+        rhs[i] = X_ddot_r[i] - row_dot(P_dot, EE, i, eta_dot_r)
+        rhs[2 + i] = X_ddot_r[2 + i] - row_dot(P_dot, ARM_BASE, i, eta_dot_r)
+    planar.solve_extended_jacobian_into(P, rhs, eta_ddot_r)
 
 
 @njit(cache=True, inline="always")
-def _torque_into(P, law, work):  # type: ignore[no-untyped-def]
-    """tau = sat(Y_c Psi + J_e^T K s - J^T F_used), with Y_c Psi = Y_beta (Pi Psi) computed as two products."""
-    tau, s, F = work.tau, work.s, work.F_used
-    matvec_into(work.Y, work.beta, tau)
+def _torque_into(P, K, tau_max, s, F, tau):  # type: ignore[no-untyped-def]
+    """tau (holding Y_c Psi) += J_e^T K s - J^T F, then saturated at +-tau_max."""
     for j in range(4):
-        ee = P[EE, 0, j] * (law.K[0] * s[0] - F[0]) + P[EE, 1, j] * (law.K[1] * s[1] - F[1])
-        base = P[ARM_BASE, 0, j] * (law.K[2] * s[2]) + P[ARM_BASE, 1, j] * (law.K[3] * s[3])
+        ee = P[EE, 0, j] * (K[0] * s[0] - F[0]) + P[EE, 1, j] * (K[1] * s[1] - F[1])
+        base = P[ARM_BASE, 0, j] * (K[2] * s[2]) + P[ARM_BASE, 1, j] * (K[3] * s[3])
         t = tau[j] + (ee + base)
-        if t < -law.tau_max[j]:  # comparisons, not min/max: a NaN must pass through to the check
-            t = -law.tau_max[j]
-        if t > law.tau_max[j]:
-            t = law.tau_max[j]
+        if t < -tau_max[j]:  # comparisons, not min/max: a NaN must pass through to the check
+            t = -tau_max[j]
+        if t > tau_max[j]:
+            t = tau_max[j]
         tau[j] = t
 
 
@@ -117,10 +115,16 @@ def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot
     for i in range(2):
         work.X_dot[i] = row_dot(P, EE, i, eta_dot)
         work.X_dot[2 + i] = row_dot(P, ARM_BASE, i, eta_dot)
-    filtered_error_into(X, work.X_dot, Xd, Xd_dot, Xd_ddot, law.lam, work)
-    reference_velocity_into(P, P_dot, work)
+    # The helpers get single arrays: passing a tuple costs a reference count per member.
+    filtered_error_into(
+        X, work.X_dot, Xd, Xd_dot, Xd_ddot, law.lam, work.e, work.e_dot, work.X_dot_r, work.X_ddot_r, work.s
+    )
+    reference_velocity_into(P, P_dot, work.X_dot_r, work.X_ddot_r, work.eta_dot_r, work.eta_ddot_r, work.rhs)
     planar.reduced_regressor_into(P, P_dot, u, rates, law.geo, work.eta_ddot_r, work.eta_dot_r, work.Y)
-    matvec_into(law.Pi, psi_hat if law.adapts else law.psi_nominal, work.beta)
+    if law.adapts:  # two calls, not a conditional array: that would cost a reference count
+        matvec_into(law.Pi, psi_hat, work.beta)
+    else:
+        matvec_into(law.Pi, law.psi_nominal, work.beta)
     for i in range(2):
         if law.force_source == FORCE_SENSOR:
             work.F_used[i] = F_sensor[i]
@@ -130,7 +134,8 @@ def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot
             work.F_used[i] = 0.0
         # force_adaptation, (34)/(44): E_x^T s = s_ee
         work.F_hat_dot[i] = -work.s[i] / law.Kf[i] if law.force_source == FORCE_ESTIMATE else 0.0
-    _torque_into(P, law, work)
+    matvec_into(work.Y, work.beta, work.tau)  # Y_c Psi = Y_beta (Pi Psi): two small products
+    _torque_into(P, law.K, law.tau_max, work.s, work.F_used, work.tau)
     if law.adapts:
         # parameter_adaptation, (45): Y^T s = Pi^T Y_beta^T J_e^-1 s
         planar.solve_extended_jacobian_into(P, work.s, work.w)
