@@ -7,6 +7,7 @@ Prints medians of repeated runs in one process; the pinocchio reference loop is 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -72,6 +73,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
     dt = Scenario().dt
+    print(f"load average (1, 5, 15 min): {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
     print(f"closed loop, RK4 at dt = {dt * 1e3:g} ms, controller evaluated in every stage (medians of {args.repeats})")
     print(f"{'controller':<10} {'us/step':>9} {'x real time':>12} {'30 s run [s]':>13} {'pinocchio ref us/step':>22}")
     for c in CONTROLLERS:
@@ -80,6 +82,7 @@ def main() -> None:
         ref = reference_step_us(c)
         print(f"{c:<10} {us:9.1f} {dt * 1e6 / us:12.1f} {run:13.3f} {ref:15.0f} ({dt * 1e6 / ref:.2f}x)")
     print(f"start-up (import + first 10 ms, numba cache warm): {startup_s():.2f} s")
+    print(f"load average at the end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
