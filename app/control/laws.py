@@ -13,11 +13,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from app.control.controllers import ForceSource
 from app.model import planar
 from app.model.linalg import matvec_into, rmatvec_into
 from app.model.planar import ARM_BASE, EE, N_BETA, row_dot
 
-FORCE_NONE, FORCE_SENSOR, FORCE_ESTIMATE = 0, 1, 2
+#: ForceSource as the plain integers the compiled law compares (numba reads them as constants).
+FORCE_NONE, FORCE_SENSOR, FORCE_ESTIMATE = int(ForceSource.NONE), int(ForceSource.SENSOR), int(ForceSource.ESTIMATE)
 
 
 class LawParams(NamedTuple):
@@ -150,7 +152,7 @@ def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot
 
 @njit(cache=True)
 def control_law(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law):  # type: ignore[no-untyped-def]
-    """tau, F_hat_dot, Psi_hat_dot, F_used and the errors (e, e_dot, s) for one state (see `control_law_into`)."""
+    """The law at one state as a LawWork: tau, F_hat_dot, psi_hat_dot, F_used, e, e_dot, s by name."""
     w = law_work()
     control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law, w)
-    return w.tau, w.F_hat_dot, w.psi_hat_dot, w.F_used, w.e, w.e_dot, w.s
+    return w
