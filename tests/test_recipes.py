@@ -61,3 +61,32 @@ def test_a_new_controller_is_one_spec(monkeypatch: pytest.MonkeyPatch) -> None:
     measured = Simulation(Scenario(controller="measured", duration=2.0)).run()
     # the figure draws Psi panels for an adapting controller, and only for one
     assert len(figure_for_recording(rec).axes) > len(figure_for_recording(measured).axes)
+
+
+def test_a_new_slider_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Declaring torque_limit for the Plant tab gives it a bounded, locked, wired slider: no panel edits."""
+    import dataclasses
+
+    from live_app import panel, shared
+    from polling import wait_for
+
+    from app.sim import settings
+    from app.ui.panels import set_value
+    from app.ui.server import AppServer
+
+    declared = tuple(
+        dataclasses.replace(s, tab="Plant", gui_range=(1.0, 100.0), step=1.0) if s.field == "torque_limit" else s
+        for s in settings.SETTINGS
+    )
+    monkeypatch.setattr(settings, "SETTINGS", declared)
+    app = AppServer(Scenario(), port=0, lessons=[], wait_for_client=False).start()
+    try:
+        widget = panel(app).panels.settings["torque_limit"]
+        (slider,) = widget.handles
+        assert slider.label == "torque limit [N m]" and (slider.min, slider.max) == (1.0, 100.0)
+        assert slider in panel(app).panels.controls  # a locked panel disables it
+        set_value(slider, 20.0)  # as a browser's change arrives: through the widget's callback
+        wait_for(lambda: shared(app).commands.scenario.torque_limit == 20.0, what="torque limit 20 N m")
+        wait_for(lambda: shared(app).runner.query(lambda s: float(s.law.tau_max[0])) == 20.0, what="the sim's limit")
+    finally:
+        app.stop()

@@ -14,26 +14,23 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import viser
 
 from app.control.controllers import CONTROLLERS
-from app.control.references import TRAJECTORIES
-from app.sim.forces import force_types
 from app.sim.scenario import Scenario
+from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
 from app.ui.page import page_extras
-from app.ui.sim_thread import SPEED_RANGE
+from app.ui.setting_widgets import SettingWidget, add_tab_settings
 from app.ui.widgets import Bounds, Echo, LogSlider, set_value
 
 __all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
 
 #: The section 5 gains the "paper defaults" button restores.
 PAPER = Scenario()
-#: Drag handle: spring stiffness range [N/m] and force cap range [N].
-K_S_RANGE, F_MAX_RANGE = (20.0, 2000.0), (10.0, 300.0)
 
 #: What the colours in the 3D view mean (shown under the Run tab).
 SCENE_LEGEND = (
@@ -50,16 +47,6 @@ SCENE_LEGEND = (
 #: "compare with": no twin, or a twin under one of the four controllers.
 COMPARE_OFF = "no twin"
 COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
-
-
-#: Force sensor bias sliders [N].
-BIAS_RANGE = (-20.0, 20.0)
-#: Log-slider ranges wide enough for lesson 8's "too stiff for RK4" (K ≈ 1800 at dt = 1 ms) and K_f = 1e-7.
-K_RANGE, KF_RANGE = (10.0, 1e4), (1e-8, 1e-1)
-
-
-def _clip(value: float, bounds: tuple[float, float]) -> float:
-    return float(min(max(value, bounds[0]), bounds[1]))
 
 
 @dataclass(frozen=True)
@@ -119,6 +106,7 @@ class Panels:
     echo: Echo
     bounds: Bounds
     gate: Gate = OPEN
+    settings: dict[str, SettingWidget] = field(default_factory=dict)  #: every declared setting's widget
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
     locked: bool = False  #: settings disabled (presenter mode's viewers)
     stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
@@ -155,11 +143,8 @@ class Panels:
     def show_run(self, speed: float, k_s: float, F_max: float) -> None:
         """Write the speed and the drag spring into the widgets."""
         with self.muted():
-            set_value(self.speed, float(min(max(speed, SPEED_RANGE[0]), SPEED_RANGE[1])))
-            self.k_s.set(k_s)
-            set_value(self.F_max, float(min(max(F_max, F_MAX_RANGE[0]), F_MAX_RANGE[1])))
-        for handle in (self.speed, self.F_max):
-            self.bounds.remember(handle)
+            for name, value in (("speed", speed), ("drag_stiffness", k_s), ("drag_max", F_max)):
+                self.settings[name].show(value)
 
     def show_compare(self, controller: str | None) -> None:
         """Write the comparison twin's controller (or off) into its dropdown."""
@@ -170,36 +155,10 @@ class Panels:
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
         with self.muted():
-            set_value(self.trajectory, sc.trajectory)
-            set_value(self.controller, sc.controller)
+            for name, widget in self.settings.items():
+                if widget.setting.scope == "scenario":
+                    widget.show(getattr(sc, name))
             self.controller_info.content = controller_markdown(sc.controller)
-            self.lam.set(sc.lam[0])
-            self.K.set(sc.K[0])
-            self.Kf.set(sc.Kf[0])
-            self.Ku.set(sc.Ku[0])
-            set_value(self.force, sc.force)
-            set_value(self.force_x, float(min(max(sc.force_x, -150.0), 150.0)))
-            set_value(self.force_y, float(min(max(sc.force_y, -150.0), 150.0)))
-            set_value(self.force_period, float(min(max(sc.force_period, 1.0), 30.0)))
-            set_value(self.payload, float(min(sc.payload, 10.0)))
-            set_value(self.param_scale, float(min(max(sc.param_scale, 0.25), 3.0)))
-            set_value(self.sensor_noise, float(min(sc.sensor_noise, 20.0)))
-            set_value(self.bias_x, _clip(sc.sensor_bias[0], BIAS_RANGE))
-            set_value(self.bias_y, _clip(sc.sensor_bias[1], BIAS_RANGE))
-        for handle in (
-            self.trajectory,
-            self.controller,
-            self.force,
-            self.force_x,
-            self.force_y,
-            self.force_period,
-            self.payload,
-            self.param_scale,
-            self.sensor_noise,
-            self.bias_x,
-            self.bias_y,
-        ):
-            self.bounds.remember(handle)
 
 
 def controller_markdown(name: str) -> str:
@@ -229,6 +188,12 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         plant_tab = _plant_tab(gui, commands, bounds)
     lessons_tab = tabs.add_tab("Lessons")
 
+    tab_widgets = [t.pop("settings") for t in (run_tab, controller_tab, force_tab, plant_tab)]
+    # A setting declared later has no named field: it lives in `settings` only.
+    named = {f.name for f in fields(Panels)}
+    run_tab, controller_tab, force_tab, plant_tab = (
+        {k: v for k, v in t.items() if k in named} for t in (run_tab, controller_tab, force_tab, plant_tab)
+    )
     panels = Panels(
         status=status,
         reset_now=reset_now,
@@ -237,6 +202,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         **controller_tab,
         **force_tab,
         **plant_tab,
+        settings={name: w for widgets in tab_widgets for name, w in widgets.items()},
         lessons_tab=lessons_tab,
         echo=echo,
         bounds=bounds,
@@ -244,28 +210,21 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     )
     _limit(panels)
     panels.controls = _lockable(panels)
-    gui.add_html(page_extras(css=[s.hidden_box_css for s in (panels.lam, panels.K, panels.Kf, panels.Ku, panels.k_s)]))
+    gui.add_html(page_extras(css=[css for w in panels.settings.values() for css in w.css]))
     _wire(panels, commands)
     return panels
 
 
 def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Run tab: play, step, reset, speed, readouts, trajectory, view options, downloads."""
-    sc = commands.scenario
     play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
     step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
     reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
-    speed = gui.add_slider(
-        "speed ×",
-        *SPEED_RANGE,
-        0.1,
-        commands.speed,
-        marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")),
-        hint="Simulated seconds per real second",
-    )
+    value = _setting_values(commands)
+    speed = SettingWidget(gui, setting("speed"), value(setting("speed")), bounds)
     sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
     rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
-    trajectory = gui.add_dropdown("trajectory", tuple(TRAJECTORIES), initial_value=sc.trajectory)
+    trajectory = SettingWidget(gui, setting("trajectory"), value(setting("trajectory")), bounds)
     follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
     trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
     gui.add_markdown(SCENE_LEGEND)
@@ -284,10 +243,11 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
         "play": play,
         "step": step,
         "reset": reset,
-        "speed": speed,
+        "speed": speed.handles[0],
         "sim_time": sim_time,
         "rtf": rtf,
-        "trajectory": trajectory,
+        "trajectory": trajectory.handles[0],
+        "settings": {"speed": speed, "trajectory": trajectory},
         "follow": follow,
         "trails": trails,
         "download_csv": download_csv,
@@ -295,11 +255,18 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
     }
 
 
+def _setting_values(commands: Commands) -> Callable[[Setting], Any]:
+    """A setting's current value: the scenario's field, or a live knob of the app."""
+    sc, spring = commands.scenario, commands.spring
+    live = {"speed": commands.speed, "drag_stiffness": spring.k_s, "drag_max": spring.F_max}
+    return lambda s: live[s.field] if s.scope == "live" else getattr(sc, s.field)
+
+
 def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
-    sc = commands.scenario
-    controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
-    controller_info = gui.add_markdown(controller_markdown(sc.controller))
+    value = _setting_values(commands)
+    controller = SettingWidget(gui, setting("controller"), value(setting("controller")), bounds)
+    controller_info = gui.add_markdown(controller_markdown(commands.scenario.controller))
     compare = gui.add_dropdown(
         "compare with",
         COMPARE_CHOICES,
@@ -307,124 +274,66 @@ def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> di
         hint="A translucent orange twin runs the same scenario and force under this controller "
         "(the plots get a chart of both errors); choosing restarts both at t = 0",
     )
-    lam = LogSlider(gui, "Λ", 0.2, 20.0, sc.lam[0], "Λ of Eq. (24) [1/s]: how fast errors decay on s = 0.", bounds)
-    K = LogSlider(gui, "K", *K_RANGE, sc.K[0], "K of Eq. (26) [N s/m]: feedback on s.", bounds)
-    Kf = LogSlider(
-        gui, "K_f", *KF_RANGE, sc.Kf[0], "K_f of Eq. (34): F̂ moves at rate s / K_f (smaller: faster).", bounds
-    )
-    Ku = LogSlider(
-        gui, "K_u", 0.1, 100.0, sc.Ku[0], "K_u of Eq. (45): Ψ̂ moves at rate Yᵀs / K_u (larger: slower).", bounds
-    )
+    gains = add_tab_settings(gui, "Controller", value, bounds, skip=("controller",))
     paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
+    widgets = {"controller": controller, **gains}
     return {
-        "controller": controller,
+        "controller": controller.handles[0],
         "controller_info": controller_info,
         "compare": compare,
-        "lam": lam,
-        "K": K,
-        "Kf": Kf,
-        "Ku": Ku,
+        **{name: w.handles[0] for name, w in gains.items()},
         "paper_gains": paper_gains,
+        "settings": widgets,
     }
 
 
 def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Force tab: the force profile, its amplitude and period, the drag spring."""
-    sc = commands.scenario
-    force = gui.add_dropdown("force", force_types(), initial_value=sc.force)
-    force_x = gui.add_slider("F_x [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_x, -150.0), 150.0)))
-    force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
-    force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
-    gui.add_markdown(
-        "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
-        "at most F_max, pushes it. Release: F = 0.  \n"
-        "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
-    )
-    k_s = LogSlider(gui, "k_s", *K_S_RANGE, commands.spring.k_s, "Drag spring stiffness [N/m].", bounds)
-    F_max = gui.add_slider("F_max [N]", *F_MAX_RANGE, 5.0, commands.spring.F_max)
+
+    def drag_help() -> None:
+        gui.add_markdown(
+            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
+            "at most F_max, pushes it. Release: F = 0.  \n"
+            "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
+        )
+
+    widgets = add_tab_settings(gui, "Force", _setting_values(commands), bounds, before={"drag_stiffness": drag_help})
+    handles = {name: w.handles[0] for name, w in widgets.items()}
     return {
-        "force": force,
-        "force_x": force_x,
-        "force_y": force_y,
-        "force_period": force_period,
-        "k_s": k_s,
-        "F_max": F_max,
+        **{k: v for k, v in handles.items() if k not in ("drag_stiffness", "drag_max")},
+        "k_s": handles["drag_stiffness"],
+        "F_max": handles["drag_max"],
+        "settings": widgets,
     }
 
 
 def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Plant tab: how the real robot differs from the controller's model, and the force sensor."""
-    sc = commands.scenario
     gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
-    payload = gui.add_slider("payload [kg]", 0.0, 10.0, 0.1, float(min(sc.payload, 10.0)))
-    param_scale = gui.add_slider("mass × ", 0.25, 3.0, 0.05, float(min(max(sc.param_scale, 0.25), 3.0)))
-    sensor_noise = gui.add_slider("sensor σ [N]", 0.0, 20.0, 0.5, float(min(sc.sensor_noise, 20.0)))
-    bias_x = gui.add_slider("sensor bias x [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[0], BIAS_RANGE))
-    bias_y = gui.add_slider("sensor bias y [N]", *BIAS_RANGE, 0.5, _clip(sc.sensor_bias[1], BIAS_RANGE))
+    widgets = add_tab_settings(gui, "Plant", _setting_values(commands), bounds)
     gui.add_markdown(
         "payload: point mass at the end-effector · mass ×: every mass and inertia · "
         "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
         "controller reads."
     )
+    bias_x, bias_y = widgets["sensor_bias"].handles
     return {
-        "payload": payload,
-        "param_scale": param_scale,
-        "sensor_noise": sensor_noise,
+        **{name: w.handles[0] for name, w in widgets.items() if name != "sensor_bias"},
         "bias_x": bias_x,
         "bias_y": bias_y,
+        "settings": widgets,
     }
 
 
 def _limit(p: Panels) -> None:
-    """What each input may hold (`Bounds`): the slider ranges and the dropdown options."""
-    for handle, lo, hi in (
-        (p.speed, *SPEED_RANGE),
-        (p.force_x, -150.0, 150.0),
-        (p.force_y, -150.0, 150.0),
-        (p.force_period, 1.0, 30.0),
-        (p.F_max, *F_MAX_RANGE),
-        (p.payload, 0.0, 10.0),
-        (p.param_scale, 0.25, 3.0),
-        (p.sensor_noise, 0.0, 20.0),
-        (p.bias_x, *BIAS_RANGE),
-        (p.bias_y, *BIAS_RANGE),
-    ):
-        p.bounds.range(handle, lo, hi)
-    p.bounds.choice(p.trajectory, tuple(TRAJECTORIES))
-    p.bounds.choice(p.controller, tuple(CONTROLLERS))
+    """What the inputs that are not declared settings may hold (the settings' own come with their widgets)."""
     p.bounds.choice(p.compare, COMPARE_CHOICES)
-    p.bounds.choice(p.force, force_types())
 
 
 def _lockable(p: Panels) -> list[Any]:
     """Every input a locked panel disables (view options and downloads stay enabled)."""
-    return [
-        p.reset_now,
-        p.play,
-        p.step,
-        p.reset,
-        p.speed,
-        p.trajectory,
-        p.trails,
-        p.controller,
-        p.compare,
-        *p.lam.inputs,
-        *p.K.inputs,
-        *p.Kf.inputs,
-        *p.Ku.inputs,
-        p.paper_gains,
-        p.force,
-        p.force_x,
-        p.force_y,
-        p.force_period,
-        *p.k_s.inputs,
-        p.F_max,
-        p.payload,
-        p.param_scale,
-        p.sensor_noise,
-        p.bias_x,
-        p.bias_y,
-    ]
+    inputs = [i for w in p.settings.values() for i in w.inputs]
+    return [p.reset_now, p.play, p.step, p.reset, p.trails, p.compare, p.paper_gains, *inputs]
 
 
 def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
@@ -475,43 +384,35 @@ def _wire(p: Panels, commands: Commands) -> None:
         button.on_click(live(lambda _: commands.reset()))
     p.play.on_click(live(on_play))
     p.step.on_click(live(lambda _: commands.step(0.1)))
-    p.speed.on_update(live(lambda _: commands.set_speed(float(p.speed.value))))
-    p.trajectory.on_update(live(lambda _: commands.change(trajectory=p.trajectory.value)))
-
-    def on_controller(_: Any) -> None:
-        p.controller_info.content = controller_markdown(p.controller.value)
-        commands.change(controller=p.controller.value)
-
-    p.controller.on_update(live(on_controller))
     p.compare.on_update(
         live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
     )
-    p.lam.on_change(commands.guard(lambda v: commands.change(lam=(v,))), accept_log, commands.notify)
-    p.K.on_change(commands.guard(lambda v: commands.change(K=(v,))), accept_log, commands.notify)
-    p.Kf.on_change(commands.guard(lambda v: commands.change(Kf=(v,))), accept_log, commands.notify)
-    p.Ku.on_change(commands.guard(lambda v: commands.change(Ku=(v,))), accept_log, commands.notify)
 
     def on_paper(_: Any) -> None:
         sc = commands.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
         p.show(sc)
 
     p.paper_gains.on_click(live(on_paper))
-    p.force.on_update(live(lambda _: commands.change(force=p.force.value)))
-    p.force_x.on_update(live(lambda _: commands.change(force_x=float(p.force_x.value))))
-    p.force_y.on_update(live(lambda _: commands.change(force_y=float(p.force_y.value))))
-    p.force_period.on_update(live(lambda _: commands.change(force_period=float(p.force_period.value))))
+    for name, widget in p.settings.items():
+        widget.on_change(commands.guard(_apply(p, commands, name)), accept_log, commands.notify)
 
-    def on_spring(_: Any = None) -> None:
-        commands.set_spring(p.k_s.value, float(p.F_max.value))
 
-    p.k_s.on_change(commands.guard(on_spring), accept_log, commands.notify)
-    p.F_max.on_update(live(on_spring))
-    p.payload.on_update(live(lambda _: commands.change(payload=float(p.payload.value))))
-    p.param_scale.on_update(live(lambda _: commands.change(param_scale=float(p.param_scale.value))))
-    p.sensor_noise.on_update(live(lambda _: commands.change(sensor_noise=float(p.sensor_noise.value))))
+#: What a change of a live knob (a Setting with scope "live") does; scenario settings change the scenario.
+LIVE_KNOBS: dict[str, Callable[[Panels, Commands, Any], object]] = {
+    "speed": lambda p, c, v: c.set_speed(float(v)),
+    "drag_stiffness": lambda p, c, v: c.set_spring(p.k_s.value, float(p.F_max.value)),
+    "drag_max": lambda p, c, v: c.set_spring(p.k_s.value, float(p.F_max.value)),
+}
 
-    def on_bias(_: Any) -> None:
-        commands.change(sensor_bias=(float(p.bias_x.value), float(p.bias_y.value)))
 
-    p.bias_x.on_update(live(on_bias))
-    p.bias_y.on_update(live(on_bias))
+def _apply(p: Panels, commands: Commands, name: str) -> Callable[[Any], object]:
+    """The callback of one setting's widget: the scenario field changes, or its live knob acts."""
+    if name in LIVE_KNOBS:
+        return lambda value: LIVE_KNOBS[name](p, commands, value)
+
+    def change(value: Any) -> object:
+        if name == "controller":
+            p.controller_info.content = controller_markdown(value)
+        return commands.change(**{name: value})
+
+    return change

@@ -31,6 +31,7 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce, DragSpring, SharedForce
 from app.sim.recorder import COLUMN_INDEX, Recorder
 from app.sim.scenario import Scenario
+from app.sim.settings import setting
 from app.sim.simulation import Simulation, StopReason
 
 T = TypeVar("T")
@@ -46,7 +47,8 @@ MAX_TICK_SIM = 0.5
 #: Rolling log kept for the live plots and trails [s].
 LIVE_LOG_SECONDS = 60.0
 #: Playback speeds the Run panel offers (real time x speed).
-SPEED_RANGE = (0.1, 4.0)
+#: The speed the sim thread accepts, as declared (app.sim.settings).
+SPEED_RANGE = (setting("speed").lo, setting("speed").hi)
 
 _X_EE, _Y_EE = COLUMN_INDEX["x_ee"], COLUMN_INDEX["y_ee"]
 
