@@ -26,6 +26,7 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
+from app.ui.scene import HANDLE_SCALE
 from app.ui.server import LabServer, Rates
 
 pytestmark = pytest.mark.browser
@@ -176,14 +177,15 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
     lab = app.lab
     lab.control.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
     wait_for(lambda: lab.runner.snapshot.t > 4.0, what="the hold scenario to settle")
-    size = 0.18  # the gizmo's scale [m]; its x arrow starts at the centre
+    size = HANDLE_SCALE  # the gizmo's scale [m]; its x arrow starts at the centre
+    axis = np.array([1.0, 0.0, 0.0])  # the gizmo's x arrow
     # On a loaded machine SwiftShader can draw a frame or two behind the server; a grab that misses
     # the gizmo is retried from a fresh projection (the assertion is about the drag, not the aim).
     for _attempt in range(3):
         time.sleep(1.0)
         p_handle = np.array(lab.scene.handle.position)
-        grab = app.project(p_handle + np.array([0.3 * size, 0.0, 0.0]))
-        ahead = app.project(p_handle + np.array([0.3 * size + 0.1, 0.0, 0.0]))
+        grab = app.project(p_handle + 0.3 * size * axis)
+        ahead = app.project(p_handle + (0.3 * size + 0.1) * axis)
         direction = (ahead - grab) / np.linalg.norm(ahead - grab)
         app.page.mouse.move(*grab)
         app.page.mouse.down()
@@ -197,11 +199,11 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
             app.page.mouse.up()
     try:
         wait_for(lambda: lab.runner.snapshot.drag_handle is not None, what="the drag to reach the server")
-        wait_for(lambda: app.row("f_x")[0] > 10.0, what="a spring force along +x")
+        wait_for(lambda: app.row("f_x", "f_y") @ axis[:2] > 10.0, what="a spring force along the gizmo's x arrow")
         held = lab.runner.snapshot.drag_handle
-        assert held is not None and held[0] > p_handle[0] + 0.02  # the handle moved along +x
+        assert held is not None and (held - p_handle[:2]) @ axis[:2] > 0.02  # the handle moved along it
         F = app.row("f_x", "f_y")
-        assert abs(F[1]) < 0.3 * F[0], f"force {F} is not along the drag"
+        assert abs(F @ np.array([-axis[1], axis[0]])) < 0.3 * (F @ axis[:2]), f"force {F} is not along the drag"
         assert lab.panels.force.value == "drag"
         wait_for(
             lambda: (lambda f, fh: fh[0] > 0.8 * f[0] and np.linalg.norm(fh - f) < 0.3 * np.linalg.norm(f))(

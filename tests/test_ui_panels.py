@@ -158,5 +158,5 @@ def test_status_glyphs_are_in_debians_fonts() -> None:
 
 def test_page_extras_are_constant_html_with_the_css_given() -> None:
     html = page_extras(css=['[id="a"] + .x { display: none; }'])
-    assert html.startswith('<style>[id="a"] + .x { display: none; }</style><img src="data:,"')
+    assert html.startswith("<style>") and '[id="a"] + .x { display: none; }</style><img src="data:,"' in html
     assert "onerror=" in html and '"' not in html.split('onerror="', 1)[1].rstrip('">')

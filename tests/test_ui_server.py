@@ -138,7 +138,7 @@ def test_compare_runs_a_twin_under_another_controller(lab: LabServer) -> None:
     assert lab.scene.twin is not None and lab.scene.twin.visible and lab.plots.compare.visible
     assert lab.plots.compare.title == COMPARE_TITLE  # never changed: the page's x axis would stop following
     t, mine, theirs = lab.plots.compare.data
-    assert t[-1] > 4.0 and theirs[-1] > 0.2 > 0.02 > mine[-1]
+    assert t[-1] > 4.0 and theirs[-1] > 200.0 > 20.0 > mine[-1]  # [mm]
     assert "Twin (none" in lab.panels.status.content and "this run (adaptive)" in lab.panels.status.content
     set_value(lab.panels.controller, "estimated")  # a live change of controller reaches the run, not the twin
     wait_for(lambda: lab.runner.snapshot.scenario.controller == "estimated", what="controller changed")

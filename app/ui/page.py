@@ -35,9 +35,14 @@ if (!window.mmLabLabels) {
 """
 
 
+#: viser pulls a chart's legend 1em up into the x axis label ("t [s]" over "m_c", its underscore lost).
+PAGE_CSS = (".uplot .u-legend { margin-top: 0 !important; line-height: 1.5; }",)
+
+
 def page_extras(css: Sequence[str] = ()) -> str:
-    """HTML for `gui.add_html`: the style rules `css` and the label-linking script (runs once per page)."""
+    """HTML for `gui.add_html`: PAGE_CSS, the style rules `css` and the label-linking script (runs once per page)."""
     script = " ".join(line.strip() for line in _LINK_LABELS.strip().splitlines())
+    css = (*PAGE_CSS, *css)
     # An image that fails to load runs its onerror: the one way to run a script from viser's HTML
     # (innerHTML does not run <script> elements). "data:," is empty: no request, no console error.
     return (

@@ -42,8 +42,10 @@ SCENE_LEGEND = (
     '<span style="color:#c8aaeb">━━</span> its desired path  \n'
     '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
     '<span style="color:#96bee1">━━</span> its desired path  \n'
-    "Drag the gizmo at the end-effector to push it (Force tab: k_s, F_max); in presenter mode only the "
-    "unlocked teacher has one."
+    '<span style="color:#e61ec8">●</span> drag handle (above the end-effector): pull its arrows or its square '
+    "and a spring pushes the end-effector. **Grabbing it replaces the force profile** (constant, sine, square) "
+    "by the drag until you choose one again (Force tab: k_s, F_max); in presenter mode only the unlocked "
+    "teacher has one."
 )
 
 #: "compare with": no twin, or a twin under one of the four controllers.
@@ -275,8 +277,8 @@ def build_panels(gui: viser.GuiApi, control: LabControl, gate: Gate = OPEN) -> P
         force_y = gui.add_slider("F_y [N]", -150.0, 150.0, 1.0, float(min(max(sc.force_y, -150.0), 150.0)))
         force_period = gui.add_slider("period [s]", 1.0, 30.0, 0.5, float(min(max(sc.force_period, 1.0), 30.0)))
         gui.add_markdown(
-            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
-            "at most F_max, pushes it. Release: F = 0.  \n"
+            "**drag**: pull the handle above the end-effector (magenta ball); a spring F = k_s (p_handle − p_ee), "
+            "at most F_max, pushes it, in place of the force profile. Release: F = 0.  \n"
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
         k_s = LogSlider(gui, "k_s", *K_S_RANGE, control.spring.k_s, "Drag spring stiffness [N/m].", bounds)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import viser
@@ -31,9 +32,50 @@ class Chart:
     series: tuple[tuple[str, str, bool], ...]
     values: Callable[[np.ndarray, np.ndarray], list[np.ndarray]]  #: (rows, psi_true) -> y arrays
     y_label: str
-    y_scale: up.Scale | None = None  #: default: linear, auto range
-    y_splits: tuple[float, ...] | None = None  #: fixed y ticks (default: uPlot's own)
+    #: The y range always includes [lo, hi] (a physical tolerance around 0), so round-off noise
+    #: (F̂ ≈ 5e-16 N, errors ≈ 1e-13 m) is drawn flat at 0 instead of magnified into the whole chart.
+    y_floor: tuple[float, float] = (-1.0, 1.0)
+    y_scale: up.Scale | None = None  #: a fixed scale instead (the floor then does not apply)
+    y_splits: tuple[float, ...] | None = None  #: fixed y ticks (default: uPlot's own, at Y_INCRS)
+    y_values: tuple[str, ...] | None = None  #: the labels of fixed ticks (default: uPlot's)
     height: float = 1.0  #: x the panel's chart height
+
+
+#: Tick steps uPlot may choose: 1, 2, 5 x 10^k only (its default has 2.5, whose ticks round to unequal
+#: labels: 0, 0.003, 0.005, 0.008).
+Y_INCRS: tuple[float, ...] = tuple(m * 10.0**k for k in range(-9, 7) for m in (1.0, 2.0, 5.0))
+#: Width of the y axis [px]: "-405.64" and "0.0002" fit (52 px cut V's "405.64" to "05.64").
+Y_AXIS_SIZE = 60
+#: Smallest spacing of y ticks [px] (uPlot's 30 left one labelled tick on a 150 px torque chart).
+Y_TICK_SPACE = 22
+#: Chart padding [px] (top, right, bottom, left): room for the top tick's label.
+PADDING = (10, 20, 0, 0)
+#: Ψ̂/Ψ: the arcsinh axis spans ±PSI_RANGE (Theorem 3's square force drives Î_w to ~2600x its value).
+PSI_RANGE = 5000.0
+_PSI_TICKS = (-1000.0, -100.0, -10.0, -1.0, 0.0, 1.0, 10.0, 100.0, 1000.0)
+
+
+def y_scale(chart: Chart) -> up.Scale:
+    """The chart's y scale: its fixed one, or auto with the floor as uPlot soft limits (mode 1: always)."""
+    if chart.y_scale is not None:
+        return chart.y_scale
+    lo, hi = chart.y_floor
+    limits: Any = {"min": {"soft": lo, "mode": 1, "pad": 0.05}, "max": {"soft": hi, "mode": 1, "pad": 0.05}}
+    return up.Scale(auto=True, range=limits)
+
+
+def y_axis(chart: Chart) -> up.Axis:
+    """The chart's y axis: wide enough for its labels, ticks at 1-2-5 steps or the chart's own."""
+    if chart.y_splits is not None and chart.y_values is not None:
+        return up.Axis(size=Y_AXIS_SIZE, splits=chart.y_splits, values=chart.y_values)
+    if chart.y_splits is not None:
+        return up.Axis(size=Y_AXIS_SIZE, splits=chart.y_splits)
+    return up.Axis(size=Y_AXIS_SIZE, incrs=Y_INCRS, space=Y_TICK_SPACE)
+
+
+#: Errors are drawn in millimetres: uPlot labels ticks with at most 3 decimals, so 0.0005 m would
+#: read "0.001" (and 0.0025, 0.0075 m "0.003", "0.008").
+MM = 1000.0
 
 
 def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
@@ -54,23 +96,26 @@ CHARTS: tuple[Chart, ...] = (
         tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
         lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
         "ratio",
-        up.Scale(auto=False, range=(-300.0, 300.0), distr=4, asinh=1.0),
-        (-100.0, -10.0, -1.0, 0.0, 1.0, 10.0, 100.0),
-        1.5,
+        y_scale=up.Scale(auto=False, range=(-PSI_RANGE, PSI_RANGE), distr=4, asinh=1.0),
+        y_splits=_PSI_TICKS,
+        # 0 and -1 unlabelled: on a ±5000 arcsinh axis their labels overlap the one at 1 (the true value)
+        y_values=tuple("" if v in (0.0, -1.0) else f"{v:g}".replace("-", "−") for v in _PSI_TICKS),
+        height=1.5,
     ),
     Chart(
-        "Tracking errors [m]",
+        "Tracking errors [mm]",
         (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
-        lambda r, _: [_norm(r, "e_x_ee", "e_y_ee"), _norm(r, "e_x_p", "e_y_p")],
-        "m",
+        lambda r, _: [MM * _norm(r, "e_x_ee", "e_y_ee"), MM * _norm(r, "e_x_p", "e_y_p")],
+        "mm",
+        y_floor=(0.0, 1.0),  # norms: from 0; 1 mm shows sub-millimetre convergence
     ),
     Chart(
         "Arm: sin θ₂ (det J_e ∝ sin θ₂; J_e singular at 0)",
         (("sin θ₂", "#8c564b", False),),
         lambda r, _: [np.sin(r[:, C["theta_2"]])],
         "",
-        up.Scale(auto=False, range=(-1.1, 1.1)),
-        (-1.0, -0.5, 0.0, 0.5, 1.0),
+        y_scale=up.Scale(auto=False, range=(-1.1, 1.1)),
+        y_splits=(-1.0, -0.5, 0.0, 0.5, 1.0),
     ),
     Chart(
         "Torques τ [N m]",
@@ -83,6 +128,7 @@ CHARTS: tuple[Chart, ...] = (
         (("V", "#2ca02c", False),),
         lambda r, _: [r[:, C["V"]]],
         "V",
+        y_floor=(0.0, 1.0),  # V >= 0: from 0, so a slowly moving V reads 400, not 405.62 / 405.64
     ),
 )
 
@@ -106,18 +152,20 @@ def chart_data(chart: Chart, rows: np.ndarray, psi_true: np.ndarray) -> tuple[np
 
 
 def compare_data(rows: np.ndarray, twin_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t, ‖e_ee‖ of this run, ‖e_ee‖ of the twin at the same times; held after the twin stopped)."""
+    """(t, ‖e_ee‖ of this run, ‖e_ee‖ of the twin at the same times [mm]; held after the twin stopped)."""
     t = rows[:, 0].astype(float)
-    mine = _norm(rows, "e_x_ee", "e_y_ee")
+    mine = MM * _norm(rows, "e_x_ee", "e_y_ee")
     if twin_rows.shape[0] == 0:
         return t, mine, np.zeros_like(t)
-    twin = np.interp(t, twin_rows[:, 0], _norm(twin_rows, "e_x_ee", "e_y_ee"))
+    twin = np.interp(t, twin_rows[:, 0], MM * _norm(twin_rows, "e_x_ee", "e_y_ee"))
     return t, mine, np.nan_to_num(twin, nan=0.0, posinf=0.0, neginf=0.0)
 
 
 #: The comparison chart's title. Fixed: after a uPlot's title changes (viser 1.1.1), the chart in the
 #: page stops moving its x axis with new data (the status line names both controllers instead).
-COMPARE_TITLE = "‖e_ee‖ [m]: this run (purple) vs its twin (orange, dashed)"
+COMPARE_TITLE = "‖e_ee‖ [mm]: this run (purple) vs its twin (orange, dashed)"
+#: The comparison chart's axes (its data come from `compare_data`).
+COMPARE_CHART = Chart(COMPARE_TITLE, (), lambda r, _: [], "mm", y_floor=(0.0, 1.0))
 
 
 class Plots:
@@ -134,10 +182,11 @@ class Plots:
                 up.Series(label="twin", stroke=_TWIN, width=2.0, dash=(6.0, 3.0)),
             ),
             title=COMPARE_TITLE,
-            scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True)},
-            axes=(up.Axis(label="t [s]", size=30, labelSize=14), up.Axis(size=52)),
+            scales={"x": up.Scale(time=False, auto=True), "y": y_scale(COMPARE_CHART)},
+            axes=(up.Axis(label="t [s]", size=30, labelSize=14), y_axis(COMPARE_CHART)),
             legend=up.Legend(show=True, live=False),
             height=height,
+            padding=PADDING,
             visible=False,
         )
         self.handles: list[viser.GuiUplotHandle] = []
@@ -154,13 +203,11 @@ class Plots:
                     data=(empty, *[empty for _ in chart.series]),
                     series=series,
                     title=chart.title,
-                    scales={"x": up.Scale(time=False, auto=True), "y": chart.y_scale or up.Scale(auto=True)},
-                    axes=(
-                        up.Axis(label="t [s]", size=30, labelSize=14),
-                        up.Axis(size=52, **({"splits": chart.y_splits} if chart.y_splits else {})),
-                    ),
+                    scales={"x": up.Scale(time=False, auto=True), "y": y_scale(chart)},
+                    axes=(up.Axis(label="t [s]", size=30, labelSize=14), y_axis(chart)),
                     legend=up.Legend(show=True, live=False),
                     height=round(height * chart.height),
+                    padding=PADDING,
                 )
             )
         self.updates = 0  #: how many times data was sent (tests)

@@ -11,7 +11,6 @@ presenter mode only the teacher's browser gets one while everybody sees the scen
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -24,21 +23,13 @@ from viser.extras import ViserUrdf
 from app.control.references import make_reference
 from app.model.robot import PAPER_JOINTS, RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
+from app.ui.camera import FollowCamera
 from app.ui.sim_thread import Snapshot, TwinSnapshot
 
 #: Force arrows: metres of arrow per newton (10 cm = 10 N).
 ARROW_SCALE = 0.01
 #: Trails show the last this many seconds; desired paths this far behind and ahead.
 TRAIL_SECONDS, PATH_AHEAD = 10.0, 10.0
-#: Camera position relative to the point it looks at (behind-right of the robot, above) [m].
-CAMERA_OFFSET = np.array([-0.25, -1.6, 1.15])
-#: Follow camera: time constant of its approach to the robot [s] (smooths the arm's swing).
-FOLLOW_TAU = 1.1
-#: A new client's camera is placed at CAMERA_OFFSET until it reports that view, at most this long [s];
-#: reports in the first FRAMING_SETTLE seconds do not count (they can predate the placement: the
-#: server's copy of the camera matches at once, then a late report of the page's default view
-#: arrives and would be kept).
-FRAMING_SECONDS, FRAMING_SETTLE = 5.0, 1.0
 #: At most this many points per trail or path.
 TRAIL_POINTS = 200
 
@@ -46,6 +37,11 @@ RED, BLUE = (220, 40, 40), (30, 90, 220)
 EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
 BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
 SPRING = (240, 180, 0)
+#: The drag handle: gizmo size [m], lifted HANDLE_LIFT above the end-effector so it is not drawn
+#: under the force arrows (F and F̂ start at the end-effector), with a ball of HANDLE_COLOR
+#: (nothing else is magenta) of radius HANDLE_BALL [m] at its centre.
+HANDLE_COLOR = (230, 30, 200)
+HANDLE_SCALE, HANDLE_LIFT, HANDLE_BALL = 0.32, 0.15, 0.05
 #: The comparison twin: translucent orange, RGBA in 0-1 (drawn through, so the real robot stays in front).
 TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 
@@ -197,15 +193,17 @@ class DragHandle:
 
     def __init__(self, scene: viser.SceneApi, ee_height: float, events: DragEvents) -> None:
         self.ee_height = ee_height
+        self.lift = np.array([0.0, 0.0, HANDLE_LIFT])
         self.gizmo = scene.add_transform_controls(
             "/drag_handle",
-            scale=0.18,
+            scale=HANDLE_SCALE,
             active_axes=(True, True, False),
             disable_rotations=True,
             depth_test=False,
-            line_width=3.0,
-            position=(0.0, 0.0, ee_height),
+            line_width=4.0,
+            position=(0.0, 0.0, ee_height + HANDLE_LIFT),
         )
+        self.ball = scene.add_icosphere("/drag_handle/ball", radius=HANDLE_BALL, color=HANDLE_COLOR, subdivisions=2)
         self.dragging = False
 
         @self.gizmo.on_update
@@ -222,9 +220,9 @@ class DragHandle:
                 events.move(np.asarray(event.target.position, dtype=float))
 
     def update(self, p_ee: np.ndarray) -> None:
-        """Follow the end-effector while not held (so it snaps back after a release)."""
+        """Follow the end-effector (HANDLE_LIFT above it) while not held: it snaps back after a release."""
         if not self.dragging:
-            self.gizmo.position = p_ee
+            self.gizmo.position = p_ee + self.lift
 
     def remove(self) -> None:
         """Take the gizmo out of the scene."""
@@ -292,10 +290,7 @@ class RobotScene:
         self.drag_handle = None if drag is None else DragHandle(scene, self.ee_height, drag)
         self.extra_handles: dict[int, DragHandle] = {}  #: client id -> a client-scoped handle (presenter)
         self.twin: TwinRobot | None = None  #: the comparison twin's nodes, once one has run
-        self._look: np.ndarray | None = None  #: the smoothed point the follow camera looks at
-        self._look_generation = -1
-        self._look_time = 0.0
-        self._framing: dict[int, tuple[float, float]] = {}  #: client id -> (settled after, until) [s]
+        self.camera = FollowCamera(self._viewers)  #: every following browser's camera
         self._reference_name = ""
         self._reference = make_reference("paper")
 
@@ -363,43 +358,20 @@ class RobotScene:
         target = np.array(
             [0.5 * (row[C["x_p_d"]] + row[C["x_ee_d"]]), 0.5 * (row[C["y_p_d"]] + row[C["y_ee_d"]]), 0.15]
         )
-        now = time.monotonic()
-        if self._look is None or snap.generation != self._look_generation:
-            self._look, self._look_generation = target, snap.generation
-        else:
-            gain = 1.0 - math.exp(-min(now - self._look_time, 1.0) / FOLLOW_TAU)
-            self._look = self._look + gain * (target - self._look)
-        self._look_time = now
-        for client, wants in self._viewers():
-            cid = client.client_id
-            settle, until = self._framing.get(cid, (0.0, 0.0))
-            framing = until > now
-            if not framing:
-                self._framing.pop(cid, None)
-            if not (wants or framing):
-                continue
-            try:
-                camera = client.camera
-                offset = camera.position - camera.look_at
-                if framing and now > settle and np.allclose(offset, CAMERA_OFFSET, atol=0.05):
-                    del self._framing[cid]  # the client reports the framed view: done
-                elif framing:
-                    offset = CAMERA_OFFSET
-                if framing or float(np.max(np.abs(camera.look_at - self._look))) > 1e-3:
-                    camera.position = self._look + offset  # moves look_at along (viser keeps the offset)
-                    if framing:
-                        camera.look_at = self._look
-            except (AssertionError, ValueError):
-                pass  # the camera has not reported yet
+        self.camera.update(target, snap.generation)
 
     def frame_robot(self, client: viser.ClientHandle) -> None:
-        """Point a new client's camera at the robot (until it reports that view, FRAMING_SECONDS at most)."""
-        now = time.monotonic()
-        self._framing[client.client_id] = (now + FRAMING_SETTLE, now + FRAMING_SECONDS)
+        """Point a new client's camera at the robot (from its first camera report until it shows that view)."""
+        self.camera.frame(client)
+
+    @property
+    def _framing(self) -> dict[int, object]:
+        """The clients whose camera is being framed (tests)."""
+        return dict(self.camera.framing)
 
     def forget(self, client_id: int) -> None:
         """A client left: drop what the scene keeps for it."""
-        self._framing.pop(client_id, None)
+        self.camera.forget(client_id)
         self.extra_handles.pop(client_id, None)
 
     # -- 10 Hz: trails; 2 Hz: desired paths ------------------------------------------------------

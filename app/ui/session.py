@@ -130,12 +130,15 @@ class Session:
     # -- the drag handle -------------------------------------------------------------------------
     def drag_start(self) -> None:
         if self.control.scenario.force != "external":
+            replaced = self.control.scenario.force
             self.control.change(force="drag")
             for seat in self.seats:
                 with seat.panels.muted():
                     set_value(seat.panels.force, "drag")
                 seat.panels.bounds.remember(seat.panels.force)
-            self.control.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
+            self.control.notify(
+                f"the drag replaces the {replaced} force (Force tab: choose it again after the release)", warning=False
+            )
 
     def drag_move(self, position: np.ndarray) -> None:
         self.runner.drag(position)

@@ -1,0 +1,122 @@
+"""The follow camera (app.ui.camera) against a stand-in for viser's camera handle: a slow page is
+framed when it first reports (issue 11, A7), and a user's orbit or zoom is kept while following (A4)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.ui.camera import CAMERA_OFFSET, FRAMING_SETTLE, USER_HOLD, FollowCamera
+
+
+class FakeCamera:
+    """viser's CameraHandle as the server sees it: unreadable until the page reports; setting the
+    position moves look_at along (viser keeps the orientation)."""
+
+    def __init__(self) -> None:
+        self.reported = False
+        self._position = np.array([3.0, 3.0, 3.0])  # a page's default view: far from the robot
+        self._look_at = np.zeros(3)
+        self.writes = 0
+        self.callbacks: list[Any] = []
+
+    @property
+    def _state(self) -> Any:
+        return self  # position and look_at, readable as reported
+
+    def on_update(self, callback: Any) -> None:
+        self.callbacks.append(callback)
+
+    def report(self) -> None:
+        """The page sends its camera (viser runs the async callbacks on its event loop)."""
+        import asyncio
+
+        self.reported = True
+        for callback in self.callbacks:
+            asyncio.run(callback(self))
+
+    @property
+    def position(self) -> np.ndarray:
+        assert self.reported
+        return self._position.copy()
+
+    @position.setter
+    def position(self, value: Any) -> None:
+        value = np.asarray(value, dtype=float)
+        self._look_at = self._look_at + (value - self._position)
+        self._position = value
+        self.writes += 1
+
+    @property
+    def look_at(self) -> np.ndarray:
+        assert self.reported
+        return self._look_at.copy()
+
+    @look_at.setter
+    def look_at(self, value: Any) -> None:
+        self._look_at = np.asarray(value, dtype=float)
+
+    def user_sets(self, offset: np.ndarray) -> None:
+        """The user orbits/zooms: the page reports a new offset from the same look_at."""
+        self._position = self._look_at + offset
+        self.report()
+
+
+class FakeClient:
+    def __init__(self) -> None:
+        self.client_id = 1
+        self.camera = FakeCamera()
+
+
+@pytest.fixture
+def rig() -> tuple[FollowCamera, FakeClient, list[float]]:
+    client = FakeClient()
+    now = [0.0]
+    camera = FollowCamera(lambda: [(client, True)])  # type: ignore[list-item]
+    camera.clock = lambda: now[0]
+    return camera, client, now
+
+
+def test_a_page_that_reports_late_is_still_framed(rig: tuple[FollowCamera, FakeClient, list[float]]) -> None:
+    camera, client, now = rig
+    camera.frame(client)  # type: ignore[arg-type]
+    target = np.array([1.0, 0.5, 0.15])
+    for t in np.arange(0.0, 8.0, 0.1):  # software WebGL: the page reports after 8 s
+        now[0] = t
+        camera.update(target, 0)
+    client.camera.report()
+    now[0] = 8.0
+    camera.update(target, 0)
+    assert np.allclose(client.camera.position - client.camera.look_at, CAMERA_OFFSET)
+    assert np.allclose(client.camera.look_at, target)
+    now[0] = 8.0 + FRAMING_SETTLE + 0.1
+    camera.update(target, 0)
+    assert camera.framing, "the server's own write was taken for the page's report"
+    client.camera.report()  # the page now reports the framed view: framing ends
+    camera.update(target, 0)
+    assert not camera.framing
+
+
+def test_following_keeps_the_users_orbit_and_zoom(rig: tuple[FollowCamera, FakeClient, list[float]]) -> None:
+    camera, client, now = rig
+    client.camera.report()
+    cam = client.camera
+    for k in range(10):
+        now[0] = 0.1 * k
+        camera.update(np.array([0.1 * k, 0.0, 0.15]), 0)
+    user = np.array([1.0, -0.5, 0.4])  # orbited round and zoomed in
+    cam.user_sets(user)
+    writes = cam.writes
+    for k in range(10, 14):  # while the user's view moves, following does not write
+        now[0] = 0.1 * k
+        camera.update(np.array([0.1 * k, 0.0, 0.15]), 0)
+        assert now[0] - 1.0 >= USER_HOLD or cam.writes == writes
+    for k in range(14, 40):
+        now[0] = 0.1 * k
+        camera.update(np.array([0.1 * k, 0.0, 0.15]), 0)
+    assert cam.writes > writes, "following stopped for good"
+    assert np.allclose(cam.position - cam.look_at, user)  # the user's offset and distance kept
+    assert camera.look is not None and np.allclose(cam.look_at, camera.look)  # and it still follows
+    assert cam.look_at[0] > 1.5
