@@ -13,6 +13,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from collections.abc import Iterator
@@ -390,3 +391,28 @@ def test_challenge_lesson_shows_a_live_score() -> None:
         assert "Score:" in view.score.content and "/100" in view.score.content
     finally:
         lab.stop()
+
+
+def test_serve_prints_the_url_only_once_the_kernels_are_compiled(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 11, A6: the first start compiles for 10-30 s; a URL printed before that opened a blank page."""
+    import app.ui.server as server_module
+
+    seen: list[str] = []
+
+    def compile_kernels(robot: object = None) -> None:
+        seen.append(capsys.readouterr().out)  # what was printed before the kernels were ready
+
+    real_sleep = time.sleep
+
+    def stop(seconds: float) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return real_sleep(seconds)  # viser's threads sleep too
+        raise KeyboardInterrupt  # Ctrl-C in serve's wait loop
+
+    monkeypatch.setattr(server_module, "warm_up", compile_kernels)
+    monkeypatch.setattr(server_module.time, "sleep", stop)
+    server_module.serve(Scenario(), port=0)
+    assert seen == [""], f"printed before the kernels were compiled: {seen}"
+    assert "open http://127.0.0.1:" in capsys.readouterr().out

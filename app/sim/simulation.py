@@ -342,3 +342,10 @@ class Simulation:
         last = self.recorder.last()
         if last is None or last[0] < self.t - 1e-12:
             self._record()
+
+
+def warm_up(robot: RobotModel | None = None) -> None:
+    """Compile (or load from numba's cache) the closed loop's kernels: one short run of each code path used live."""
+    sim = Simulation(Scenario(), robot)
+    sim.advance(2)
+    sim.outputs()

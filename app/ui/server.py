@@ -35,6 +35,7 @@ from app.errors import ConfigError
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
 from app.sim.scenario import Scenario
+from app.sim.simulation import warm_up
 from app.ui.control import LabControl
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import MODES, PasscodeLock, default_mode, make_passcode
@@ -468,7 +469,10 @@ def serve(
     max_sims: int | None = None,
     robot: RobotModel | None = None,
 ) -> None:
-    """Run the live app until Ctrl-C (blocking); prints the URL(s) to open (and the passcode)."""
+    """Run the live app until Ctrl-C (blocking); prints the URL(s) to open (and the passcode) once it is ready."""
+    # The first run after installing compiles the kernels (10-30 s): a page opened before that
+    # stayed blank, so the URL is printed only once they are compiled (cached: ~0.1 s).
+    warm_up(robot)
     lab = LabServer(
         scenario, host=host, port=port, lesson=lesson, mode=mode, passcode=passcode, max_sims=max_sims, robot=robot
     )
