@@ -160,10 +160,13 @@ class Session:
 
     def drag_start(self) -> None:
         if self.commands.scenario.force != DragForce.name:
+            replaced = self.commands.scenario.force
             self.commands.change(force="drag")
             for seat in self.seats:
                 seat.show_settings()
-            self.commands.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
+            self.commands.notify(
+                f"the drag replaces the {replaced} force (Force tab: choose it again after the release)", warning=False
+            )
 
     def drag_move(self, position: np.ndarray) -> None:
         self.runner.drag(position)

@@ -20,7 +20,8 @@ from app.model.robot import RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
-from app.ui.scene import CAMERA_OFFSET, RobotScene, _segments
+from app.ui.camera import CAMERA_OFFSET
+from app.ui.scene import RobotScene, _segments
 from app.ui.sim_thread import Snapshot
 
 #: Scene frames per simulated second (at most one per recorder row).
