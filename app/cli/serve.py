@@ -7,7 +7,7 @@ import socket
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import warn_if_compiling
+from app.cli.common import trust_controller_file, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_flags_given, scenario_from_args
 from app.errors import MMLabError
 
@@ -108,8 +108,7 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 )
             args.lesson = resolve_lesson(args.lesson)
         scenario = scenario_from_args(args)
-        if scenario.controller.endswith(".py"):
-            raise MMLabError("--controller FILE.py runs headless only for now: mm-lab run --controller FILE.py")
+        trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
         robot = load_robot(args.urdf)
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:

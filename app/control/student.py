@@ -17,6 +17,7 @@ import inspect
 import itertools
 import math
 import sys
+import threading
 import traceback
 import types
 from collections.abc import Callable
@@ -83,7 +84,7 @@ class LoadedController:
         """fn(arg); an exception becomes a one-line ControllerError naming the file and line."""
         try:
             return fn(arg)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # sys.exit() in a controller must not end the sim thread
             raise ControllerError(f"{where(exc, self.path, fn)}: {what} raised {describe(exc)}") from None
 
     def command(self, obs: Any) -> Command:
@@ -194,7 +195,7 @@ def load(path: str | Path) -> LoadedController:
     sys.modules[module.__name__] = module  # dataclasses and pickling look modules up by name
     try:
         exec(code, module.__dict__)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         sys.modules.pop(module.__name__, None)
         raise ControllerFileError(f"{where(exc, path)}: loading the file raised {describe(exc)}") from None
     return _checked(module, path, tree, mtime)
@@ -226,9 +227,10 @@ def _checked(module: types.ModuleType, path: Path, tree: ast.Module, mtime: floa
 
 
 class ControllerFile:
-    """A controller file that can be re-loaded (the live app reloads it on save).
+    """A controller file that can be re-loaded (the live app reloads it on save); thread-safe.
 
-    `current` is the last good load, or None while the file does not load; `error` says why.
+    `current` is the last good load, or None while the file does not load; `error` says why;
+    `version` counts the load attempts, so a simulation can tell that the file changed.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -236,32 +238,59 @@ class ControllerFile:
         self.current: LoadedController | None = None
         self.error: ControllerFileError | None = None
         self.mtime: float | None = None
+        self.version = 0  #: +1 at every load attempt
+        self._signature: tuple[int, int] | None = None  #: (mtime_ns, size) when last loaded
+        self._lock = threading.Lock()
+        self._name = self.path.stem
         self.reload()
 
-    def changed(self) -> bool:
-        """Whether the file's modification time differs from the last load attempt."""
+    @property
+    def name(self) -> str:
+        """The controller's `name`: of the current load, else of the last good one, else the file's stem."""
+        return self._name
+
+    def _stat(self) -> tuple[int, int] | None:
         try:
-            return self.path.stat().st_mtime != self.mtime
+            st = self.path.stat()
         except OSError:
-            return self.mtime is not None
+            return None
+        return st.st_mtime_ns, st.st_size
+
+    def changed(self) -> bool:
+        """Whether the file's modification time (or size) differs from the last load attempt."""
+        return self._stat() != self._signature
+
+    def refresh(self) -> bool:
+        """Reload the file if it changed since the last attempt; returns whether it did."""
+        with self._lock:
+            if self._stat() == self._signature:
+                return False
+        self.reload()
+        return True
 
     def reload(self) -> ControllerFileError | None:
         """Load the file again; returns the error (also kept in `error`), None when it loaded."""
-        try:
-            self.mtime = self.path.stat().st_mtime
-        except OSError:
-            self.mtime = None
-        try:
-            self.current, self.error = load(self.path), None
-        except ControllerFileError as exc:
-            self.current, self.error = None, exc
-        return self.error
+        with self._lock:
+            self._signature = self._stat()
+            self.mtime = None if self._signature is None else self._signature[0] / 1e9
+            previous = self.current
+            try:
+                self.current, self.error = load(self.path), None
+                self._name = self.current.name
+            except ControllerFileError as exc:
+                self.current, self.error = None, exc
+            if previous is not None and previous is not self.current:
+                sys.modules.pop(previous.control.__module__, None)  # its functions keep their globals
+            self.version += 1
+            return self.error
 
     def loaded(self) -> LoadedController:
         """The current load, or the load error."""
-        if self.current is None:
-            raise self.error or ControllerFileError(f"{self.path}: not loaded")
-        return self.current
+        with self._lock:
+            current, error = self.current, self.error
+        if current is None:
+            raise error or ControllerFileError(f"{self.path}: not loaded")
+        return current
 
 
 _TRUSTED: dict[Path, ControllerFile] = {}
@@ -272,8 +301,8 @@ def trust(path: str | Path) -> ControllerFile:
     key = Path(path).resolve()
     if key not in _TRUSTED:
         _TRUSTED[key] = ControllerFile(path)
-    elif _TRUSTED[key].changed():
-        _TRUSTED[key].reload()
+    else:
+        _TRUSTED[key].refresh()
     return _TRUSTED[key]
 
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
+from app.control.controllers import ControllerSpec, ForceSource, controller_spec, is_controller_file
 from app.control.laws import FORCE_ESTIMATE, LawParams
 from app.control.observation import ControllerModel
 from app.control.references import Reference, make_reference
-from app.control.student import ControllerError, ControllerFile, trusted
+from app.control.student import ControllerError, ControllerFile, ControllerFileError, trusted
 from app.errors import ConfigError, SingularJacobianError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
@@ -72,6 +72,9 @@ class Simulation:
         self.controller_file = controller
         self.student: StudentLoop | None = None
         self.scenario = scenario
+        self.step_count = 0
+        self.stop: StopReason | None = None
+        self._call_at_record = True
         self._configure(scenario)
         self.reset()
 
@@ -108,24 +111,41 @@ class Simulation:
         else:
             self.force = make_force(sc)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
-        self.student = self._student_loop(sc) if student else None
+        self.student = None if not student else self._student_loop(sc, fresh=False)
 
-    def _student_loop(self, sc: Scenario) -> StudentLoop:
-        """The Python loop of the scenario's controller file (its first-call returns kept on updates)."""
+    def _student_loop(self, sc: Scenario, fresh: bool) -> StudentLoop | None:
+        """The Python loop of the scenario's controller file, or None (and a stop) if it does not load.
+
+        A live change (`fresh` False) keeps the version of the file the run started with; a reset
+        takes the file as loaded now, so a saved edit runs from t = 0 and never mid-run.
+        """
         if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
             self.controller_file = trusted(sc.controller)
+        old = self.student
+        same = old is not None and old.controller.path == self.controller_file.path
+        try:
+            controller = old.controller if same and not fresh and old is not None else self.controller_file.loaded()
+        except ControllerFileError as exc:
+            self._call_at_record = False  # nothing to call: the file does not load
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"not running: {exc}")
+            return None
         model = ControllerModel.make(
             self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)
         )
-        loop = StudentLoop(self.controller_file.loaded(), model, self.law, self.plant, self.limits)
-        if self.student is not None and self.student.controller is loop.controller:
-            loop.returns = self.student.returns
+        loop = StudentLoop(controller, model, self.law, self.plant, self.limits)
+        if old is not None and old.controller is loop.controller:
+            loop.returns = old.returns
         return loop
 
     @property
     def controller_spec(self) -> ControllerSpec:
         """What the running controller estimates and adapts (a file's: from what it returns)."""
-        return self.student.spec if self.student is not None else controller_spec(self.scenario.controller)
+        if self.student is not None:
+            return self.student.spec
+        if is_controller_file(self.scenario.controller):  # a file that does not load: it runs nothing
+            path = Path(self.scenario.controller)
+            return ControllerSpec(str(path), ForceSource.NONE, False, path.stem, f"your file {path.name}", True)
+        return controller_spec(self.scenario.controller)
 
     def update(self, scenario: Scenario) -> None:
         """Take new settings now, keeping the state (live changes of gains, controller, force)."""
@@ -145,16 +165,17 @@ class Simulation:
         self.y = y
         self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
-        self.stop: StopReason | None = None
+        self.stop = None
         self.recorder.clear()
         self._call_at_record = True
+        if is_controller_file(sc.controller):
+            self.student = self._student_loop(sc, fresh=True)  # the file as loaded now
+            self.w = np.concatenate([y[:11], np.zeros(0 if self.student is None else self.student.controller.n_states)])
         if self.student is not None:
-            self.student = self._student_loop(sc)  # the file as loaded now
             self.student.returns = None  # what it returns is probed afresh
             try:
                 self.w = self.student.initial_state(y[cl.Q], sc)
             except ControllerError as exc:
-                self.w = np.concatenate([y[:11], np.zeros(self.student.controller.n_states)])
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, f"stopped at t = 0.000 s: {exc}")
                 self._call_at_record = False  # no state to call control() with
         self._record()

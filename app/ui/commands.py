@@ -12,13 +12,15 @@ import functools
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.control.controllers import CONTROLLERS
+from app.control.student import ControllerFile
 from app.errors import ConfigError, MMLabError
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
+from app.ui.controller_choices import ControllerChoices, reload_notice
 from app.ui.sim_thread import SimThread
 
 if TYPE_CHECKING:
@@ -43,6 +45,8 @@ class Commands:
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
         self._compare: str | None = None
+        #: The controllers offered: the built-ins and the controller file the start scenario names.
+        self.choices = ControllerChoices.for_scenario(scenario)
 
     @property
     def scenario(self) -> Scenario:
@@ -115,13 +119,24 @@ class Commands:
 
     def set_compare(self, controller: str | None) -> None:
         """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin)."""
-        if controller is not None and controller not in CONTROLLERS:
+        if controller is not None and controller not in CONTROLLERS and self.choices.file_for(controller) is None:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
         with self._lock:
             self._compare = controller
             self.version += 1
             self.runner.compare(controller)
         self.runner.paused = False
+
+    def restart_reloaded(self, files: Sequence[ControllerFile]) -> None:
+        """Controller files this run uses were re-loaded: back to t = 0 under the new version, with a notice."""
+        self.reset()
+        self.notify(*reload_notice(files))
+        self.touch()
+
+    def touch(self) -> None:
+        """Make every panel re-read the settings (a controller file's name may have changed)."""
+        with self._lock:
+            self.version += 1
 
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:

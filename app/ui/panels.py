@@ -26,6 +26,7 @@ from app.control.references import TRAJECTORIES
 from app.sim.forces import force_types
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
+from app.ui.controller_choices import ControllerChoices, refresh
 from app.ui.sim_thread import SPEED_RANGE
 
 #: The section 5 gains the "paper defaults" button restores.
@@ -257,6 +258,7 @@ class Panels:
     bounds: Bounds
     gate: Gate = OPEN
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
+    choices: ControllerChoices = field(default_factory=ControllerChoices)  #: built-ins + controller files
 
     @contextmanager
     def muted(self) -> Iterator[None]:
@@ -286,15 +288,17 @@ class Panels:
     def show_compare(self, controller: str | None) -> None:
         """Write the comparison twin's controller (or off) into its dropdown."""
         with self.muted():
-            set_value(self.compare, controller or COMPARE_OFF)
+            refresh(self.compare, (COMPARE_OFF, *self.choices.labels()), self.bounds)
+            set_value(self.compare, COMPARE_OFF if controller is None else self.choices.label(controller))
         self.bounds.remember(self.compare)
 
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
         with self.muted():
             set_value(self.trajectory, sc.trajectory)
-            set_value(self.controller, sc.controller)
-            self.controller_info.content = controller_markdown(sc.controller)
+            refresh(self.controller, self.choices.labels(), self.bounds)
+            set_value(self.controller, self.choices.label(sc.controller))
+            self.controller_info.content = self.choices.markdown(sc.controller)
             self.lam.set(sc.lam[0])
             self.K.set(sc.K[0])
             self.Kf.set(sc.Kf[0])
@@ -363,6 +367,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         echo=echo,
         bounds=bounds,
         gate=gate,
+        choices=commands.choices,
     )
     _limit(panels)
     panels.controls = _lockable(panels)
@@ -419,12 +424,13 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
 def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
     sc = commands.scenario
-    controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value=sc.controller)
-    controller_info = gui.add_markdown(controller_markdown(sc.controller))
+    choices = commands.choices
+    controller = gui.add_dropdown("controller", choices.labels(), initial_value=choices.label(sc.controller))
+    controller_info = gui.add_markdown(choices.markdown(sc.controller))
     compare = gui.add_dropdown(
         "compare with",
-        COMPARE_CHOICES,
-        initial_value=commands.compare or COMPARE_OFF,
+        (COMPARE_OFF, *choices.labels()),
+        initial_value=COMPARE_OFF if commands.compare is None else choices.label(commands.compare),
         hint="A translucent orange twin runs the same scenario and force under this controller "
         "(the plots get a chart of both errors); choosing restarts both at t = 0",
     )
@@ -512,8 +518,8 @@ def _limit(p: Panels) -> None:
     ):
         p.bounds.range(handle, lo, hi)
     p.bounds.choice(p.trajectory, tuple(TRAJECTORIES))
-    p.bounds.choice(p.controller, tuple(CONTROLLERS))
-    p.bounds.choice(p.compare, COMPARE_CHOICES)
+    p.bounds.choice(p.controller, p.choices.labels())
+    p.bounds.choice(p.compare, (COMPARE_OFF, *p.choices.labels()))
     p.bounds.choice(p.force, force_types())
 
 
@@ -600,12 +606,15 @@ def _wire(p: Panels, commands: Commands) -> None:
     p.trajectory.on_update(live(lambda _: commands.change(trajectory=p.trajectory.value)))
 
     def on_controller(_: Any) -> None:
-        p.controller_info.content = controller_markdown(p.controller.value)
-        commands.change(controller=p.controller.value)
+        value = p.choices.value(p.controller.value)  # a label -> a built-in or a trusted file, never a path sent
+        p.controller_info.content = p.choices.markdown(value)
+        commands.change(controller=value)
 
     p.controller.on_update(live(on_controller))
     p.compare.on_update(
-        live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+        live(
+            lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else p.choices.value(p.compare.value))
+        )
     )
     p.lam.on_change(commands.guard(lambda v: commands.change(lam=(v,))), accept_log)
     p.K.on_change(commands.guard(lambda v: commands.change(K=(v,))), accept_log)

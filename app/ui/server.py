@@ -29,6 +29,8 @@ from app.errors import ConfigError
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
 from app.sim.scenario import Scenario
+from app.ui.controller_choices import ControllerChoices
+from app.ui.controller_watch import FileWatcher
 from app.ui.lock import default_mode
 from app.ui.modes import Mode, Stage, make_mode
 from app.ui.render_loop import RenderLoop
@@ -79,6 +81,8 @@ class AppServer:
         self._halt = threading.Event()
         self.server: viser.ViserServer | None = None
         self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene)
+        #: Re-loads the scenario's controller file when it is saved (sessions restart on it).
+        self.watcher = FileWatcher(ControllerChoices.for_scenario(self.scenario).files)
 
     @property
     def passcode(self) -> str | None:
@@ -108,6 +112,7 @@ class AppServer:
         server.on_client_connect(self._client_connected)
         server.on_client_disconnect(self._client_disconnected)
         self.render_loop.start()
+        self.watcher.start()
         return self
 
     @property
@@ -131,6 +136,7 @@ class AppServer:
         """Stop rendering, every simulation and the server (bounded by about `timeout` seconds)."""
         deadline = time.monotonic() + timeout
         self._halt.set()
+        self.watcher.stop(max(0.1, deadline - time.monotonic()))
         self.render_loop.stop(max(0.1, deadline - time.monotonic()))
         self.mode.close(deadline)
         if self.server is not None:

@@ -22,6 +22,7 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
+from app.ui.controller_watch import ReloadFollower
 from app.ui.plots import WINDOW, Plots
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
 from app.ui.sim_thread import TICK, Pacer, SimThread, Snapshot
@@ -101,6 +102,7 @@ class Session:
         self.rates = rates
         self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
         self.commands = Commands(self.runner, scenario)
+        self.follower = ReloadFollower(self.commands)  #: restarts the run when its controller file is saved
         self.seats: list[SeatView] = []
         self._seats_lock = threading.Lock()
         self.closed = False
@@ -189,6 +191,7 @@ class Session:
         if self.closed:
             return
         now = time.perf_counter() if now is None else now
+        self.follower.poll(now)
         snap = self.runner.snapshot
         if snap.generation != self._generation:
             self._generation = snap.generation

@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import html
 import math
+from pathlib import Path
 
 import numpy as np
 
+from app.control.controllers import is_controller_file
 from app.sim.recorder import COLUMN_INDEX
 from app.sim.simulation import NEAR_SINGULAR_SIN
+from app.sim.student_loop import CONTROLLER_STATUS_NAME
 from app.ui.sim_thread import Snapshot
 
 #: Warn when an arm joint comes this close to its URDF limit [rad].
@@ -42,6 +45,11 @@ def _ee_error(row: np.ndarray) -> float:
     return float(np.hypot(row[COLUMN_INDEX["e_x_ee"]], row[COLUMN_INDEX["e_y_ee"]]))
 
 
+def _shown(controller: str) -> str:
+    """A controller as the status line names it: a built-in's name, a file's file name."""
+    return Path(controller).name if is_controller_file(controller) else controller
+
+
 def _metres(value: float) -> str:
     return f"{1000 * value:.1f} mm" if value < 0.1 else f"{value:.3f} m"
 
@@ -50,13 +58,13 @@ def twin_line(snapshot: Snapshot) -> str:
     """The comparison twin against this run: |e_ee| of each (or why the twin stopped)."""
     twin = snapshot.twin
     assert twin is not None
-    label = f"Twin ({html.escape(twin.controller)}, translucent orange)"
+    label = f"Twin ({html.escape(_shown(twin.controller))}, translucent orange)"
     if twin.stop is not None:
         return f"{label} stopped at t = {twin.stop.t:.2f} s: {html.escape(twin.stop.message)}"
     frozen = " (frozen with the stopped run)" if snapshot.stop is not None else ""
     return (
         f"{label}{frozen}: |e_ee| = {_metres(_ee_error(twin.row))} · this run "
-        f"({html.escape(snapshot.scenario.controller)}): {_metres(_ee_error(snapshot.row))}"
+        f"({html.escape(_shown(snapshot.scenario.controller))}): {_metres(_ee_error(snapshot.row))}"
     )
 
 
@@ -64,7 +72,12 @@ def status_markdown(
     snapshot: Snapshot, arm_limits: np.ndarray, notice: str | None = None, notice_icon: str = "⚠️"
 ) -> str:
     """The status line: state, time, speed, then warnings (one per line)."""
-    if snapshot.stop is not None:
+    if snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
+        head = (
+            f"**⏸ Paused** at t = {snapshot.stop.t:.2f} s, your controller: {html.escape(snapshot.stop.message)}  \n"
+            "**Fix the file and save it**: mm-lab reloads it and restarts at t = 0."
+        )
+    elif snapshot.stop is not None:
         head = f"**⛔ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
     elif snapshot.paused:
         head = f"**⏸ Paused** · t = {snapshot.t:.2f} s"

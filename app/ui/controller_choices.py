@@ -1,0 +1,89 @@
+"""The controllers a session offers: the four built-ins and the controller files the command line named.
+
+A dropdown shows a file as its `name` and file name ("my force estimator (my_theorem2.py)"); the
+scenario holds the file's path. Only the labels travel to the browser and back: a label is mapped
+to a path here, among the files trusted at start-up (`app.control.student.trust`), so nothing a
+browser sends is ever used as a path. A file's label follows its `name` across reloads; a
+dropdown is given the new options by `refresh`.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Sequence
+from typing import Any
+
+from app.control.controllers import CONTROLLERS, is_controller_file
+from app.control.student import ControllerFile, trusted
+from app.sim.scenario import Scenario
+
+
+class ControllerChoices:
+    """Built-in names and controller files: labels for the dropdowns, and back to scenario values."""
+
+    def __init__(self, files: Sequence[ControllerFile] = ()) -> None:
+        self.files = tuple(files)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario) -> ControllerChoices:
+        """The built-ins, plus the scenario's controller file if it names one (it must be trusted)."""
+        return cls([trusted(scenario.controller)] if is_controller_file(scenario.controller) else [])
+
+    def file_for(self, value: str) -> ControllerFile | None:
+        """The offered file a scenario's controller value names, or None (a built-in, or unknown)."""
+        for file in self.files:
+            if str(file.path) == value:
+                return file
+        return None
+
+    def label(self, value: str) -> str:
+        """What a dropdown shows for a scenario's controller value."""
+        file = self.file_for(value)
+        return value if file is None else f"{file.name} ({file.path.name})"
+
+    def labels(self) -> tuple[str, ...]:
+        """The controller dropdown's options: the built-ins, then the files."""
+        return (*CONTROLLERS, *(self.label(str(f.path)) for f in self.files))
+
+    def value(self, label: str) -> str:
+        """The scenario's controller value of a dropdown label (built-in name or trusted path)."""
+        for file in self.files:
+            if self.label(str(file.path)) == label:
+                return str(file.path)
+        return label
+
+    def markdown(self, value: str) -> str:
+        """What the chosen controller knows and adapts (a file: its name, path and load state)."""
+        file = self.file_for(value)
+        if file is None:
+            from app.ui.panels import controller_markdown  # the built-ins' text lives with the panel
+
+            return controller_markdown(value)
+        state = "loaded" if file.current is not None else "**does not load** (see the status line)"
+        return (
+            f"**{html.escape(file.name)}** — your file `{html.escape(str(file.path))}`, {state}  \n"
+            "Saving the file reloads it and restarts the run at t = 0; the sliders' gains reach obs live."
+        )
+
+    def version(self) -> tuple[int, ...]:
+        """The files' load counts: changes when any file was reloaded."""
+        return tuple(f.version for f in self.files)
+
+
+def refresh(dropdown: Any, labels: tuple[str, ...], bounds: Any) -> None:
+    """Give a dropdown new options (a file's name changed) and tell the panel's `Bounds`."""
+    if tuple(dropdown.options) != labels:
+        dropdown.options = labels
+    bounds.choice(dropdown, labels)
+
+
+def reload_notice(files: Sequence[ControllerFile]) -> tuple[str, bool]:
+    """The status-line notice after a reload: (text, is_warning)."""
+    broken = [f for f in files if f.current is None]
+    if broken:
+        return (
+            f"{broken[0].path.name} changed but does not load: the run is stopped until you fix and save it",
+            True,
+        )
+    names = ", ".join(f"{f.path.name} ({f.name})" for f in files)
+    return f"reloaded {names}: restarted at t = 0", False
