@@ -25,6 +25,7 @@ from app.cli import main
 from app.control import student
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
+from app.sim.simulation import Simulation
 from app.ui.panels import COMPARE_OFF, set_value
 from app.ui.server import AppServer
 from app.ui.session import Session
@@ -298,3 +299,22 @@ def test_serve_refuses_a_file_that_does_not_load(tmp_path: Path, capsys: pytest.
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert f"{path}:1: syntax error" in err and "Traceback" not in err
+
+
+def test_a_live_switch_between_a_builtin_and_the_file_goes_on_from_the_robots_state(ctrl: Path) -> None:
+    """Choosing the file mid-run starts its states at initial_state, the robot where it is; and back."""
+    sim = Simulation(Scenario(controller="estimated", duration=3.0))
+    sim.advance(1000)
+    q_before, f_hat_builtin = sim.y[0:7].copy(), sim.recorder.last()[[C["f_x_hat"], C["f_y_hat"]]]  # type: ignore[index]
+    sim.update(sim.scenario.replace(controller=str(ctrl)))
+    assert sim.advance(1) == 1 and sim.stop is None
+    assert np.allclose(sim.w[:7], q_before, atol=1e-2)  # the robot goes on from where it was (1 ms on)
+    assert np.linalg.norm(f_hat_builtin) > 40.0 and np.linalg.norm(sim.w[11:]) < 1.0  # F_hat from initial_state
+    sim.advance(999)
+    e_ee = np.hypot(*sim.recorder.last()[[C["e_x_ee"], C["e_y_ee"]]])  # type: ignore[index]
+    assert sim.stop is None and e_ee < 0.3  # pushed while F_hat re-converges, as from t = 0
+    q_file = sim.w[:7].copy()
+    sim.update(sim.scenario.replace(controller="adaptive"))
+    assert sim.advance(1) == 1 and np.allclose(sim.y[:7], q_file, atol=1e-2)  # and back, from the same state
+    sim.advance(999)
+    assert sim.stop is None and sim.student is None and sim.t == pytest.approx(3.0)

@@ -171,6 +171,7 @@ class Simulation:
         if is_controller_file(sc.controller):
             self.student = self._student_loop(sc, fresh=True)  # the file as loaded now
             self.w = np.concatenate([y[:11], np.zeros(0 if self.student is None else self.student.controller.n_states)])
+        self._w_for = None if self.student is None else self.student.controller
         if self.student is not None:
             self.student.returns = None  # what it returns is probed afresh
             try:
@@ -239,6 +240,8 @@ class Simulation:
         refs, forces, sensors = self._inputs(starts, hs)
         log_after = (ends > 0) & (ends % self.log_every == 0)
         error = None
+        if self.student is not None and not self._adopted(self.student):
+            return 0
         if self.student is not None:
             w, m, status, rows, n_rows, y_rejected, error = self.student.steps(
                 self.w, starts, hs, refs, forces, sensors, log_after
@@ -295,12 +298,27 @@ class Simulation:
         refs, forces, sensors = self._inputs(t, np.array([self.scenario.dt]))
         force_now = self.force.sample(t)[0]
         sensor_now = force_now + (sensors[0, 0] - forces[0, 0])
-        if self.student is not None:
+        if self.student is not None and self._adopted(self.student):
             row, error = self.student.outputs(self.t, self.w, refs[0, 0], force_now, sensor_now, self._call_at_record)
             if error is not None and self.stop is None:
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
             return row
         return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
+
+    def _adopted(self, loop: StudentLoop) -> bool:
+        """Whether w holds this file's states; a live switch to the file starts them at initial_state
+        (the robot goes on from where it is). False, with a stop, if initial_state fails."""
+        if self._w_for is loop.controller:
+            return True
+        self._w_for = loop.controller
+        try:
+            self.w = np.concatenate([self.y[:11], loop.controller.initial_state(self.scenario)])
+        except ControllerError as exc:
+            self.w = np.concatenate([self.y[:11], np.zeros(loop.controller.n_states)])
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {exc}")
+            self._call_at_record = False
+            return False
+        return True
 
     def _record(self) -> None:
         last = self.recorder.last()
