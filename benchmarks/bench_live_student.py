@@ -54,17 +54,11 @@ def main() -> int:
     (seat,) = session.seats
     p = seat.panels  # type: ignore[attr-defined]
     label = session.commands.choices.label(str(THEOREM_3))
-    phases = [
-        ("file alone, 1x", lambda: None),
-        ("file + built-in twin (adaptive), 1x", lambda: set_value(p.compare, "adaptive")),
-        (
-            "built-in adaptive + the file as twin, 1x",
-            lambda: (set_value(p.controller, "adaptive"), set_value(p.compare, label)),
-        ),
-        (
-            "file alone, 4x",
-            lambda: (set_value(p.compare, COMPARE_OFF), set_value(p.controller, label), set_value(p.speed, 4.0)),
-        ),
+    phases: list[tuple[str, list[tuple[object, object]]]] = [
+        ("file alone, 1x", []),
+        ("file + built-in twin (adaptive), 1x", [(p.compare, "adaptive")]),
+        ("built-in adaptive + the file as twin, 1x", [(p.controller, "adaptive"), (p.compare, label)]),
+        ("file alone, 4x", [(p.compare, COMPARE_OFF), (p.controller, label), (p.speed, 4.0)]),
     ]
     try:
         with sync_playwright() as pw:
@@ -73,8 +67,9 @@ def main() -> int:
             page = context.new_page()
             page.goto(app.urls()[0], timeout=30_000)
             page.get_by_text("real time").first.wait_for(timeout=30_000)
-            for name, setup in phases:
-                setup()
+            for name, changes in phases:
+                for handle, value in changes:  # what the panel's widgets would send
+                    set_value(handle, value)
                 time.sleep(3.0)  # settle (a compare restarts at t = 0)
                 pace, cpu, fps = measure(session, args.seconds)
                 stop = session.runner.snapshot.stop
