@@ -146,9 +146,10 @@ def main() -> int:
     parser.add_argument(
         "--presenter", action="store_true", help="presenter mode instead (one shared simulation, a panel each)"
     )
+    parser.add_argument("--controller", metavar="FILE.py", help="every simulation runs this controller file")
     args = parser.parse_args()
     mode = ["--presenter", "--passcode", "bench-only"] if args.presenter else ["--lab", "--max-sims", "200"]
-    proc, port = start_serve(*mode)
+    proc, port = start_serve(*mode, *(["--controller", args.controller] if args.controller else []))
     assert proc.stdout is not None
     url = f"http://127.0.0.1:{port}"
     swarm = WireSwarm()

@@ -4,10 +4,12 @@ Runs the live app in this process on the 15-line Theorem 3 file
 (lessons/exercises/solutions/07_parameter_estimation.py), opens it in one headless Chromium page
 (SwiftShader, on the same cores) and, for each phase, measures over `--seconds`:
 - the simulation's pace: simulated seconds per wall second (from the run's clock);
-- this process's CPU [% of one core] (server, simulation, render loop; the browser is another process);
+- this process's CPU [% of one core] (server, simulation, render loop and playwright's client side;
+  the browser is another process);
 - the scene frames pushed per second.
-Phases: the file alone at 1x; the file with a built-in twin (compare with = adaptive) at 1x; the
-built-in run with the file as its twin at 1x; the file alone at 4x (the headroom).
+Phases: the compiled built-in adaptive alone (the baseline); the file alone at 1x; the file
+with a built-in twin (compare with = adaptive) at 1x; the built-in run with the file as its twin
+at 1x; the file alone at 4x (the headroom).
 
 Run: flock /tmp/mmlab-heavy.lock env PYTHONPATH=. python benchmarks/bench_live_student.py [--seconds 15]
 """
@@ -55,7 +57,8 @@ def main() -> int:
     p = seat.panels  # type: ignore[attr-defined]
     label = session.commands.choices.label(str(THEOREM_3))
     phases: list[tuple[str, list[tuple[object, object]]]] = [
-        ("file alone, 1x", []),
+        ("built-in adaptive alone, 1x (baseline)", [(p.controller, "adaptive")]),
+        ("file alone, 1x", [(p.controller, label)]),
         ("file + built-in twin (adaptive), 1x", [(p.compare, "adaptive")]),
         ("built-in adaptive + the file as twin, 1x", [(p.controller, "adaptive"), (p.compare, label)]),
         ("file alone, 4x", [(p.compare, COMPARE_OFF), (p.controller, label), (p.speed, 4.0)]),

@@ -303,7 +303,7 @@ def test_serve_refuses_a_file_that_does_not_load(tmp_path: Path, capsys: pytest.
 
 def test_a_live_switch_between_a_builtin_and_the_file_goes_on_from_the_robots_state(ctrl: Path) -> None:
     """Choosing the file mid-run starts its states at initial_state, the robot where it is; and back."""
-    sim = Simulation(Scenario(controller="estimated", duration=3.0))
+    sim = Simulation(Scenario(controller="estimated", duration=4.0))
     sim.advance(1000)
     q_before, f_hat_builtin = sim.y[0:7].copy(), sim.recorder.last()[[C["f_x_hat"], C["f_y_hat"]]]  # type: ignore[index]
     sim.update(sim.scenario.replace(controller=str(ctrl)))
@@ -318,3 +318,8 @@ def test_a_live_switch_between_a_builtin_and_the_file_goes_on_from_the_robots_st
     assert sim.advance(1) == 1 and np.allclose(sim.y[:7], q_file, atol=1e-2)  # and back, from the same state
     sim.advance(999)
     assert sim.stop is None and sim.student is None and sim.t == pytest.approx(3.0)
+    q_builtin = sim.y[:7].copy()
+    sim.update(sim.scenario.replace(controller=str(ctrl)))  # the file again: its states are not the old ones
+    assert sim.advance(1) == 1 and np.allclose(sim.w[:7], q_builtin, atol=1e-2)
+    sim.advance(999)
+    assert sim.stop is None and sim.t == pytest.approx(4.0)

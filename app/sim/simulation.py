@@ -13,7 +13,7 @@ from app.control.controllers import ControllerSpec, ForceSource, controller_spec
 from app.control.laws import FORCE_ESTIMATE, LawParams
 from app.control.observation import ControllerModel
 from app.control.references import Reference, make_reference
-from app.control.student import ControllerError, ControllerFile, ControllerFileError, trusted
+from app.control.student import ControllerError, ControllerFile, ControllerFileError, LoadedController, trusted
 from app.errors import ConfigError, SingularJacobianError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
@@ -112,6 +112,8 @@ class Simulation:
             self.force = make_force(sc)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
         self.student = None if not student else self._student_loop(sc, fresh=False)
+        if self.student is None:
+            self._w_for: LoadedController | None = None  # w is stale once a built-in law runs
 
     def _student_loop(self, sc: Scenario, fresh: bool) -> StudentLoop | None:
         """The Python loop of the scenario's controller file, or None (and a stop) if it does not load.
@@ -127,7 +129,7 @@ class Simulation:
             controller = old.controller if same and not fresh and old is not None else self.controller_file.loaded()
         except ControllerFileError as exc:
             self._call_at_record = False  # nothing to call: the file does not load
-            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"not running: {exc}")
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"does not load: {exc}")
             return None
         model = ControllerModel.make(
             self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)

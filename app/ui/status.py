@@ -74,7 +74,7 @@ def status_markdown(
     """The status line: state, time, speed, then warnings (one per line)."""
     if snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
         head = (
-            f"**⏸ Paused** at t = {snapshot.stop.t:.2f} s, your controller: {html.escape(snapshot.stop.message)}  \n"
+            f"**⏸ Paused**, your controller {html.escape(snapshot.stop.message)}  \n"
             "**Fix the file and save it**: mm-lab reloads it and restarts at t = 0."
         )
     elif snapshot.stop is not None:
