@@ -9,9 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from app.control.controllers import ControllerSpec, ForceSource, controller_spec, is_controller_file
+from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
 from app.control.laws import FORCE_ESTIMATE, LawParams
-from app.control.observation import ControllerModel
 from app.control.references import Reference, make_reference
 from app.control.student import ControllerError, ControllerFile, ControllerFileError, LoadedController, trusted
 from app.errors import ConfigError, SingularJacobianError
@@ -22,7 +21,14 @@ from app.sim.forces import DragForce, ForceProfile, make_force
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
-from app.sim.student_loop import CONTROLLER_STATUS_NAME, STATUS_CONTROLLER, StudentLoop
+from app.sim.student_loop import (
+    CONTROLLER_STATUS_NAME,
+    N_PLANT,
+    STATUS_CONTROLLER,
+    StudentLoop,
+    student_loop,
+    unloaded_spec,
+)
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
@@ -34,6 +40,11 @@ _MAX_CHUNK = 1000
 NEAR_SINGULAR_SIN = 0.2
 #: A divergence is blamed on a gain when it sets a rate this close to RK4's step limit (or beyond).
 STIFF_RATIO = 0.8
+#: A live change of trajectory that moves X_d(t) by more than this [m] is a reference jump ...
+REFERENCE_JUMP = 0.05
+#: ... and a stop this soon after it [s] names the jump as its cause (the controller pulls the
+#: robot toward the new path at full gain: paper -> hold at 15 s asks for 3 m at once).
+JUMP_MEMORY = 30.0
 
 
 def _gain(values: tuple[float, ...]) -> str:
@@ -48,6 +59,32 @@ class StopReason:
     status: str  #: diverged | singular | joint_limit | controller_error
     t: float  #: simulation time of the last good state [s]
     message: str
+
+
+@dataclass(frozen=True)
+class ReferenceJump:
+    """A live trajectory change that moved the reference X_d(t) at once (Simulation.update)."""
+
+    t: float  #: when [s]
+    size: float  #: largest jump of the end-effector's or the platform point's X_d [m]
+    old: str  #: trajectory before
+    new: str  #: trajectory after
+
+    def describe(self) -> str:
+        """The cause, in words, for a stop message."""
+        return (
+            f"The reference jumped: at t = {self.t:.2f} s the trajectory changed from {self.old} to "
+            f"{self.new} mid-run and X_d moved {self.size:.2f} m at once, so the controller drove the "
+            "robot at full gain toward a path far from it; change the trajectory from t = 0 instead "
+            "(the live app restarts the run when you choose one)"
+        )
+
+
+def reference_jump(old: Reference, new: Reference, t: float) -> float:
+    """max(|Δx_ee, Δy_ee|, |Δx_p, Δy_p|) between two references at time t [m]."""
+    X_old, X_new = old.sample(np.array([t]))[0][0], new.sample(np.array([t]))[0][0]
+    d = X_new - X_old
+    return float(max(np.hypot(d[0], d[1]), np.hypot(d[2], d[3])))
 
 
 class Simulation:
@@ -71,6 +108,7 @@ class Simulation:
         self._force_override = force
         self.controller_file = controller
         self.student: StudentLoop | None = None
+        self.jump: ReferenceJump | None = None  #: the last live reference jump since t = 0
         self.scenario = scenario
         self.step_count = 0
         self.stop: StopReason | None = None
@@ -123,36 +161,35 @@ class Simulation:
         """
         if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
             self.controller_file = trusted(sc.controller)
-        old = self.student
-        same = old is not None and old.controller.path == self.controller_file.path
         try:
-            controller = old.controller if same and not fresh and old is not None else self.controller_file.loaded()
+            return student_loop(self.controller_file, self.student, fresh, self.law, self.plant, self.limits)
         except ControllerFileError as exc:
             self._call_at_record = False  # nothing to call: the file does not load
             self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"does not load: {exc}")
             return None
-        model = ControllerModel.make(
-            self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)
-        )
-        loop = StudentLoop(controller, model, self.law, self.plant, self.limits)
-        if old is not None and old.controller is loop.controller:
-            loop.returns = old.returns
-        return loop
 
     @property
     def controller_spec(self) -> ControllerSpec:
         """What the running controller estimates and adapts (a file's: from what it returns)."""
         if self.student is not None:
             return self.student.spec
-        if is_controller_file(self.scenario.controller):  # a file that does not load: it runs nothing
-            path = Path(self.scenario.controller)
-            return ControllerSpec(str(path), ForceSource.NONE, False, path.stem, f"your file {path.name}", True)
+        if is_controller_file(self.scenario.controller):
+            return unloaded_spec(self.scenario.controller)
         return controller_spec(self.scenario.controller)
 
     def update(self, scenario: Scenario) -> None:
-        """Take new settings now, keeping the state (live changes of gains, controller, force)."""
+        """Take new settings now, keeping the state (live changes of gains, controller, force).
+
+        A new trajectory is taken as it is at the current t: if that moves X_d by more than
+        REFERENCE_JUMP, the jump is remembered and a stop soon after names it.
+        """
+        old_name, old_reference = self.scenario.trajectory, self.reference
         self.scenario = scenario
         self._configure(scenario)
+        if scenario.trajectory != old_name and self.step_count > 0:
+            size = reference_jump(old_reference, self.reference, self.t)
+            if size > REFERENCE_JUMP:
+                self.jump = ReferenceJump(self.t, size, old_name, scenario.trajectory)
 
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0; the recording restarts."""
@@ -168,6 +205,7 @@ class Simulation:
         self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
         self.stop = None
+        self.jump = None
         self.recorder.clear()
         self._call_at_record = True
         if is_controller_file(sc.controller):
@@ -310,16 +348,13 @@ class Simulation:
     def _adopted(self, loop: StudentLoop) -> bool:
         """Whether w holds this file's states; a live switch to the file starts them at initial_state
         (the robot goes on from where it is). False, with a stop, if initial_state fails."""
-        if self._w_for is loop.controller:
-            return True
-        self._w_for = loop.controller
-        try:
-            self.w = np.concatenate([self.y[:11], loop.controller.initial_state(self.scenario)])
-        except ControllerError as exc:
-            self.w = np.concatenate([self.y[:11], np.zeros(loop.controller.n_states)])
-            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {exc}")
-            self._call_at_record = False
-            return False
+        if self._w_for is not loop.controller:
+            self._w_for = loop.controller
+            self.w, error = loop.adopt(self.y[:N_PLANT], self.scenario)
+            if error is not None:
+                self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
+                self._call_at_record = False
+                return False
         return True
 
     def _record(self) -> None:
@@ -377,10 +412,12 @@ class Simulation:
         name = cl.STATUS_NAMES[status]
         q = y_rejected[cl.Q]  # the state the failing step reached, which the message is about
         sc = self.scenario
+        jump = self.jump if self.jump is not None and t_fail - self.jump.t <= JUMP_MEMORY else None
         if status == cl.STATUS_NONFINITE:
+            cause = jump.describe() if jump is not None else self._divergence_cause()
             msg = (
                 f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
-                f"{cl.MAX_RATE:g} rad/s). {self._divergence_cause()}"
+                f"{cl.MAX_RATE:g} rad/s). {cause}"
             )
         elif status == cl.STATUS_SINGULAR:
             pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
@@ -395,6 +432,8 @@ class Simulation:
                 f"joint limit at t = {t_fail:.3f} s: theta_1 = {q[5]:.3f}, theta_2 = {q[6]:.3f} rad; "
                 f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
             )
+        if jump is not None and status != cl.STATUS_NONFINITE:
+            msg += f". {jump.describe()}"
         self.stop = StopReason(name, self.t, msg)
         last = self.recorder.last()
         if last is None or last[0] < self.t - 1e-12:

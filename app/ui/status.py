@@ -74,13 +74,13 @@ def status_markdown(
     """The status line: state, time, speed, then warnings (one per line)."""
     if snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
         head = (
-            f"**⏸ Paused**, your controller {html.escape(snapshot.stop.message)}  \n"
+            f"**‖ Paused**, your controller {html.escape(snapshot.stop.message)}  \n"
             "**Fix the file and save it**: mm-lab reloads it and restarts at t = 0."
         )
     elif snapshot.stop is not None:
-        head = f"**⛔ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
+        head = f"**■ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
     elif snapshot.paused:
-        head = f"**⏸ Paused** · t = {snapshot.t:.2f} s"
+        head = f"**‖ Paused** · t = {snapshot.t:.2f} s"
     else:
         head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
     lines = [head]
