@@ -11,9 +11,8 @@ import numpy as np
 
 from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
 from app.control.laws import FORCE_ESTIMATE, LawParams
-from app.control.observation import ControllerModel
 from app.control.references import Reference, make_reference
-from app.control.student import ControllerError, ControllerFile, trusted
+from app.control.student import ControllerError, ControllerFile, ControllerFileError, LoadedController, trusted
 from app.errors import ConfigError, SingularJacobianError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
@@ -22,7 +21,14 @@ from app.sim.forces import DragForce, ForceProfile, make_force
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
-from app.sim.student_loop import CONTROLLER_STATUS_NAME, STATUS_CONTROLLER, StudentLoop
+from app.sim.student_loop import (
+    CONTROLLER_STATUS_NAME,
+    N_PLANT,
+    STATUS_CONTROLLER,
+    StudentLoop,
+    student_loop,
+    unloaded_spec,
+)
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
@@ -104,6 +110,9 @@ class Simulation:
         self.student: StudentLoop | None = None
         self.jump: ReferenceJump | None = None  #: the last live reference jump since t = 0
         self.scenario = scenario
+        self.step_count = 0
+        self.stop: StopReason | None = None
+        self._call_at_record = True
         self._configure(scenario)
         self.reset()
 
@@ -140,24 +149,33 @@ class Simulation:
         else:
             self.force = make_force(sc)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
-        self.student = self._student_loop(sc) if student else None
+        self.student = None if not student else self._student_loop(sc, fresh=False)
+        if self.student is None:
+            self._w_for: LoadedController | None = None  # w is stale once a built-in law runs
 
-    def _student_loop(self, sc: Scenario) -> StudentLoop:
-        """The Python loop of the scenario's controller file (its first-call returns kept on updates)."""
+    def _student_loop(self, sc: Scenario, fresh: bool) -> StudentLoop | None:
+        """The Python loop of the scenario's controller file, or None (and a stop) if it does not load.
+
+        A live change (`fresh` False) keeps the version of the file the run started with; a reset
+        takes the file as loaded now, so a saved edit runs from t = 0 and never mid-run.
+        """
         if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
             self.controller_file = trusted(sc.controller)
-        model = ControllerModel.make(
-            self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)
-        )
-        loop = StudentLoop(self.controller_file.loaded(), model, self.law, self.plant, self.limits)
-        if self.student is not None and self.student.controller is loop.controller:
-            loop.returns = self.student.returns
-        return loop
+        try:
+            return student_loop(self.controller_file, self.student, fresh, self.law, self.plant, self.limits)
+        except ControllerFileError as exc:
+            self._call_at_record = False  # nothing to call: the file does not load
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"does not load: {exc}")
+            return None
 
     @property
     def controller_spec(self) -> ControllerSpec:
         """What the running controller estimates and adapts (a file's: from what it returns)."""
-        return self.student.spec if self.student is not None else controller_spec(self.scenario.controller)
+        if self.student is not None:
+            return self.student.spec
+        if is_controller_file(self.scenario.controller):
+            return unloaded_spec(self.scenario.controller)
+        return controller_spec(self.scenario.controller)
 
     def update(self, scenario: Scenario) -> None:
         """Take new settings now, keeping the state (live changes of gains, controller, force).
@@ -186,17 +204,19 @@ class Simulation:
         self.y = y
         self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
-        self.stop: StopReason | None = None
+        self.stop = None
         self.jump = None
         self.recorder.clear()
         self._call_at_record = True
+        if is_controller_file(sc.controller):
+            self.student = self._student_loop(sc, fresh=True)  # the file as loaded now
+            self.w = np.concatenate([y[:11], np.zeros(0 if self.student is None else self.student.controller.n_states)])
+        self._w_for = None if self.student is None else self.student.controller
         if self.student is not None:
-            self.student = self._student_loop(sc)  # the file as loaded now
             self.student.returns = None  # what it returns is probed afresh
             try:
                 self.w = self.student.initial_state(y[cl.Q], sc)
             except ControllerError as exc:
-                self.w = np.concatenate([y[:11], np.zeros(self.student.controller.n_states)])
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, f"stopped at t = 0.000 s: {exc}")
                 self._call_at_record = False  # no state to call control() with
         self._record()
@@ -260,6 +280,8 @@ class Simulation:
         refs, forces, sensors = self._inputs(starts, hs)
         log_after = (ends > 0) & (ends % self.log_every == 0)
         error = None
+        if self.student is not None and not self._adopted(self.student):
+            return 0
         if self.student is not None:
             w, m, status, rows, n_rows, y_rejected, error = self.student.steps(
                 self.w, starts, hs, refs, forces, sensors, log_after
@@ -316,12 +338,24 @@ class Simulation:
         refs, forces, sensors = self._inputs(t, np.array([self.scenario.dt]))
         force_now = self.force.sample(t)[0]
         sensor_now = force_now + (sensors[0, 0] - forces[0, 0])
-        if self.student is not None:
+        if self.student is not None and self._adopted(self.student):
             row, error = self.student.outputs(self.t, self.w, refs[0, 0], force_now, sensor_now, self._call_at_record)
             if error is not None and self.stop is None:
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
             return row
         return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
+
+    def _adopted(self, loop: StudentLoop) -> bool:
+        """Whether w holds this file's states; a live switch to the file starts them at initial_state
+        (the robot goes on from where it is). False, with a stop, if initial_state fails."""
+        if self._w_for is not loop.controller:
+            self._w_for = loop.controller
+            self.w, error = loop.adopt(self.y[:N_PLANT], self.scenario)
+            if error is not None:
+                self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
+                self._call_at_record = False
+                return False
+        return True
 
     def _record(self) -> None:
         last = self.recorder.last()

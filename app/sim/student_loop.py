@@ -14,6 +14,7 @@ file returns none), the *_hat parameters = psi_hat (the nominal Psi when it retu
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -21,7 +22,7 @@ import numpy as np
 from app.control.controllers import ControllerSpec, ForceSource
 from app.control.laws import LawParams
 from app.control.observation import ControllerModel, Observation
-from app.control.student import Command, ControllerError, LoadedController
+from app.control.student import Command, ControllerError, ControllerFile, LoadedController
 from app.model import task_space
 from app.sim import closed_loop as cl
 
@@ -76,6 +77,14 @@ class StudentLoop:
     def initial_state(self, q0: np.ndarray, scenario: object) -> np.ndarray:
         """w(0) = [q0, 0, initial_state(scenario)] (ControllerError from the file's initial_state)."""
         return np.concatenate([q0, np.zeros(4), self.controller.initial_state(scenario)])
+
+    def adopt(self, plant_state: np.ndarray, scenario: object) -> tuple[np.ndarray, str | None]:
+        """w for a live switch to this file: the robot's state, then initial_state(scenario) (zeros and
+        the error if that fails)."""
+        try:
+            return np.concatenate([plant_state, self.controller.initial_state(scenario)]), None
+        except ControllerError as exc:
+            return np.concatenate([plant_state, np.zeros(self.controller.n_states)]), str(exc)
 
     def command(self, t: float, w: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray) -> tuple[Observation, Command]:
         """obs at state w and the controller's checked command."""
@@ -178,3 +187,30 @@ class StudentLoop:
         else:
             row[_TAU] = np.minimum(np.maximum(cmd.tau, -self.law.tau_max), self.law.tau_max)
         return row, error
+
+
+def student_loop(
+    file: ControllerFile,
+    old: StudentLoop | None,
+    fresh: bool,
+    law: LawParams,
+    plant: cl.PlantParams,
+    limits: cl.Limits,
+) -> StudentLoop:
+    """The loop of `file` with these settings: its current load (`fresh`), else the version `old` runs.
+
+    Raises the file's ControllerFileError when a load is needed and the file does not load.
+    """
+    same = old is not None and old.controller.path == file.path
+    controller = old.controller if same and not fresh and old is not None else file.loaded()
+    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+    loop = StudentLoop(controller, model, law, plant, limits)
+    if old is not None and old.controller is controller:
+        loop.returns = old.returns  # what it returns, probed at its first call, still holds
+    return loop
+
+
+def unloaded_spec(path: str) -> ControllerSpec:
+    """The spec of a controller file that does not load: it runs nothing, so it estimates nothing."""
+    p = Path(path)
+    return ControllerSpec(str(p), ForceSource.NONE, False, p.stem, f"your file {p.name}", from_file=True)

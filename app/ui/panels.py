@@ -23,6 +23,7 @@ from app.control.controllers import CONTROLLERS
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
+from app.ui.controller_choices import ControllerChoices, refresh
 from app.ui.page import page_extras
 from app.ui.setting_widgets import SettingWidget, add_tab_settings
 from app.ui.widgets import Bounds, Echo, LogSlider, set_value
@@ -112,6 +113,7 @@ class Panels:
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
     locked: bool = False  #: settings disabled (presenter mode's viewers)
     stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
+    choices: ControllerChoices = field(default_factory=ControllerChoices)  #: built-ins + controller files
 
     @contextmanager
     def muted(self) -> Iterator[None]:
@@ -151,16 +153,18 @@ class Panels:
     def show_compare(self, controller: str | None) -> None:
         """Write the comparison twin's controller (or off) into its dropdown."""
         with self.muted():
-            set_value(self.compare, controller or COMPARE_OFF)
+            refresh(self.compare, (COMPARE_OFF, *self.choices.labels()), self.bounds)
+            set_value(self.compare, COMPARE_OFF if controller is None else self.choices.label(controller))
         self.bounds.remember(self.compare)
 
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
         with self.muted():
+            refresh(self.controller, self.choices.labels(), self.bounds)  # a file's name may have changed
             for name, widget in self.settings.items():
                 if widget.setting.scope == "scenario":
-                    widget.show(getattr(sc, name))
-            self.controller_info.content = controller_markdown(sc.controller)
+                    widget.show(self.choices.label(sc.controller) if name == "controller" else getattr(sc, name))
+            self.controller_info.content = self.choices.markdown(sc.controller)
 
 
 def controller_markdown(name: str) -> str:
@@ -209,6 +213,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         echo=echo,
         bounds=bounds,
         gate=gate,
+        choices=commands.choices,
     )
     _limit(panels)
     panels.controls = _lockable(panels)
@@ -266,13 +271,13 @@ def _setting_values(commands: Commands) -> Callable[[Setting], Any]:
 
 def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
-    value = _setting_values(commands)
-    controller = SettingWidget(gui, setting("controller"), value(setting("controller")), bounds)
-    controller_info = gui.add_markdown(controller_markdown(commands.scenario.controller))
+    value, choices, sc = _setting_values(commands), commands.choices, commands.scenario
+    controller = SettingWidget(gui, setting("controller"), choices.label(sc.controller), bounds, choices.labels())
+    controller_info = gui.add_markdown(choices.markdown(sc.controller))
     compare = gui.add_dropdown(
         "compare with",
-        COMPARE_CHOICES,
-        initial_value=commands.compare or COMPARE_OFF,
+        (COMPARE_OFF, *choices.labels()),
+        initial_value=COMPARE_OFF if commands.compare is None else choices.label(commands.compare),
         hint="A translucent orange twin runs the same scenario and force under this controller "
         "(the plots get a chart of both errors); choosing restarts both at t = 0",
     )
@@ -329,7 +334,7 @@ def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
 
 def _limit(p: Panels) -> None:
     """What the inputs that are not declared settings may hold (the settings' own come with their widgets)."""
-    p.bounds.choice(p.compare, COMPARE_CHOICES)
+    p.bounds.choice(p.compare, (COMPARE_OFF, *p.choices.labels()))
 
 
 def _lockable(p: Panels) -> list[Any]:
@@ -387,7 +392,9 @@ def _wire(p: Panels, commands: Commands) -> None:
     p.play.on_click(live(on_play))
     p.step.on_click(live(lambda _: commands.step(0.1)))
     p.compare.on_update(
-        live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+        live(
+            lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else p.choices.value(p.compare.value))
+        )
     )
 
     def on_paper(_: Any) -> None:
@@ -414,7 +421,8 @@ def _apply(p: Panels, commands: Commands, name: str) -> Callable[[Any], object]:
 
     def change(value: Any) -> object:
         if name == "controller":
-            p.controller_info.content = controller_markdown(value)
+            value = p.choices.value(value)  # a label -> a built-in or a trusted file, never a path sent
+            p.controller_info.content = p.choices.markdown(value)
         return commands.change(**{name: value})
 
     return change
