@@ -14,18 +14,23 @@ from app.sim.closed_loop import OUTPUT_COLUMNS
 
 COLUMNS: tuple[str, ...] = ("t", *OUTPUT_COLUMNS)
 COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(COLUMNS)}
+#: Row times are step counts x dt; a time within this of a row's [s] is that row's.
+TIME_TOL = 1e-9
 
 
 class Recorder:
     """Rows of COLUMNS; thread-safe appends and reads (the live app reads while the sim writes).
 
-    With max_rows set, the oldest rows are dropped once the buffer is full (a rolling log).
+    With max_rows set it is a rolling log that always holds the newest max_rows rows at least:
+    the buffer grows to 2 max_rows, and when full its oldest max_rows rows are dropped at once
+    (one copy per max_rows appends, so an append stays O(1) amortized and reads stay contiguous).
     """
 
     def __init__(self, max_rows: int | None = None) -> None:
         self._lock = threading.Lock()
         self._max_rows = max_rows
-        self._data = np.empty((1024, len(COLUMNS)))
+        self._capacity = None if max_rows is None else max(2 * int(max_rows), 2)
+        self._data = np.empty((min(1024, self._capacity or 1024), len(COLUMNS)))
         self._n = 0
         self.dropped = 0  #: rows dropped from the front (rolling logs only)
 
@@ -34,28 +39,51 @@ class Recorder:
         """The rolling log's size, or None (keeps every row)."""
         return self._max_rows
 
+    @property
+    def nbytes(self) -> int:
+        """Memory held by the rows' buffer [bytes] (at most 2 max_rows rows of float64)."""
+        return int(self._data.nbytes)
+
     def clear(self) -> None:
         """Forget every row."""
         with self._lock:
             self._n = 0
             self.dropped = 0
 
+    def _make_room(self) -> None:
+        """Grow the full buffer, or drop its oldest rows down to max_rows (lock held)."""
+        if self._capacity is not None and self._n >= self._capacity:
+            keep = int(self._max_rows or 1)
+            self._data[:keep] = self._data[self._n - keep : self._n]
+            self.dropped += self._n - keep
+            self._n = keep
+            return
+        size = 2 * self._data.shape[0] if self._capacity is None else min(2 * self._data.shape[0], self._capacity)
+        grown = np.empty((size, len(COLUMNS)))
+        grown[: self._n] = self._data[: self._n]
+        self._data = grown
+
     def append(self, t: float, outputs: np.ndarray) -> None:
         """Add one row at time t."""
         with self._lock:
             if self._n == self._data.shape[0]:
-                if self._max_rows is not None and self._n >= self._max_rows:
-                    keep = self._n // 2
-                    self._data[:keep] = self._data[self._n - keep : self._n]
-                    self.dropped += self._n - keep
-                    self._n = keep
-                else:
-                    grown = np.empty((2 * self._data.shape[0], len(COLUMNS)))
-                    grown[: self._n] = self._data[: self._n]
-                    self._data = grown
+                self._make_room()
             self._data[self._n, 0] = t
             self._data[self._n, 1:] = outputs
             self._n += 1
+
+    def extend(self, rows: np.ndarray) -> None:
+        """Add whole rows (n, len(COLUMNS)) in time order."""
+        for row in np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS)):
+            self.append(float(row[0]), row[1:])
+
+    def truncate_after(self, t: float) -> np.ndarray:
+        """Drop the rows later than t; returns them (a copy)."""
+        with self._lock:
+            end = int(np.searchsorted(self._data[: self._n, 0], t, side="right"))
+            cut = self._data[end : self._n].copy()
+            self._n = end
+            return cut
 
     def __len__(self) -> int:
         return self._n
@@ -65,14 +93,28 @@ class Recorder:
         with self._lock:
             return self._data[: self._n].copy()
 
-    def window(self, seconds: float) -> np.ndarray:
-        """A copy of the rows of the last `seconds` of simulated time."""
+    def window(self, seconds: float, until: float | None = None) -> np.ndarray:
+        """A copy of the rows of the `seconds` of simulated time up to `until` (default: the newest row)."""
         with self._lock:
             if self._n == 0:
                 return self._data[:0].copy()
             t = self._data[: self._n, 0]
-            start = int(np.searchsorted(t, t[-1] - seconds))
-            return self._data[start : self._n].copy()
+            end = self._n if until is None else max(1, int(np.searchsorted(t, until + TIME_TOL, side="right")))
+            start = int(np.searchsorted(t[:end], t[end - 1] - seconds))
+            return self._data[start:end].copy()
+
+    def at(self, t: float) -> np.ndarray | None:
+        """The row recorded at time t or last before it (the oldest row for an earlier t), or None."""
+        with self._lock:
+            if self._n == 0:
+                return None
+            i = int(np.searchsorted(self._data[: self._n, 0], t + TIME_TOL, side="right")) - 1
+            return self._data[max(i, 0)].copy()
+
+    def span(self) -> tuple[float, float] | None:
+        """(oldest, newest) row times [s], or None while empty."""
+        with self._lock:
+            return None if self._n == 0 else (float(self._data[0, 0]), float(self._data[self._n - 1, 0]))
 
     def last(self) -> np.ndarray | None:
         """The newest row, or None."""

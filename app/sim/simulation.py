@@ -16,6 +16,7 @@ from app.model.parameters import PlantModification, beta_from_model, psi_from_mo
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
 from app.sim.forces import DragForce, ForceProfile, make_force
+from app.sim.history import FrozenPsi
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
@@ -58,6 +59,8 @@ class Simulation:
     ) -> None:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
+        #: Psi_hat's state where the recorder rows do not hold it (app.sim.history: rewind and branch)
+        self.frozen_psi = FrozenPsi()
         self._force_override = force
         self.scenario = scenario
         self._configure(scenario)
@@ -100,6 +103,10 @@ class Simulation:
         """Take new settings now, keeping the state (live changes of gains, controller, force)."""
         self.scenario = scenario
         self._configure(scenario)
+        self.frozen_psi.switch(self.t, self.law.adapts, self.y[cl.PSI_HAT])
+        span = self.recorder.span()
+        if span is not None:
+            self.frozen_psi.prune(span[0])
 
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0; the recording restarts."""
@@ -116,6 +123,7 @@ class Simulation:
         self.step_count = 0
         self.stop: StopReason | None = None
         self.recorder.clear()
+        self.frozen_psi.restart(self.law.adapts, y[cl.PSI_HAT])
         self._record()
 
     @property

@@ -29,6 +29,7 @@ import numpy as np
 from app.errors import MMLabError
 from app.model.robot import RobotModel
 from app.sim.forces import DragForce, DragSpring, SharedForce
+from app.sim.history import ring_rows
 from app.sim.recorder import COLUMN_INDEX, Recorder
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation, StopReason
@@ -43,7 +44,7 @@ IDLE_TICK = 0.1
 #: time (the measured real-time factor shows it) instead of freezing the UI to catch up. Catching
 #: up 0.5 s takes ~10 ms of compute; stalls that long happen when many browsers connect at once.
 MAX_TICK_SIM = 0.5
-#: Rolling log kept for the live plots and trails [s].
+#: Rolling log kept for the live plots, trails and the timeline [s] (at least this; at most twice).
 LIVE_LOG_SECONDS = 60.0
 #: Playback speeds the Run panel offers (real time x speed).
 SPEED_RANGE = (0.1, 4.0)
@@ -85,7 +86,7 @@ class SimThread:
     def __init__(
         self, scenario: Scenario, *, tick: float = TICK, robot: RobotModel | None = None, pacer: Pacer | None = None
     ) -> None:
-        self.sim = Simulation(scenario, robot, max_rows=round(LIVE_LOG_SECONDS / scenario.log_dt))
+        self.sim = Simulation(scenario, robot, max_rows=ring_rows(LIVE_LOG_SECONDS, scenario.log_dt))
         #: A second closed loop under another controller, stepped in lockstep with `sim` and pushed by
         #: the same force (so a class sees, say, no compensation beside Theorem 3); None: no twin.
         self.twin: Simulation | None = None
