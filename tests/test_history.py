@@ -37,7 +37,8 @@ def test_rolling_log_keeps_at_least_max_rows_and_at_most_twice() -> None:
     assert rec.nbytes <= 2 * 601 * width * 8 and rec.dropped == 5000 - len(rec)
     window = rec.window(6.0)
     assert window[-1, 0] - window[0, 0] == pytest.approx(6.0) and window.shape[0] == 601
-    assert np.array_equal(rec.at(49.99 - 3.0), rec.array()[-301])
+    row = rec.at(49.99 - 3.0)
+    assert row is not None and np.array_equal(row, rec.array()[-301])
     # A window ending at an earlier instant ends exactly at that row.
     past = rec.window(2.0, until=47.5)
     assert past[-1, 0] == pytest.approx(47.5) and past[0, 0] == pytest.approx(45.5)

@@ -74,8 +74,19 @@ class Recorder:
 
     def extend(self, rows: np.ndarray) -> None:
         """Add whole rows (n, len(COLUMNS)) in time order."""
-        for row in np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS)):
-            self.append(float(row[0]), row[1:])
+        rows = np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS))
+        if self._capacity is not None:  # a rolling log drops as it goes
+            for row in rows:
+                self.append(float(row[0]), row[1:])
+            return
+        with self._lock:
+            need = self._n + rows.shape[0]
+            if need > self._data.shape[0]:
+                grown = np.empty((max(need, 2 * self._data.shape[0]), len(COLUMNS)))
+                grown[: self._n] = self._data[: self._n]
+                self._data = grown
+            self._data[self._n : need] = rows
+            self._n = need
 
     def truncate_after(self, t: float) -> np.ndarray:
         """Drop the rows later than t; returns them (a copy)."""

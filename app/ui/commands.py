@@ -20,6 +20,7 @@ from app.errors import ConfigError, MMLabError
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.sim_thread import SimThread
+from app.ui.timeline import Timeline
 
 if TYPE_CHECKING:
     from app.lesson import Lesson
@@ -43,6 +44,7 @@ class Commands:
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
         self._compare: str | None = None
+        self.timeline = Timeline(runner)  #: where the views look in the history; branching (app.ui.timeline)
 
     @property
     def scenario(self) -> Scenario:
@@ -130,14 +132,17 @@ class Commands:
         self.runner.paused = False
 
     def set_paused(self, paused: bool) -> None:
-        """Pause or resume; resuming a stopped run is refused with a notice."""
+        """Pause or resume (the views show the present again); resuming a stopped run is refused with a notice."""
+        if not paused:
+            self.timeline.live()
         if not paused and self.runner.snapshot.stop is not None:
             self.notify("the run has stopped; press Reset to start again")
             return
         self.runner.paused = paused
 
     def step(self, seconds: float = 0.1) -> None:
-        """Pause and advance `seconds` of simulated time."""
+        """Pause and advance `seconds` of simulated time (the views show the present again)."""
+        self.timeline.live()
         self.runner.paused = True
         self.runner.step(seconds)
 

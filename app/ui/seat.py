@@ -21,11 +21,14 @@ import viser
 from app.lesson import Lesson
 from app.ui import export
 from app.ui.commands import Commands
+from app.ui.keys import KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
+from app.ui.page_script import PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
 from app.ui.sim_thread import Snapshot
 from app.ui.status import status_markdown
+from app.ui.timeline_panel import TimelineControls
 
 #: A seat is not re-synced while its own user changed something this recently [s] (no tug of war
 #: between a slider being dragged and the settings it has just sent).
@@ -85,6 +88,14 @@ class Seat:
         with self.panels.lessons_tab:
             self.lessons = LessonsView(gui, lessons, self.commands, gate)
         self.panels.controls += self.lessons.controls
+        self.timeline = TimelineControls(gui, self.panels, self.commands)
+        self.panels.controls += self.timeline.controls
+        #: Keyboard: token (app.ui.page_script.KEYS) -> handler; a feature adds one with one line,
+        #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.keys).
+        self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
+        #: The page's query string (a link, app.ui.links) goes here once per page load; None: ignored.
+        self.on_url: Callable[[str, Any], None] | None = None
+        self.page = PageChannel(gui, self._on_key, self._on_page_url)
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
@@ -93,6 +104,16 @@ class Seat:
             self.box.lock.on_click(lambda _: self.set_locked(True))
         self.panels.set_locked(self.locked)
         self.sync(force=True)
+
+    # -- keys and the page's URL ------------------------------------------------------------------
+    def _on_key(self, token: str, client: Any) -> None:
+        handler = self.keys.get(token)
+        if handler is not None and not self.closed:
+            handler(client)
+
+    def _on_page_url(self, query: str, client: Any) -> None:
+        if self.on_url is not None and not self.closed:
+            self.on_url(query, client)
 
     # -- the lock --------------------------------------------------------------------------------
     def _allowed(self) -> bool:
@@ -170,6 +191,7 @@ class Seat:
         if p.play.label != label:
             p.play.label = label
             p.play.icon = viser.Icon.PLAYER_PLAY if paused else viser.Icon.PLAYER_PAUSE
+        self.timeline.refresh()
 
     # -- keeping up with the other seats ---------------------------------------------------------
     def sync(self, force: bool = False, now: float | None = None) -> None:

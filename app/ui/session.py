@@ -107,6 +107,7 @@ class Session:
         self.frames = 0  #: scene frames pushed (benchmarks and tests)
         self.render_failures = 0  #: render() calls in a row that raised
         self._generation = -1
+        self._cursor: float | None = None  #: the timeline's cursor last drawn
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
         self.scene = RobotScene(target, robot, self._drag_events() if own_handle else None, viewers=self.viewers)
         plot_panel = target.gui.add_panel()
@@ -189,10 +190,15 @@ class Session:
         if self.closed:
             return
         now = time.perf_counter() if now is None else now
-        snap = self.runner.snapshot
+        live = self.runner.snapshot
+        view = self.commands.timeline.view(live)  # the instant shown: the present, or the timeline's cursor
+        snap = view.snap
         if snap.generation != self._generation:
             self._generation = snap.generation
             self._due = dict.fromkeys(self._due, 0.0)
+        if view.cursor != self._cursor:  # scrubbed: the desired paths (2 Hz) follow at once
+            self._cursor = view.cursor
+            self._due["paths"] = 0.0
         due, rates = self._due, self.rates
         camera = now >= due["camera"]
         if camera:
@@ -207,8 +213,7 @@ class Session:
             trails = self.commands.show_trails
             if now >= due["plots"]:
                 due["plots"] = now + 1.0 / rates.plots
-                rows = self.runner.sim.recorder.window(WINDOW)
-                twin_rows = None if snap.twin is None else snap.twin.recorder.window(WINDOW)
+                rows, twin_rows = view.windows(WINDOW)
                 self.plots.update(rows, snap.psi_true, twin_rows)
                 self.scene.update_trails(rows, trails)
                 if self.scene.twin is not None and twin_rows is not None:
@@ -221,4 +226,4 @@ class Session:
                 lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
-                    seat.refresh(snap, self.arm_limits, scored)
+                    seat.refresh(live, self.arm_limits, scored)
