@@ -115,7 +115,8 @@ def test_a_locked_viewers_keys_and_timeline_do_nothing() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[], wait_for_client=False, mode="presenter").start()
     try:
         session = shared(lab)
-        seat = Seat(lab.server.gui, session.commands, [], passcode=presenter(lab).lock)
+        gui = session.target.gui
+        seat = Seat(gui, session.commands, [], passcode=presenter(lab).lock)
         wait_for(lambda: session.runner.snapshot.t > 0.5, what="t > 0.5 s")
         for key in ("space", "r", "left"):
             seat.keys[key](None)
