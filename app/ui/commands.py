@@ -127,7 +127,8 @@ class Commands:
 
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the scenario's initial state at t = 0 (running)."""
+        """Back to the scenario's initial state at t = 0 (running; the views show the present)."""
+        self.timeline.live()
         self.runner.reset()
         self.runner.paused = False
 

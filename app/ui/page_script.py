@@ -19,7 +19,7 @@ import viser
 
 from app.ui.panels import set_value
 
-#: Keys the script forwards, as tokens: never while the focus is in a text field.
+#: Keys the script forwards, as tokens: never while the focus is in a text field or on a slider or dropdown.
 KEYS: dict[str, str] = {
     " ": "space",
     "ArrowRight": "right",
@@ -52,8 +52,10 @@ _SCRIPT = r"""
     var all = document.querySelectorAll("input");
     for (var i = 0; i < all.length; i++) if (all[i].value === marker) { input = all[i]; break; }
     if (input) {
+      // Hide the widget's whole row: up from the input to the element that holds its label too.
       var row = input.closest(".mantine-TextInput-root");
-      if (row && row.parentElement) row.parentElement.style.display = "none";
+      for (var up = 0; up < 4 && row && !row.querySelector("label"); up++) row = row.parentElement;
+      if (row && row.querySelector("label") && row.parentElement) row.parentElement.style.display = "none";
       input.setAttribute("aria-hidden", "true"); input.tabIndex = -1;
     }
     return input;
@@ -69,14 +71,26 @@ _SCRIPT = r"""
   function hello(tries) {
     if (!send("url:" + window.location.search) && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
   }
+  // viser sends a panel's widget updates at most once per 50 ms and drops all but the latest in
+  // between: keys pressed faster are queued and sent GAP ms apart, so none is lost.
+  var queue = [], pumping = false, GAP = 70;
+  function pump() {
+    if (!queue.length) { pumping = false; return; }
+    pumping = true;
+    if (send(queue[0])) queue.shift();
+    setTimeout(pump, GAP);
+  }
   if (window.__mmPage) return; window.__mmPage = true;
   hello(120);
   document.addEventListener("keydown", function (ev) {
-    var t = ev.target, tag = t && t.tagName;
+    var t = ev.target, tag = t && t.tagName, role = t && t.getAttribute && t.getAttribute("role");
     if (tag === "INPUT" || tag === "TEXTAREA" || tag === "SELECT" || (t && t.isContentEditable)) return;
+    if (role === "slider" || role === "combobox" || role === "textbox") return;  // the widget's own keys
     if (ev.ctrlKey || ev.metaKey || ev.altKey) return;
-    var token = keys[ev.key]; if (!token) return;
-    if (send("key:" + token)) ev.preventDefault();
+    var token = keys[ev.key]; if (!token || !find()) return;
+    if (queue.length < 16) queue.push("key:" + token);
+    if (!pumping) pump();
+    ev.preventDefault();
   }, true);
 })();
 """

@@ -27,7 +27,7 @@ RESUME_HINT = (
     "Restart the simulation from the state at this instant with the current settings (change a gain "
     "first); the original continuation stays as the translucent twin until Reset"
 )
-LIVE_TEXT = "**live** · drag the timeline back to rewind (it pauses); Play returns to the present"
+LIVE_TEXT = "**at the present** · drag the timeline back to rewind (it pauses); Play returns here"
 
 
 def readout(timeline: Timeline, span: tuple[float, float]) -> str:
@@ -43,7 +43,7 @@ def readout(timeline: Timeline, span: tuple[float, float]) -> str:
     ghost = timeline.ghost
     if ghost is not None:
         text += (
-            f"  \n⑂ branched at t = {ghost.branched_at:.2f} s: the translucent robot is the original "
+            f"  \n**branched** at t = {ghost.branched_at:.2f} s: the translucent robot is the original "
             "continuation (until Reset)"
         )
     return text
