@@ -18,7 +18,11 @@ plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
 links.py        links that open the app on a scenario (?lesson=5&kf=0.001), parsed like any input
 page_script.py  the page's own script: key presses and the page's URL reach the server as tokens
+keys.py         a seat's keyboard shortcuts (space, arrows, r, f): a dict of handlers, gated like clicks
+timeline.py     Timeline: where a session's views look in its history (the present or a cursor), branching
+timeline_panel.py the Run tab's timeline slider, its readout and "Resume from here"
 
-Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> commands, panels,
-lessons_view, scene, plots -> sim_thread; a session knows its seats only through the SeatView protocol.
+Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> keys, timeline_panel,
+commands, panels, lessons_view, scene, plots -> timeline -> sim_thread; a session knows its seats only
+through the SeatView protocol.
 """

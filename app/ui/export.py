@@ -44,9 +44,10 @@ def _recording(
 
 
 def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
-    """The live run so far as a Recording (rows of the rolling log, the current settings)."""
+    """The live run's last LIVE_LOG_SECONDS as a Recording (rows of the rolling log, the current settings)."""
     snap = runner.snapshot
-    return _recording(runner.sim.recorder.array(), scenario, snap.stop, "live run", snap.psi_true)
+    rows = runner.sim.recorder.window(LIVE_LOG_SECONDS)  # the log holds up to twice that (app.sim.recorder)
+    return _recording(rows, scenario, snap.stop, "live run", snap.psi_true)
 
 
 def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
@@ -55,7 +56,7 @@ def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
     if twin is None:
         return None
     return _recording(
-        twin.recorder.array(),
+        twin.recorder.window(LIVE_LOG_SECONDS),
         scenario.replace(controller=twin.controller),
         twin.stop,
         "comparison twin of a live run",
