@@ -15,7 +15,8 @@ class Parser(argparse.ArgumentParser):
     """One-line errors and exit code 2 (argparse's default prints the whole usage)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        # One prefix for every error of a command: "mm-lab: error: ..." (not "mm-lab run: error: ...").
+        self.exit(2, f"{self.prog.split()[0]}: error: {message}\n")
 
 
 def warn_if_compiling(quiet: bool = False) -> None:
@@ -24,6 +25,18 @@ def warn_if_compiling(quiet: bool = False) -> None:
 
     if not quiet and not kernels_cached():
         print("mm-lab: compiling the simulation kernels (first run after install only, 10-30 s)…", file=sys.stderr)
+
+
+def trust_controller_file(controller: str) -> Any:
+    """Load the controller file the command line named (None for a built-in); one-line error if it cannot."""
+    from app.control.controllers import is_controller_file
+    from app.control.student import trust
+
+    if not is_controller_file(controller):
+        return None
+    file = trust(controller)
+    file.loaded()  # raises the ControllerFileError (an MMLabError: exit 2) of a file that does not load
+    return file
 
 
 def check_writable(path: Path) -> None:

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import check_writable, json_default, progress_bar, warn_if_compiling
+from app.cli.common import check_writable, json_default, progress_bar, trust_controller_file, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_from_args
 from app.errors import MMLabError
 from app.sim.claims import Tolerances
@@ -20,6 +20,8 @@ WARN_SECONDS, WARN_CSV_BYTES = 60.0, 200e6
 #: Rough cost of one RK4 step of the compiled loop [s] (benchmarks/bench_closed_loop.py) and of one
 #: CSV row [bytes] (about 53 numbers of ~20 characters).
 STEP_SECONDS, CSV_ROW_BYTES = 25e-6, 1100
+#: A controller file's Python RK4 step costs about this many compiled steps (benchmarks/bench_student.py).
+FILE_STEP_FACTOR = 10.0
 
 
 def register(sub: Any) -> None:
@@ -62,6 +64,8 @@ def register(sub: Any) -> None:
 def _warn_if_large(scenario: Any, writes_csv: bool) -> None:
     """One line on stderr when a run will take long or write a large file (the user may want to stop it)."""
     seconds = scenario.duration / scenario.dt * STEP_SECONDS
+    if scenario.controller.endswith(".py"):
+        seconds *= FILE_STEP_FACTOR
     csv_bytes = scenario.rows() * CSV_ROW_BYTES if writes_csv else 0.0
     if seconds > WARN_SECONDS or csv_bytes > WARN_CSV_BYTES:
         print(
@@ -74,6 +78,8 @@ def _warn_if_large(scenario: Any, writes_csv: bool) -> None:
 
 
 def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: float) -> None:
+    if "controller_name" in summary:
+        print(f"controller: {summary['controller_name']} ({summary['scenario']['controller']})")
     print(f"status: {summary['status']} ({summary['message']})")
     print(f"end-effector error: final {summary['final_e_ee']:.3e} m, RMS {summary['rms_e_ee']:.3e} m")
     print(f"platform error:     final {summary['final_e_p']:.3e} m, RMS {summary['rms_e_p']:.3e} m")
@@ -94,6 +100,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     try:
         scenario = scenario_from_args(args)
+        controller = trust_controller_file(scenario.controller)
         robot = load_robot(args.urdf)
         for out_path in (args.out, args.summary):
             if out_path:
@@ -107,7 +114,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if not args.quiet:
         _warn_if_large(scenario, bool(args.out))
     warn_if_compiling(args.quiet)
-    rec = Simulation(scenario, robot).run(progress=progress_bar if show else None)
+    rec = Simulation(scenario, robot, controller=controller).run(progress=progress_bar if show else None)
     stopped = rec.status != "ok"
     if show and stopped:
         sys.stderr.write("\n")  # the progress bar stopped short of 100 %
@@ -115,6 +122,8 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     criteria = convergence(rec, tol)
     summary["claims"] = [c.__dict__ for c in criteria]
     summary["scenario"] = rec.scenario
+    if rec.spec is not None and rec.spec.from_file:
+        summary["controller_name"] = rec.spec.title
     if args.out:
         rec.write_csv(args.out)
     if args.summary:

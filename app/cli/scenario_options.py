@@ -32,6 +32,9 @@ def _add_setting(group: Any, s: Setting, default: Any) -> None:
     kw: dict[str, Any] = {"dest": s.field, "metavar": s.metavar}
     if s.kind == "choice":
         kw.update(choices=list((s.cli_choices or s.choices or tuple)()), metavar=None)
+        if s.field == "controller":  # or a student's controller file (app.control.student)
+            text += "; or FILE.py, your own controller (README: Write your own controller)"
+            kw.update(type=_controller_choice, metavar="{" + ",".join(kw.pop("choices")) + ",FILE.py}")
     elif s.kind == "vector":
         kw.update(type=float, nargs="+" if len(s.sizes) > 1 else s.sizes[0])
         text += f" ({' or '.join(str(n) for n in s.sizes)} values)"
@@ -52,11 +55,28 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--urdf", metavar="FILE", help="robot description (default: the paper's robot, shipped)")
 
 
+def _controller_choice(value: str) -> str:
+    """A built-in controller's name or a path ending in .py (argparse type)."""
+    from app.control.controllers import CONTROLLERS, is_controller_file
+
+    if value in CONTROLLERS or is_controller_file(value):
+        return value
+    raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {', '.join(CONTROLLERS)} or a FILE.py)")
+
+
 def scenario_from_args(args: argparse.Namespace) -> Any:
     """The Scenario the flags describe (a --from file first, explicit flags over it)."""
+    from app.control.controllers import is_controller_file
+
     base: dict[str, Any] = {}
     if getattr(args, "from_file", None):
         base = load_scenario_dict(Path(args.from_file))
+        named = base.get("controller")
+        if isinstance(named, str) and is_controller_file(named) and getattr(args, "controller", None) is None:
+            raise MMLabError(
+                f"--from: {args.from_file} ran the controller file {named}; mm-lab runs a controller file only "
+                f"when the command line names it: add --controller {named}"
+            )
     for s in CLI_SETTINGS:
         value = getattr(args, s.field, None)
         if value is not None:

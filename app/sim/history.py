@@ -91,6 +91,8 @@ def branch(sim: Simulation, t: float) -> np.ndarray:
     integrator's inputs are functions of the step number; tests/test_history.py). The sensor
     noise is not rewound: it continues with fresh draws.
     """
+    if sim.student is not None:  # its own states are not in the rows
+        raise ConfigError("a run of a controller file cannot be resumed from the past: press Reset instead")
     row = sim.recorder.at(t)
     if row is None:
         raise ConfigError("nothing has been recorded yet to branch from")
@@ -103,6 +105,8 @@ def branch(sim: Simulation, t: float) -> np.ndarray:
     sim.y = y
     sim.step_count = round(t_b / sim.scenario.dt)
     sim.stop = None
+    if sim.jump is not None and sim.jump.t > t_b - TIME_TOL:
+        sim.jump = None  # a trajectory jump after t_b is not in this run's past any more
     sim.frozen_psi.cut(t_b)
     sim.frozen_psi.switch(t_b, sim.law.adapts, y[cl.PSI_HAT])
     if isinstance(sim.force, DragForce):

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from app.control.controllers import ControllerSpec
 from app.sim.closed_loop import OUTPUT_COLUMNS
 
 COLUMNS: tuple[str, ...] = ("t", *OUTPUT_COLUMNS)
@@ -144,6 +145,7 @@ class Recording:
     #: the plant's true Psi (m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2) as simulated, so a figure of a
     #: run on another URDF (serve --urdf) compares Psi_hat with that robot's, not the shipped one's
     psi_true: tuple[float, ...] | None = None
+    spec: ControllerSpec | None = None  #: the controller that ran (None: read from a file; see scenario)
 
     def column(self, name: str) -> np.ndarray:
         """One signal by its CSV name."""
@@ -164,6 +166,8 @@ class Recording:
         ]
         if self.psi_true is not None:
             comments.insert(2, "# plant: " + json.dumps({"psi": list(self.psi_true)}))
+        if self.spec is not None and self.spec.from_file:
+            comments.insert(2, f"# controller: {json.dumps(self.spec.title)} from {self.spec.name}")
         with path.open("w") as fh:
             fh.write("\n".join(comments) + "\n" + header + "\n")
             np.savetxt(fh, self.data, delimiter=",", fmt="%.10g")
