@@ -18,6 +18,7 @@ from app.model.parameters import PlantModification, beta_from_model, psi_from_mo
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
 from app.sim.forces import DragForce, ForceProfile, make_force
+from app.sim.history import FrozenPsi
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
@@ -105,6 +106,8 @@ class Simulation:
     ) -> None:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
+        #: Psi_hat's state where the recorder rows do not hold it (app.sim.history: rewind and branch)
+        self.frozen_psi = FrozenPsi()
         self._force_override = force
         self.controller_file = controller
         self.student: StudentLoop | None = None
@@ -190,6 +193,10 @@ class Simulation:
             size = reference_jump(old_reference, self.reference, self.t)
             if size > REFERENCE_JUMP:
                 self.jump = ReferenceJump(self.t, size, old_name, scenario.trajectory)
+        self.frozen_psi.switch(self.t, self.law.adapts, self.y[cl.PSI_HAT])
+        span = self.recorder.span()
+        if span is not None:
+            self.frozen_psi.prune(span[0])
 
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0; the recording restarts."""
@@ -219,6 +226,7 @@ class Simulation:
             except ControllerError as exc:
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, f"stopped at t = 0.000 s: {exc}")
                 self._call_at_record = False  # no state to call control() with
+        self.frozen_psi.restart(self.law.adapts, y[cl.PSI_HAT])
         self._record()
 
     @property

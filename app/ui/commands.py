@@ -22,6 +22,7 @@ from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices, reload_notice
 from app.ui.sim_thread import SimThread
+from app.ui.timeline import Timeline
 
 if TYPE_CHECKING:
     from app.lesson import Lesson
@@ -47,6 +48,7 @@ class Commands:
         self._compare: str | None = None
         #: The controllers offered: the built-ins and the controller file the start scenario names.
         self.choices = ControllerChoices.for_scenario(scenario)
+        self.timeline = Timeline(runner)  #: where the views look in the history; branching (app.ui.timeline)
 
     @property
     def scenario(self) -> Scenario:
@@ -153,19 +155,23 @@ class Commands:
 
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the scenario's initial state at t = 0 (running)."""
+        """Back to the scenario's initial state at t = 0 (running; the views show the present)."""
+        self.timeline.live()
         self.runner.reset()
         self.runner.paused = False
 
     def set_paused(self, paused: bool) -> None:
-        """Pause or resume; resuming a stopped run is refused with a notice."""
+        """Pause or resume (the views show the present again); resuming a stopped run is refused with a notice."""
+        if not paused:
+            self.timeline.live()
         if not paused and self.runner.snapshot.stop is not None:
             self.notify("the run has stopped; press Reset to start again")
             return
         self.runner.paused = paused
 
     def step(self, seconds: float = 0.1) -> None:
-        """Pause and advance `seconds` of simulated time."""
+        """Pause and advance `seconds` of simulated time (the views show the present again)."""
+        self.timeline.live()
         self.runner.paused = True
         self.runner.step(seconds)
 
