@@ -167,10 +167,17 @@ def _curves(ax: Axes, table: SweepTable, metric: str, marks: dict[str, Mark], la
         ax.legend(fontsize=8.5)
 
 
-def sweep_figure(table: SweepTable, metric: str, marks: dict[str, Mark], labels: dict[str, str], title: str) -> Figure:
+def sweep_figure(
+    table: SweepTable,
+    metric: str,
+    marks: dict[str, Mark],
+    labels: dict[str, str],
+    title: str,
+    size: tuple[float, float] = (8.5, 5.6),
+) -> Figure:
     """The map (two grid axes) or the curves (otherwise) of one metric; grey cells/red crosses: undefined."""
     with mpl.rc_context(STYLE):
-        fig = Figure(figsize=(8.5, 5.6), dpi=DPI, layout="constrained")
+        fig = Figure(figsize=size, dpi=DPI, layout="constrained")
         FigureCanvasAgg(fig)
         ax = fig.add_subplot(1, 1, 1)
         two_grids = len(table.names) == 2 and not table.sweep.get("samples")

@@ -20,6 +20,7 @@ from app.errors import ConfigError, MMLabError
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.sim_thread import SimThread
+from app.ui.sweep_desk import SweepDesk
 
 if TYPE_CHECKING:
     from app.lesson import Lesson
@@ -43,6 +44,7 @@ class Commands:
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
         self._compare: str | None = None
+        self.sweeps = SweepDesk()  #: the Sweep tab's background sweep on this simulation
 
     @property
     def scenario(self) -> Scenario:
@@ -113,14 +115,19 @@ class Commands:
         """The comparison twin's controller, or None."""
         return self._compare
 
-    def set_compare(self, controller: str | None) -> None:
-        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin)."""
+    def set_compare(self, controller: str | None, overrides: dict[str, Any] | None = None) -> None:
+        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin).
+
+        `overrides`: Scenario fields the twin keeps its own (the Sweep tab's "compare with this cell").
+        """
         if controller is not None and controller not in CONTROLLERS:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
+        if overrides:
+            self._scenario.replace(**overrides)  # a bad value is refused here, not in the sim thread
         with self._lock:
             self._compare = controller
             self.version += 1
-            self.runner.compare(controller)
+            self.runner.compare(controller, overrides)
         self.runner.paused = False
 
     # -- run control -----------------------------------------------------------------------------

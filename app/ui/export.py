@@ -56,7 +56,7 @@ def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
         return None
     return _recording(
         twin.recorder.array(),
-        scenario.replace(controller=twin.controller),
+        scenario.replace(controller=twin.controller, **twin.overrides),
         twin.stop,
         "comparison twin of a live run",
         runner.snapshot.psi_true,

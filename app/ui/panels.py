@@ -27,6 +27,7 @@ from app.sim.forces import force_types
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
 from app.ui.sim_thread import SPEED_RANGE
+from app.ui.sweep_tab import add_sweep_tab
 
 #: The section 5 gains the "paper defaults" button restores.
 PAPER = Scenario()
@@ -350,6 +351,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     with tabs.add_tab("Plant"):
         plant_tab = _plant_tab(gui, commands, bounds)
     lessons_tab = tabs.add_tab("Lessons")
+    sweep_controls = add_sweep_tab(tabs, gui, commands, gate)
 
     panels = Panels(
         status=status,
@@ -365,7 +367,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         gate=gate,
     )
     _limit(panels)
-    panels.controls = _lockable(panels)
+    panels.controls = _lockable(panels) + sweep_controls
     _wire(panels, commands)
     return panels
 

@@ -181,6 +181,7 @@ class Session:
         self.closed = True
         for seat in self.seats:
             seat.close()
+        self.commands.sweeps.stop()
         self.runner.stop(timeout)
 
     # -- rendering (the server's render loop) ----------------------------------------------------

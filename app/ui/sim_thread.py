@@ -18,11 +18,11 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Future
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from queue import Empty, SimpleQueue
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -53,12 +53,13 @@ _X_EE, _Y_EE = COLUMN_INDEX["x_ee"], COLUMN_INDEX["y_ee"]
 
 @dataclass(frozen=True)
 class TwinSnapshot:
-    """The comparison twin: the same scenario and force under another controller."""
+    """The comparison twin: the same scenario and force under another controller (or a sweep cell's settings)."""
 
     controller: str
     row: np.ndarray  #: its newest recorder row (COLUMNS)
     stop: StopReason | None  #: why it stopped, or None
     recorder: Recorder  #: its rolling log (thread-safe reads), for trails and the comparison chart
+    overrides: Mapping[str, Any] = field(default_factory=dict)  #: Scenario fields it keeps its own (a sweep cell)
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,7 @@ class SimThread:
         #: A second closed loop under another controller, stepped in lockstep with `sim` and pushed by
         #: the same force (so a class sees, say, no compensation beside Theorem 3); None: no twin.
         self.twin: Simulation | None = None
+        self._twin_overrides: dict[str, Any] = {}  #: Scenario fields the twin keeps its own (a sweep cell)
         self.tick = tick
         self._paused = False
         self._waiting = False
@@ -203,10 +205,16 @@ class SimThread:
         """Advance `seconds` of simulated time now (used while paused)."""
         self.post(lambda: self._advance(max(1, round(seconds / self.sim.scenario.dt))))
 
-    def compare(self, controller: str | None) -> None:
-        """Run a twin under `controller` beside this simulation, both from t = 0; None removes it."""
+    def compare(self, controller: str | None, overrides: Mapping[str, Any] | None = None) -> None:
+        """Run a twin under `controller` beside this simulation, both from t = 0; None removes it.
+
+        `overrides`: Scenario fields the twin keeps whatever this simulation's are (a sweep cell's
+        gains, say); a twin that overrides the force has a force of its own, else it shares this one's.
+        """
+        keep = dict(overrides or {})
 
         def run() -> None:
+            self._twin_overrides = keep
             self.twin = None if controller is None else self._make_twin(controller)
             self._reset()
 
@@ -215,16 +223,16 @@ class SimThread:
     # -- the thread ----------------------------------------------------------------------------
     def _make_twin(self, controller: str) -> Simulation:
         sim = self.sim
-        scenario = sim.scenario.replace(controller=controller)
-        return Simulation(
-            scenario, sim.robot, force=SharedForce(lambda: self.sim.force), max_rows=sim.recorder.max_rows
-        )
+        scenario = sim.scenario.replace(controller=controller, **self._twin_overrides)
+        own_force = any(name.startswith("force") for name in self._twin_overrides)
+        shared = None if own_force else SharedForce(lambda: self.sim.force)
+        return Simulation(scenario, sim.robot, force=shared, max_rows=sim.recorder.max_rows)
 
     def _configure(self, scenario: Scenario) -> None:
         self.sim.update(scenario)
         twin = self.twin
         if twin is not None:
-            twin.update(scenario.replace(controller=twin.scenario.controller))
+            twin.update(scenario.replace(controller=twin.scenario.controller, **self._twin_overrides))
 
     def _reset(self) -> None:
         self.sim.reset()
@@ -346,6 +354,7 @@ class SimThread:
             row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
             stop=twin.stop,
             recorder=twin.recorder,
+            overrides=self._twin_overrides,
         )
 
 

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from app.sim.recorder import COLUMN_INDEX
+from app.sim.settings import SETTING
 from app.sim.simulation import NEAR_SINGULAR_SIN
 from app.ui.sim_thread import Snapshot
 
@@ -46,11 +47,23 @@ def _metres(value: float) -> str:
     return f"{1000 * value:.1f} mm" if value < 0.1 else f"{value:.3f} m"
 
 
+def _value(v: object) -> str:
+    """A setting's value, short: 0.005, 100, (2.0,) -> 2."""
+    if isinstance(v, (tuple, list)) and len(v) == 1:
+        v = v[0]
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+def _label(name: str) -> str:
+    return SETTING[name].label if name in SETTING else name
+
+
 def twin_line(snapshot: Snapshot) -> str:
     """The comparison twin against this run: |e_ee| of each (or why the twin stopped)."""
     twin = snapshot.twin
     assert twin is not None
-    label = f"Twin ({html.escape(twin.controller)}, translucent orange)"
+    cell = "".join(f", {html.escape(_label(k))} = {_value(v)}" for k, v in twin.overrides.items())
+    label = f"Twin ({html.escape(twin.controller)}{cell}, translucent orange)"
     if twin.stop is not None:
         return f"{label} stopped at t = {twin.stop.t:.2f} s: {html.escape(twin.stop.message)}"
     frozen = " (frozen with the stopped run)" if snapshot.stop is not None else ""

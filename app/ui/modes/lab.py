@@ -19,6 +19,7 @@ from app.ui.modes.waiting_line import WaitingLine
 from app.ui.seat import LAB_BANNER, Seat
 from app.ui.session import LAB_RATES, LAB_TICK, Session
 from app.ui.sim_thread import Pacer
+from app.ui.sweep_desk import LAB_REASON
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
@@ -119,6 +120,7 @@ class LabMode:
         stage = self._stage
         assert stage is not None, "open() first"
         session = Session(client, stage.scenario, stage.robot, rates=stage.rates, pacer=self.pacer)
+        session.commands.sweeps.disabled = LAB_REASON  # README 'Sweeps': no sweeps in lab mode
         seat = Seat(client.gui, session.commands, stage.lessons, client=client, banner=LAB_BANNER)
         session.add_seat(seat)
         session.commands.listeners.append(seat.panels.show)
