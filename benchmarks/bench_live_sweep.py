@@ -9,7 +9,8 @@ and the scene frames pushed per second:
 - process: the tab's sweep on one worker process (`LocalEngine(1)`, what the app uses);
 - thread: the same sweep in a thread of the server's interpreter (`SerialEngine`).
 
-Run: flock /tmp/mmlab-heavy.lock env PYTHONPATH=. python benchmarks/bench_live_sweep.py [--points 5 --duration 10]
+Run: flock /tmp/mmlab-heavy.lock env PYTHONPATH=. python benchmarks/bench_live_sweep.py
+     [--points 5 --duration 10 --viewers 1 --repeat 1]
 """
 
 from __future__ import annotations
@@ -69,31 +70,36 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=5, help="points per axis (K x K_f)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
+    parser.add_argument("--viewers", type=int, default=1, help="websocket viewers (each in its own process)")
+    parser.add_argument("--repeat", type=int, default=1, help="sweeps per engine")
     args = parser.parse_args()
     app = AppServer(Scenario(controller="estimated"), port=0, lessons=[], wait_for_client=False).start()
-    viewer = multiprocessing.get_context("spawn").Process(target=_watch, args=(app.urls()[0], 600.0), daemon=True)
-    viewer.start()
+    ctx = multiprocessing.get_context("spawn")
+    viewers = [ctx.Process(target=_watch, args=(app.urls()[0], 900.0), daemon=True) for _ in range(args.viewers)]
+    for viewer in viewers:
+        viewer.start()
     try:
         session = app.mode.sessions()[0]
-        deadline = time.monotonic() + 30
-        while not app.clients() and time.monotonic() < deadline:
+        deadline = time.monotonic() + 60
+        while len(app.clients()) < args.viewers and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(3.0)  # the page's first messages are out
         engines: dict[str, Callable[[], Engine]] = {"process": lambda: LocalEngine(1), "thread": SerialEngine}
         x = make_axis(axis_setting("K"), 20.0, 500.0, args.points, True)
         y = make_axis(axis_setting("K_f"), 1e-4, 1e-2, args.points, True)
         runs = args.points**2
-        print(f"{runs} runs of {args.duration:g} s; live: Theorem 2 at real time, one websocket viewer")
+        print(f"{runs} runs of {args.duration:g} s; live: Theorem 2 at real time, {args.viewers} websocket viewer(s)")
         print(f"{'phase':10s} {'wall s':>7s} {'sim s / wall s':>15s} {'worst 1 s':>10s} {'frames/s':>9s}")
         wall, rate, worst, fps = _measure(app, lambda: True, 10.0)
         print(f"{'idle':10s} {wall:7.1f} {rate:15.3f} {worst:10.3f} {fps:9.1f}")
-        for name, engine in engines.items():
+        for name, engine in [item for item in engines.items() for _ in range(args.repeat)]:
             desk = SweepDesk(engine)
             desk.start(session.commands.scenario, x, y, "f_settle", args.duration)
             wall, rate, worst, fps = _measure(app, lambda d=desk: not d.running, 0.0)  # type: ignore[misc]
             print(f"{name:10s} {wall:7.1f} {rate:15.3f} {worst:10.3f} {fps:9.1f}   ({desk.message})")
     finally:
-        viewer.terminate()
+        for viewer in viewers:
+            viewer.terminate()
         app.stop()
 
 
