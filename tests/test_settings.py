@@ -14,6 +14,7 @@ from app.cli import build_parser
 from app.errors import ConfigError
 from app.model.robot import load_robot
 from app.sim.recorder import read_csv
+from app.sim.recording_io import read_recording
 from app.sim.scenario import Scenario
 from app.sim.settings import CLI_SETTINGS, SCENARIO_SETTINGS, SETTINGS, TABS, Setting, by_flag, setting
 from app.sim.simulation import Simulation
@@ -122,8 +123,8 @@ def test_recording_carries_its_plant_psi(tmp_path: Path) -> None:
     assert rec.psi_true is not None and rec.psi_true[3] == pytest.approx(2.14)
     assert true_psi(rec)[3] == pytest.approx(2.14)
     rec.write_csv(tmp_path / "run.csv")
-    back = read_csv(tmp_path / "run.csv")
-    assert back.psi_true is not None and np.allclose(back.psi_true, rec.psi_true, rtol=1e-9)
+    for back in (read_csv(tmp_path / "run.csv"), read_recording(tmp_path / "run.csv").recording):
+        assert back.psi_true is not None and np.allclose(back.psi_true, rec.psi_true, rtol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -32,6 +32,7 @@ from app.ui.sweep_desk import (
     make_axis,
 )
 from app.ui.sweep_desk import Cell as Cell
+from app.ui.widgets import set_value
 
 #: The axes a new tab proposes: README's gain map for Theorem 2, 5 × 5 (25 runs of 10 s).
 DEFAULT_AXES = (("K", 20.0, 500.0, 5), ("K_f", 1e-4, 1e-2, 5))
@@ -50,11 +51,6 @@ class GateLike(Protocol):
 
     @property
     def refused(self) -> Callable[[], None]: ...
-
-
-def _set(handle: Any, value: Any) -> None:
-    """handle.value = value (viser's generic property setter confuses mypy)."""
-    handle.value = value
 
 
 def _number(text: Any, what: str) -> float:
@@ -89,9 +85,9 @@ class AxisInputs:
         lo, hi = setting.widget_range()
         if setting.lo_open and lo <= setting.lo:
             lo = hi / 100 if setting.log else lo + (hi - lo) / 10
-        _set(self.lo, f"{lo:g}")
-        _set(self.hi, f"{hi:g}")
-        _set(self.log, bool(setting.log))
+        set_value(self.lo, f"{lo:g}")
+        set_value(self.hi, f"{hi:g}")
+        set_value(self.log, bool(setting.log))
 
     def axis(self) -> SweepAxis:
         """The axis these widgets describe (a ConfigError says what is wrong)."""
@@ -165,7 +161,7 @@ class SweepTab:
 
     def _chose(self, inputs: AxisInputs) -> None:
         if str(inputs.setting.value) not in {s.label for s in AXIS_SETTINGS}:
-            _set(inputs.setting, AXIS_SETTINGS[0].label)  # a forged option: back to a real one
+            set_value(inputs.setting, AXIS_SETTINGS[0].label)  # a forged option: back to a real one
         inputs.choose(axis_setting(str(inputs.setting.value)))
         self._count()
 
@@ -218,7 +214,7 @@ class SweepTab:
             running = desk.running
             self.start.visible, self.stop.visible = not running, running
             self.progress.visible = running or total > 0
-            _set(self.progress, 100.0 * done / total if total else 0.0)
+            set_value(self.progress, 100.0 * done / total if total else 0.0)
             self.progress.animated = running
             self.message.content = desk.message
             if running or desk.image is None:
@@ -234,7 +230,7 @@ class SweepTab:
         options = tuple(self._cells) or (NO_CELL,)
         if tuple(self.cell.options) != options:
             self.cell.options = options
-            _set(self.cell, options[0])
+            set_value(self.cell, options[0])
 
 
 def add_sweep_tab(tabs: viser.GuiTabGroupHandle, gui: viser.GuiApi, commands: Commands, gate: GateLike) -> list[Any]:
