@@ -22,6 +22,7 @@ from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices, reload_notice
 from app.ui.sim_thread import SimThread
+from app.ui.sweep_desk import SweepDesk
 from app.ui.timeline import Timeline
 
 if TYPE_CHECKING:
@@ -49,6 +50,7 @@ class Commands:
         #: The controllers offered: the built-ins and the controller file the start scenario names.
         self.choices = ControllerChoices.for_scenario(scenario)
         self.timeline = Timeline(runner)  #: where the views look in the history; branching (app.ui.timeline)
+        self.sweeps = SweepDesk()  #: the Sweep tab's background sweep on this simulation
 
     @property
     def scenario(self) -> Scenario:
@@ -132,14 +134,19 @@ class Commands:
         """The comparison twin's controller, or None."""
         return self._compare
 
-    def set_compare(self, controller: str | None) -> None:
-        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin)."""
+    def set_compare(self, controller: str | None, overrides: dict[str, Any] | None = None) -> None:
+        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin).
+
+        `overrides`: Scenario fields the twin keeps its own (the Sweep tab's "compare with this cell").
+        """
         if controller is not None and controller not in CONTROLLERS and self.choices.file_for(controller) is None:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
+        if overrides:
+            self._scenario.replace(**overrides)  # a bad value is refused here, not in the sim thread
         with self._lock:
             self._compare = controller
             self.version += 1
-            self.runner.compare(controller)
+            self.runner.compare(controller, overrides)
         self.runner.paused = False
 
     def restart_reloaded(self, files: Sequence[ControllerFile]) -> None:

@@ -26,6 +26,7 @@ from app.ui.commands import Commands
 from app.ui.controller_choices import ControllerChoices, refresh
 from app.ui.page import page_extras
 from app.ui.setting_widgets import SettingWidget, add_tab_settings
+from app.ui.sweep_tab import add_sweep_tab
 from app.ui.widgets import Bounds, Echo, LogSlider, set_value
 
 __all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
@@ -195,6 +196,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     with tabs.add_tab("Plant"):
         plant_tab = _plant_tab(gui, commands, bounds)
     lessons_tab = tabs.add_tab("Lessons")
+    sweep_controls = add_sweep_tab(tabs, gui, commands, gate)
 
     tab_widgets = [t.pop("settings") for t in (run_tab, controller_tab, force_tab, plant_tab)]
     # A setting declared later has no named field: it lives in `settings` only.
@@ -219,7 +221,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         choices=commands.choices,
     )
     _limit(panels)
-    panels.controls = _lockable(panels)
+    panels.controls = _lockable(panels) + sweep_controls
     gui.add_html(page_extras(css=[css for w in panels.settings.values() for css in w.css]))
     _wire(panels, commands)
     return panels
