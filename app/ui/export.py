@@ -1,11 +1,12 @@
-"""Downloads from the live app: the run as CSV (the schema of `mm-lab run --out`) and as a figure.
+"""Downloads from the live app: the run as CSV (the schema of `mm-lab run --out`), a figure and a page.
 
 The CSV is `Recording.write_csv` of the live recorder's rows (the last LIVE_LOG_SECONDS of the
 run) with the scenario as it is now, its duration set to the run's simulated time: so
 `mm-lab run --from FILE` replays the current settings from t = 0 for as long as the live run went.
 Settings changed during the live run, the drag force and the speed are not part of a scenario;
 the status line of the file says so. While a comparison twin runs, the figure shows the run and
-the twin side by side (the layout of the paper's Fig. 3); the CSV holds the run only.
+the twin side by side (the layout of the paper's Fig. 3); the CSV holds the run only. The page is
+`mm-lab publish` of the same rows (what the CSV would give, published).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.model.robot import RobotModel
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
@@ -80,6 +82,13 @@ def figure_bytes(rec: Recording, twin: Recording | None = None) -> bytes:
             return figure_png(figure_for_recording(rec))
         title = f"This run (left) vs its comparison twin (right): {force_description(rec.scenario)}"
         return figure_png(comparison_figure(rec, twin, title))
+
+
+def page_bytes(rec: Recording, robot: RobotModel, stem: str) -> bytes:
+    """The recording as `mm-lab publish` writes it: one offline HTML page (3D replay, charts, scenario)."""
+    from app.ui.publish import publish_html
+
+    return publish_html(rec, robot, f"{stem}.csv")
 
 
 def file_stem(rec: Recording) -> str:

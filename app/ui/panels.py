@@ -253,6 +253,7 @@ class Panels:
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
     download_png: viser.GuiButtonHandle
+    download_page: viser.GuiButtonHandle
     echo: _Echo
     bounds: Bounds
     gate: Gate = OPEN
@@ -396,6 +397,11 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
         hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
         "`mm-lab run --from FILE` replays it",
     )
+    download_page = gui.add_button(
+        "Download page",
+        icon=viser.Icon.WORLD_WWW,
+        hint="The same rows as one HTML page that plays offline (3D replay, charts, scenario): `mm-lab publish`",
+    )
     download_png = gui.add_button(
         "Download figure",
         icon=viser.Icon.PHOTO,
@@ -413,6 +419,7 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
         "trails": trails,
         "download_csv": download_csv,
         "download_png": download_png,
+        "download_page": download_page,
     }
 
 

@@ -88,6 +88,7 @@ class Seat:
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
+        self.panels.download_page.on_click(lambda event: self._download(event, "html"))
         if self.box is not None:
             self.box.unlock.on_click(self._unlock)
             self.box.lock.on_click(lambda _: self.set_locked(True))
@@ -201,7 +202,7 @@ class Seat:
 
     # -- downloads -------------------------------------------------------------------------------
     def _download(self, event: Any, kind: str) -> None:
-        """Send this browser the run as CSV or PNG (one download at a time per seat)."""
+        """Send this browser the run as CSV, PNG or HTML page (one download at a time per seat)."""
         client = getattr(event, "client", None) or self.client
         if client is None:
             return
@@ -216,6 +217,9 @@ class Seat:
             stem = export.file_stem(rec)
             if kind == "csv":
                 data = export.csv_bytes(rec)
+            elif kind == "html":
+                self.notify("preparing the page (a 60 s run takes ~3 s)…", warning=False)
+                data = export.page_bytes(rec, self.commands.runner.sim.robot, stem)
             else:
                 data = export.figure_bytes(rec, export.twin_recording(self.commands.runner, self.commands.scenario))
             client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)

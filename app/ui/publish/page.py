@@ -28,6 +28,8 @@ HINT = (
     "Play/pause, the scrub bar and the speed menu are under the 3D view (space: play/pause). "
     "Click a chart to jump there (it pauses); while paused , and . step one row. Drag to orbit, scroll to zoom."
 )
+#: The live app's downloads say this in their status line (app.ui.export).
+LIVE_MARK = "from mm-lab serve"
 
 
 def _asset(name: str) -> str:
@@ -61,6 +63,8 @@ def status_text(rec: Recording) -> str:
     t = rec.data[:, 0]
     span = f"rows t = {t[0]:.2f} to {t[-1]:.2f} s"
     message = f": {rec.message}" if rec.message else ""
+    if rec.status == "ok" and LIVE_MARK in rec.message:  # the live app's Download page: still running
+        return f"● Live run, running when downloaded{message} · {span}"
     if rec.status == "ok":
         return f"✓ Run completed{message} · {span}"
     return f"✗ Run stopped early ({rec.status}){message} · {span}"
