@@ -12,8 +12,9 @@ import pytest
 from live_app import panel, shared
 
 from app.control.references import make_reference
+from app.sim.divergence import REFERENCE_JUMP, reference_jump
 from app.sim.scenario import Scenario
-from app.sim.simulation import REFERENCE_JUMP, Simulation, reference_jump
+from app.sim.simulation import Simulation
 from app.ui.panels import set_value
 from app.ui.server import AppServer
 

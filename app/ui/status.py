@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from app.control.controllers import is_controller_file
+from app.sim.divergence import NEAR_SINGULAR_SIN
 from app.sim.recorder import COLUMN_INDEX
 from app.sim.settings import SETTING
-from app.sim.simulation import NEAR_SINGULAR_SIN
 from app.sim.student_loop import CONTROLLER_STATUS_NAME
 from app.ui.sim_thread import Snapshot
 
