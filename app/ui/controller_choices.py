@@ -16,6 +16,7 @@ from typing import Any
 from app.control.controllers import CONTROLLERS, is_controller_file
 from app.control.student import ControllerFile, trusted
 from app.sim.scenario import Scenario
+from app.ui.panel_text import controller_markdown
 
 
 class ControllerChoices:
@@ -56,8 +57,6 @@ class ControllerChoices:
         """What the chosen controller knows and adapts (a file: its name, path and load state)."""
         file = self.file_for(value)
         if file is None:
-            from app.ui.panels import controller_markdown  # the built-ins' text lives with the panel
-
             return controller_markdown(value)
         state = "loaded" if file.current is not None else "**does not load** (see the status line)"
         return (

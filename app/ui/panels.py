@@ -19,49 +19,20 @@ from typing import Any
 
 import viser
 
-from app.control.controllers import CONTROLLERS
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
 from app.ui.controller_choices import ControllerChoices, refresh
 from app.ui.page import page_extras
+from app.ui.panel_text import COMPARE_OFF, SCENE_LEGEND
 from app.ui.setting_widgets import SettingWidget, add_tab_settings
 from app.ui.sweep_tab import add_sweep_tab
-from app.ui.widgets import Bounds, Echo, LogSlider, set_value
+from app.ui.widgets import OPEN, Bounds, Echo, Gate, LogSlider, guarded, set_value
 
 __all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
 
 #: The section 5 gains the "paper defaults" button restores.
 PAPER = Scenario()
-
-#: What the colours in the 3D view mean (shown under the Run tab).
-SCENE_LEGEND = (
-    '<span style="color:#dc2828">━━</span> true force F, '
-    '<span style="color:#1e5adc">━━</span> estimate F̂ (arrows at the end-effector, 10 cm = 10 N)  \n'
-    '<span style="color:#783caa">━━</span> end-effector, last 10 s · '
-    '<span style="color:#c8aaeb">━━</span> its desired path  \n'
-    '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
-    '<span style="color:#96bee1">━━</span> its desired path  \n'
-    '<span style="color:#e61ec8">●</span> drag handle (above the end-effector): pull its arrows or its square '
-    "and a spring pushes the end-effector. **Grabbing it replaces the force profile** (constant, sine, square) "
-    "by the drag until you choose one again (Force tab: k_s, F_max); in presenter mode only the unlocked "
-    "teacher has one."
-)
-
-#: "compare with": no twin, or a twin under one of the four controllers.
-COMPARE_OFF = "no twin"
-COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
-
-
-@dataclass(frozen=True)
-class Gate:
-    """Who may change settings from this panel: `allowed()`, else `refused()` is called instead."""
-
-    allowed: Callable[[], bool]
-    refused: Callable[[], None]
-
-
-OPEN = Gate(lambda: True, lambda: None)
 
 
 @dataclass
@@ -168,14 +139,6 @@ class Panels:
                 if widget.setting.scope == "scenario":
                     widget.show(self.choices.label(sc.controller) if name == "controller" else getattr(sc, name))
             self.controller_info.content = self.choices.markdown(sc.controller)
-
-
-def controller_markdown(name: str) -> str:
-    """What the chosen controller knows and adapts."""
-    spec = CONTROLLERS[name]
-    force = {0: "F̂ = 0 (no compensation)", 1: "F̂ = force sensor reading", 2: "F̂ adapted, Eq. (34)/(44)"}
-    psi = "Ψ̂ adapted, Eq. (45)" if spec.adapts_parameters else "Ψ = nominal URDF values"
-    return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
 
 
 def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
@@ -353,28 +316,6 @@ def _lockable(p: Panels) -> list[Any]:
     """Every input a locked panel disables (view options and downloads stay enabled)."""
     inputs = [i for w in p.settings.values() for i in w.inputs]
     return [p.reset_now, p.play, p.step, p.reset, p.trails, p.compare, p.paper_gains, *inputs]
-
-
-def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
-    """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
-
-    For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
-    """
-    safe = commands.guard(fn)
-
-    def call(*args: Any) -> None:
-        if p.echo.muted:
-            return
-        if not p.gate.allowed():
-            p.gate.refused()
-            return
-        target = getattr(args[0], "target", None) if args else None
-        if target is not None and not p.bounds.accept(target):
-            commands.notify(f"refused a value outside what {target.label!r} offers")
-            return
-        safe(*args)
-
-    return call
 
 
 def _wire(p: Panels, commands: Commands) -> None:

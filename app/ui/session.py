@@ -23,9 +23,10 @@ from app.sim.forces import DragForce
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
 from app.ui.controller_watch import ReloadFollower
+from app.ui.pacer import Pacer
 from app.ui.plots import WINDOW, Plots
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
-from app.ui.sim_thread import TICK, Pacer, SimThread, Snapshot
+from app.ui.sim_thread import TICK, SimThread, Snapshot
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,8 @@ import math
 import re
 import threading
 from collections.abc import Callable, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import viser
 
@@ -239,3 +240,56 @@ class LogSlider:
                 fn(value)
                 return
             self._restore_box()
+
+
+@dataclass(frozen=True)
+class Gate:
+    """Who may change settings from this panel: `allowed()`, else `refused()` is called instead."""
+
+    allowed: Callable[[], bool]
+    refused: Callable[[], None]
+
+
+OPEN = Gate(lambda: True, lambda: None)
+
+
+class GuardedPanel(Protocol):
+    """What `guarded` reads of a panel."""
+
+    echo: Echo
+    gate: Gate
+    bounds: Bounds
+
+
+class Guard(Protocol):
+    """What `guarded` needs of the commands: error capture and notices."""
+
+    def guard(self, fn: Any) -> Any:
+        """`fn` with its errors turned into notices."""
+        ...
+
+    def notify(self, message: str, warning: bool = True) -> None:
+        """A notice on the status line."""
+        ...
+
+
+def guarded(p: GuardedPanel, commands: Guard, fn: Callable[..., object]) -> Callable[..., None]:
+    """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
+
+    For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
+    """
+    safe = commands.guard(fn)
+
+    def call(*args: Any) -> None:
+        if p.echo.muted:
+            return
+        if not p.gate.allowed():
+            p.gate.refused()
+            return
+        target = getattr(args[0], "target", None) if args else None
+        if target is not None and not p.bounds.accept(target):
+            commands.notify(f"refused a value outside what {target.label!r} offers")
+            return
+        safe(*args)
+
+    return call

@@ -16,9 +16,9 @@ import viser
 from app.errors import ConfigError
 from app.ui.modes.base import Stage, close_sessions
 from app.ui.modes.waiting_line import WaitingLine
+from app.ui.pacer import Pacer
 from app.ui.seat import LAB_BANNER, Seat
 from app.ui.session import LAB_RATES, LAB_TICK, Session
-from app.ui.sim_thread import Pacer
 from app.ui.sweep_desk import LAB_REASON
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
