@@ -273,7 +273,7 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
     try:
         assert grabbed, "three grabs aimed at the moving handle missed"
         wait_for(lambda: "drag replaces the constant force" in app.body(), what="the notice that the drag replaced F")
-        assert shared(lab).runner.snapshot.scenario.force == "external"
+        assert shared(lab).runner.snapshot.scenario.force == "drag"
     finally:
         app.page.mouse.up()
         shared(lab).commands.set_speed(1.0)
