@@ -13,6 +13,8 @@ sim_thread.py   SimThread: owns the Simulation, steps it at real time x speed, p
                 Pacer: one thread stepping many SimThreads (lab mode)
 panels.py       the control panel (Run, Controller, Force, Plant tabs, one builder each) and its callbacks
 lessons_view.py the Lessons tab
+sweep_tab.py    the Sweep tab: two settings of the schema, a map, its cells loaded live or as the twin
+sweep_desk.py   SweepDesk: one simulation's background sweep (one worker process), progress and map
 scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
