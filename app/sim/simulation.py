@@ -10,40 +10,32 @@ from pathlib import Path
 import numpy as np
 
 from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
-from app.control.laws import FORCE_ESTIMATE, LawParams
-from app.control.observation import ControllerModel
+from app.control.laws import LawParams
 from app.control.references import Reference, make_reference
-from app.control.student import ControllerError, ControllerFile, trusted
-from app.errors import ConfigError, SingularJacobianError
+from app.control.student import ControllerError, ControllerFile, ControllerFileError, LoadedController, trusted
+from app.errors import ConfigError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
+from app.sim.divergence import JUMP_MEMORY, REFERENCE_JUMP, ReferenceJump, divergence_cause, reference_jump
 from app.sim.forces import DragForce, ForceProfile, make_force
+from app.sim.history import FrozenPsi
 from app.sim.recorder import Recorder, Recording
 from app.sim.scenario import Scenario
-from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
-from app.sim.student_loop import CONTROLLER_STATUS_NAME, STATUS_CONTROLLER, StudentLoop
+from app.sim.student_loop import (
+    CONTROLLER_STATUS_NAME,
+    N_PLANT,
+    STATUS_CONTROLLER,
+    StudentLoop,
+    student_loop,
+    unloaded_spec,
+)
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
-#: |sin(theta_2)| below which the arm counts as near-singular (det J_e ∝ sin theta_2): the status
-#: line warns, and a divergence from such a pose is blamed on the arm rather than on the gains.
-NEAR_SINGULAR_SIN = 0.2
-#: A divergence is blamed on a gain when it sets a rate this close to RK4's step limit (or beyond).
-STIFF_RATIO = 0.8
-#: A live change of trajectory that moves X_d(t) by more than this [m] is a reference jump ...
-REFERENCE_JUMP = 0.05
-#: ... and a stop this soon after it [s] names the jump as its cause (the controller pulls the
-#: robot toward the new path at full gain: paper -> hold at 15 s asks for 3 m at once).
-JUMP_MEMORY = 30.0
-
-
-def _gain(values: tuple[float, ...]) -> str:
-    """A scalar gain as a number, a diagonal as a list."""
-    return f"{values[0]:g}" if len(values) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
 @dataclass(frozen=True)
@@ -53,32 +45,6 @@ class StopReason:
     status: str  #: diverged | singular | joint_limit | controller_error
     t: float  #: simulation time of the last good state [s]
     message: str
-
-
-@dataclass(frozen=True)
-class ReferenceJump:
-    """A live trajectory change that moved the reference X_d(t) at once (Simulation.update)."""
-
-    t: float  #: when [s]
-    size: float  #: largest jump of the end-effector's or the platform point's X_d [m]
-    old: str  #: trajectory before
-    new: str  #: trajectory after
-
-    def describe(self) -> str:
-        """The cause, in words, for a stop message."""
-        return (
-            f"The reference jumped: at t = {self.t:.2f} s the trajectory changed from {self.old} to "
-            f"{self.new} mid-run and X_d moved {self.size:.2f} m at once, so the controller drove the "
-            "robot at full gain toward a path far from it; change the trajectory from t = 0 instead "
-            "(the live app restarts the run when you choose one)"
-        )
-
-
-def reference_jump(old: Reference, new: Reference, t: float) -> float:
-    """max(|Δx_ee, Δy_ee|, |Δx_p, Δy_p|) between two references at time t [m]."""
-    X_old, X_new = old.sample(np.array([t]))[0][0], new.sample(np.array([t]))[0][0]
-    d = X_new - X_old
-    return float(max(np.hypot(d[0], d[1]), np.hypot(d[2], d[3])))
 
 
 class Simulation:
@@ -99,11 +65,16 @@ class Simulation:
     ) -> None:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
+        #: Psi_hat's state where the recorder rows do not hold it (app.sim.history: rewind and branch)
+        self.frozen_psi = FrozenPsi()
         self._force_override = force
         self.controller_file = controller
         self.student: StudentLoop | None = None
         self.jump: ReferenceJump | None = None  #: the last live reference jump since t = 0
         self.scenario = scenario
+        self.step_count = 0
+        self.stop: StopReason | None = None
+        self._call_at_record = True
         self._configure(scenario)
         self.reset()
 
@@ -140,24 +111,33 @@ class Simulation:
         else:
             self.force = make_force(sc)
         self.log_every = max(1, round(sc.log_dt / sc.dt))
-        self.student = self._student_loop(sc) if student else None
+        self.student = None if not student else self._student_loop(sc, fresh=False)
+        if self.student is None:
+            self._w_for: LoadedController | None = None  # w is stale once a built-in law runs
 
-    def _student_loop(self, sc: Scenario) -> StudentLoop:
-        """The Python loop of the scenario's controller file (its first-call returns kept on updates)."""
+    def _student_loop(self, sc: Scenario, fresh: bool) -> StudentLoop | None:
+        """The Python loop of the scenario's controller file, or None (and a stop) if it does not load.
+
+        A live change (`fresh` False) keeps the version of the file the run started with; a reset
+        takes the file as loaded now, so a saved edit runs from t = 0 and never mid-run.
+        """
         if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
             self.controller_file = trusted(sc.controller)
-        model = ControllerModel.make(
-            self.law.geo, self.law.Pi, self.law.psi_nominal, (self.law.lam, self.law.K, self.law.Kf, self.law.Ku)
-        )
-        loop = StudentLoop(self.controller_file.loaded(), model, self.law, self.plant, self.limits)
-        if self.student is not None and self.student.controller is loop.controller:
-            loop.returns = self.student.returns
-        return loop
+        try:
+            return student_loop(self.controller_file, self.student, fresh, self.law, self.plant, self.limits)
+        except ControllerFileError as exc:
+            self._call_at_record = False  # nothing to call: the file does not load
+            self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"does not load: {exc}")
+            return None
 
     @property
     def controller_spec(self) -> ControllerSpec:
         """What the running controller estimates and adapts (a file's: from what it returns)."""
-        return self.student.spec if self.student is not None else controller_spec(self.scenario.controller)
+        if self.student is not None:
+            return self.student.spec
+        if is_controller_file(self.scenario.controller):
+            return unloaded_spec(self.scenario.controller)
+        return controller_spec(self.scenario.controller)
 
     def update(self, scenario: Scenario) -> None:
         """Take new settings now, keeping the state (live changes of gains, controller, force).
@@ -172,6 +152,10 @@ class Simulation:
             size = reference_jump(old_reference, self.reference, self.t)
             if size > REFERENCE_JUMP:
                 self.jump = ReferenceJump(self.t, size, old_name, scenario.trajectory)
+        self.frozen_psi.switch(self.t, self.law.adapts, self.y[cl.PSI_HAT])
+        span = self.recorder.span()
+        if span is not None:
+            self.frozen_psi.prune(span[0])
 
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0; the recording restarts."""
@@ -186,19 +170,22 @@ class Simulation:
         self.y = y
         self._rng = np.random.default_rng(sc.seed)  # at reset only: a live change keeps the noise going
         self.step_count = 0
-        self.stop: StopReason | None = None
+        self.stop = None
         self.jump = None
         self.recorder.clear()
         self._call_at_record = True
+        if is_controller_file(sc.controller):
+            self.student = self._student_loop(sc, fresh=True)  # the file as loaded now
+            self.w = np.concatenate([y[:11], np.zeros(0 if self.student is None else self.student.controller.n_states)])
+        self._w_for = None if self.student is None else self.student.controller
         if self.student is not None:
-            self.student = self._student_loop(sc)  # the file as loaded now
             self.student.returns = None  # what it returns is probed afresh
             try:
                 self.w = self.student.initial_state(y[cl.Q], sc)
             except ControllerError as exc:
-                self.w = np.concatenate([y[:11], np.zeros(self.student.controller.n_states)])
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, f"stopped at t = 0.000 s: {exc}")
                 self._call_at_record = False  # no state to call control() with
+        self.frozen_psi.restart(self.law.adapts, y[cl.PSI_HAT])
         self._record()
 
     @property
@@ -260,6 +247,8 @@ class Simulation:
         refs, forces, sensors = self._inputs(starts, hs)
         log_after = (ends > 0) & (ends % self.log_every == 0)
         error = None
+        if self.student is not None and not self._adopted(self.student):
+            return 0
         if self.student is not None:
             w, m, status, rows, n_rows, y_rejected, error = self.student.steps(
                 self.w, starts, hs, refs, forces, sensors, log_after
@@ -316,12 +305,24 @@ class Simulation:
         refs, forces, sensors = self._inputs(t, np.array([self.scenario.dt]))
         force_now = self.force.sample(t)[0]
         sensor_now = force_now + (sensors[0, 0] - forces[0, 0])
-        if self.student is not None:
+        if self.student is not None and self._adopted(self.student):
             row, error = self.student.outputs(self.t, self.w, refs[0, 0], force_now, sensor_now, self._call_at_record)
             if error is not None and self.stop is None:
                 self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
             return row
         return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
+
+    def _adopted(self, loop: StudentLoop) -> bool:
+        """Whether w holds this file's states; a live switch to the file starts them at initial_state
+        (the robot goes on from where it is). False, with a stop, if initial_state fails."""
+        if self._w_for is not loop.controller:
+            self._w_for = loop.controller
+            self.w, error = loop.adopt(self.y[:N_PLANT], self.scenario)
+            if error is not None:
+                self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"stopped at t = {self.t:.3f} s: {error}")
+                self._call_at_record = False
+                return False
+        return True
 
     def _record(self) -> None:
         last = self.recorder.last()
@@ -329,50 +330,8 @@ class Simulation:
             self.recorder.append(self.t, self.outputs())
 
     def _divergence_cause(self) -> str:
-        """The likeliest reason for a blow-up: a gain RK4 cannot follow at dt, the arm, or neither."""
-        sc = self.scenario
-        q = self.y[cl.Q]  # the last good state
-        Kf = min(sc.Kf) if self.law.force_source == FORCE_ESTIMATE else None
-        try:
-            m_min = smallest_task_inertia(self.robot, PlantModification(sc.payload, sc.param_scale), q)
-        except (ConfigError, SingularJacobianError, np.linalg.LinAlgError):  # J_e singular there: the arm is the cause
-            m_min = math.nan
-        stiff = closed_loop_stiffness(m_min, max(sc.K), Kf) if math.isfinite(m_min) else None
-        if stiff is not None and stiff.step_ratio(sc.dt) > STIFF_RATIO:
-            dt_max = RK4_REAL_LIMIT / stiff.rate
-            if stiff.by_kf:
-                return (
-                    f"K_f = {_gain(sc.Kf)} is too small for dt = {sc.dt} s: the force estimate rings at "
-                    f"sqrt(1/(m K_f)) = {stiff.rate:.0f} 1/s (m = {m_min:.2f} kg, the lightest task-space "
-                    f"inertia) and RK4 needs rate·dt < {RK4_REAL_LIMIT}; raise K_f above "
-                    f"{1.0 / (m_min * (RK4_REAL_LIMIT / sc.dt) ** 2):.1g} or reduce dt below {dt_max:.2g} s"
-                )
-            return (
-                f"K = {_gain(sc.K)} is too stiff for dt = {sc.dt} s: s decays at K/m = {stiff.rate:.0f} 1/s "
-                f"(m = {m_min:.2f} kg, the lightest task-space inertia) and RK4 needs rate·dt < "
-                f"{RK4_REAL_LIMIT}; lower K below {rk4_gain_limit(m_min, sc.dt):.0f} or reduce dt below "
-                f"{dt_max:.2g} s"
-            )
-        if max(sc.lam) * sc.dt > STIFF_RATIO * RK4_REAL_LIMIT:
-            return f"Lambda = {_gain(sc.lam)} is too stiff for dt = {sc.dt} s; lower it or reduce dt"
-        sin_2 = math.sin(float(q[6]))
-        if abs(sin_2) < NEAR_SINGULAR_SIN:
-            return (
-                f"The arm was nearly singular (|sin theta_2| = {abs(sin_2):.3f} at the last good state): "
-                "the force or the trajectory stretched or folded it, and J_e^-1 asked for unbounded "
-                "joint rates; a smaller force, compensation (F_hat) or a reference that keeps the arm "
-                "bent avoids it"
-            )
-        adaptation = (
-            f"the parameter adaptation (K_u = {_gain(sc.Ku)}: Psi_hat moves at a rate ∝ 1/K_u), "
-            if self.law.adapts
-            else ""
-        )
-        ratio = "" if stiff is None else f" (fastest rate·dt = {stiff.rate * sc.dt:.2f} < {RK4_REAL_LIMIT})"
-        return (
-            f"No gain is beyond what RK4 can follow at dt = {sc.dt} s{ratio}; what grew is likely "
-            f"{adaptation}a force too large for the motors or a plant far from the model"
-        )
+        """The likeliest reason for a blow-up (app.sim.divergence)."""
+        return divergence_cause(self.scenario, self.robot, self.y[cl.Q], self.law)
 
     def _stopped(self, status: int, t_fail: float, y_rejected: np.ndarray) -> None:
         name = cl.STATUS_NAMES[status]
@@ -404,3 +363,10 @@ class Simulation:
         last = self.recorder.last()
         if last is None or last[0] < self.t - 1e-12:
             self._record()
+
+
+def warm_up(robot: RobotModel | None = None) -> None:
+    """Compile (or load from numba's cache) the closed loop's kernels: one short run of each code path used live."""
+    sim = Simulation(Scenario(), robot)
+    sim.advance(2)
+    sim.outputs()

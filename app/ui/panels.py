@@ -19,46 +19,20 @@ from typing import Any
 
 import viser
 
-from app.control.controllers import CONTROLLERS
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
+from app.ui.controller_choices import ControllerChoices, refresh
 from app.ui.page import page_extras
+from app.ui.panel_text import COMPARE_OFF, SCENE_LEGEND
 from app.ui.setting_widgets import SettingWidget, add_tab_settings
 from app.ui.sweep_tab import add_sweep_tab
-from app.ui.widgets import Bounds, Echo, LogSlider, set_value
+from app.ui.widgets import OPEN, Bounds, Echo, Gate, LogSlider, guarded, set_value
 
 __all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
 
 #: The section 5 gains the "paper defaults" button restores.
 PAPER = Scenario()
-
-#: What the colours in the 3D view mean (shown under the Run tab).
-SCENE_LEGEND = (
-    '<span style="color:#dc2828">━━</span> true force F, '
-    '<span style="color:#1e5adc">━━</span> estimate F̂ (arrows at the end-effector, 10 cm = 10 N)  \n'
-    '<span style="color:#783caa">━━</span> end-effector, last 10 s · '
-    '<span style="color:#c8aaeb">━━</span> its desired path  \n'
-    '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
-    '<span style="color:#96bee1">━━</span> its desired path  \n'
-    "Drag the gizmo at the end-effector to push it (Force tab: k_s, F_max); in presenter mode only the "
-    "unlocked teacher has one."
-)
-
-#: "compare with": no twin, or a twin under one of the four controllers.
-COMPARE_OFF = "no twin"
-COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
-
-
-@dataclass(frozen=True)
-class Gate:
-    """Who may change settings from this panel: `allowed()`, else `refused()` is called instead."""
-
-    allowed: Callable[[], bool]
-    refused: Callable[[], None]
-
-
-OPEN = Gate(lambda: True, lambda: None)
 
 
 @dataclass
@@ -101,9 +75,11 @@ class Panels:
     bias_x: viser.GuiSliderHandle[float]
     bias_y: viser.GuiSliderHandle[float]
     lessons_tab: viser.GuiTabHandle
+    run_tab: viser.GuiTabHandle  #: for what a seat adds to the Run tab (the timeline)
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
     download_png: viser.GuiButtonHandle
+    download_page: viser.GuiButtonHandle
     echo: Echo
     bounds: Bounds
     gate: Gate = OPEN
@@ -111,6 +87,7 @@ class Panels:
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
     locked: bool = False  #: settings disabled (presenter mode's viewers)
     stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
+    choices: ControllerChoices = field(default_factory=ControllerChoices)  #: built-ins + controller files
 
     @contextmanager
     def muted(self) -> Iterator[None]:
@@ -150,24 +127,18 @@ class Panels:
     def show_compare(self, controller: str | None) -> None:
         """Write the comparison twin's controller (or off) into its dropdown."""
         with self.muted():
-            set_value(self.compare, controller or COMPARE_OFF)
+            refresh(self.compare, (COMPARE_OFF, *self.choices.labels()), self.bounds)
+            set_value(self.compare, COMPARE_OFF if controller is None else self.choices.label(controller))
         self.bounds.remember(self.compare)
 
     def show(self, sc: Scenario) -> None:
         """Write a scenario into the widgets (lesson load, paper defaults)."""
         with self.muted():
+            refresh(self.controller, self.choices.labels(), self.bounds)  # a file's name may have changed
             for name, widget in self.settings.items():
                 if widget.setting.scope == "scenario":
-                    widget.show(getattr(sc, name))
-            self.controller_info.content = controller_markdown(sc.controller)
-
-
-def controller_markdown(name: str) -> str:
-    """What the chosen controller knows and adapts."""
-    spec = CONTROLLERS[name]
-    force = {0: "F̂ = 0 (no compensation)", 1: "F̂ = force sensor reading", 2: "F̂ adapted, Eq. (34)/(44)"}
-    psi = "Ψ̂ adapted, Eq. (45)" if spec.adapts_parameters else "Ψ = nominal URDF values"
-    return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
+                    widget.show(self.choices.label(sc.controller) if name == "controller" else getattr(sc, name))
+            self.controller_info.content = self.choices.markdown(sc.controller)
 
 
 def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
@@ -179,7 +150,8 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     reset_now = gui.add_button("Reset", color="red", visible=False, hint="Back to t = 0 with the same settings")
     tabs = gui.add_tab_group()
 
-    with tabs.add_tab("Run"):
+    run = tabs.add_tab("Run")
+    with run:
         run_tab = _run_tab(gui, commands, bounds)
     with tabs.add_tab("Controller"):
         controller_tab = _controller_tab(gui, commands, bounds)
@@ -206,9 +178,11 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         **plant_tab,
         settings={name: w for widgets in tab_widgets for name, w in widgets.items()},
         lessons_tab=lessons_tab,
+        run_tab=run,
         echo=echo,
         bounds=bounds,
         gate=gate,
+        choices=commands.choices,
     )
     _limit(panels)
     panels.controls = _lockable(panels) + sweep_controls
@@ -236,6 +210,11 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
         hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
         "`mm-lab run --from FILE` replays it",
     )
+    download_page = gui.add_button(
+        "Download page",
+        icon=viser.Icon.WORLD_WWW,
+        hint="The same rows as one HTML page that plays offline (3D replay, charts, scenario): `mm-lab publish`",
+    )
     download_png = gui.add_button(
         "Download figure",
         icon=viser.Icon.PHOTO,
@@ -254,6 +233,7 @@ def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str,
         "trails": trails,
         "download_csv": download_csv,
         "download_png": download_png,
+        "download_page": download_page,
     }
 
 
@@ -266,13 +246,13 @@ def _setting_values(commands: Commands) -> Callable[[Setting], Any]:
 
 def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
     """The Controller tab: the controller, its comparison twin and the gains (Eqs. (24)-(26), (34), (45))."""
-    value = _setting_values(commands)
-    controller = SettingWidget(gui, setting("controller"), value(setting("controller")), bounds)
-    controller_info = gui.add_markdown(controller_markdown(commands.scenario.controller))
+    value, choices, sc = _setting_values(commands), commands.choices, commands.scenario
+    controller = SettingWidget(gui, setting("controller"), choices.label(sc.controller), bounds, choices.labels())
+    controller_info = gui.add_markdown(choices.markdown(sc.controller))
     compare = gui.add_dropdown(
         "compare with",
-        COMPARE_CHOICES,
-        initial_value=commands.compare or COMPARE_OFF,
+        (COMPARE_OFF, *choices.labels()),
+        initial_value=COMPARE_OFF if commands.compare is None else choices.label(commands.compare),
         hint="A translucent orange twin runs the same scenario and force under this controller "
         "(the plots get a chart of both errors); choosing restarts both at t = 0",
     )
@@ -294,8 +274,8 @@ def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
 
     def drag_help() -> None:
         gui.add_markdown(
-            "**drag**: pull the gizmo at the end-effector; a spring F = k_s (p_handle − p_ee), "
-            "at most F_max, pushes it. Release: F = 0.  \n"
+            "**drag**: pull the handle above the end-effector (magenta ball); a spring F = k_s (p_handle − p_ee), "
+            "at most F_max, pushes it, in place of the force profile. Release: F = 0.  \n"
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
 
@@ -329,35 +309,13 @@ def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
 
 def _limit(p: Panels) -> None:
     """What the inputs that are not declared settings may hold (the settings' own come with their widgets)."""
-    p.bounds.choice(p.compare, COMPARE_CHOICES)
+    p.bounds.choice(p.compare, (COMPARE_OFF, *p.choices.labels()))
 
 
 def _lockable(p: Panels) -> list[Any]:
     """Every input a locked panel disables (view options and downloads stay enabled)."""
     inputs = [i for w in p.settings.values() for i in w.inputs]
     return [p.reset_now, p.play, p.step, p.reset, p.trails, p.compare, p.paper_gains, *inputs]
-
-
-def guarded(p: Panels, commands: Commands, fn: Callable[..., object]) -> Callable[..., None]:
-    """A settings callback: ignores echoes of `Panels.show`, asks the gate, checks the value, catches errors.
-
-    For callbacks given a GuiEvent (on_update/on_click) the event's widget is checked by `Bounds`.
-    """
-    safe = commands.guard(fn)
-
-    def call(*args: Any) -> None:
-        if p.echo.muted:
-            return
-        if not p.gate.allowed():
-            p.gate.refused()
-            return
-        target = getattr(args[0], "target", None) if args else None
-        if target is not None and not p.bounds.accept(target):
-            commands.notify(f"refused a value outside what {target.label!r} offers")
-            return
-        safe(*args)
-
-    return call
 
 
 def _wire(p: Panels, commands: Commands) -> None:
@@ -387,7 +345,9 @@ def _wire(p: Panels, commands: Commands) -> None:
     p.play.on_click(live(on_play))
     p.step.on_click(live(lambda _: commands.step(0.1)))
     p.compare.on_update(
-        live(lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else str(p.compare.value)))
+        live(
+            lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else p.choices.value(p.compare.value))
+        )
     )
 
     def on_paper(_: Any) -> None:
@@ -414,7 +374,8 @@ def _apply(p: Panels, commands: Commands, name: str) -> Callable[[Any], object]:
 
     def change(value: Any) -> object:
         if name == "controller":
-            p.controller_info.content = controller_markdown(value)
+            value = p.choices.value(value)  # a label -> a built-in or a trusted file, never a path sent
+            p.controller_info.content = p.choices.markdown(value)
         return commands.change(**{name: value})
 
     return change
