@@ -40,3 +40,17 @@ def require_chromium() -> None:
         if os.environ.get("CI"):  # .ci/run installs chromium: never let the browser tests vanish there
             raise RuntimeError("CI=true but Debian's chromium is not installed")
         pytest.skip("Debian's chromium is not installed", allow_module_level=True)
+
+
+def project_to_page(page: Any, cam: Any, p_world: Any) -> Any:
+    """A world point -> page CSS pixels through a viser client's camera (OpenCV convention)."""
+    import numpy as np
+    from viser import transforms as vtf
+
+    R_world_cam = vtf.SO3(np.asarray(cam.wxyz)).as_matrix()
+    p = R_world_cam.T @ (np.asarray(p_world, dtype=float) - np.asarray(cam.position))
+    f = 0.5 * cam.image_height / np.tan(0.5 * cam.fov)
+    uv = np.array([f * p[0] / p[2] + 0.5 * cam.image_width, f * p[1] / p[2] + 0.5 * cam.image_height])
+    box = page.locator("canvas").first.bounding_box()
+    scale = np.array([box["width"] / cam.image_width, box["height"] / cam.image_height])
+    return np.array([box["x"], box["y"]]) + uv * scale

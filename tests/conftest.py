@@ -7,10 +7,12 @@ that task-space quantities are well conditioned and tolerances can stay tight.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 from hypothesis import settings
+from viser_wire import WireSwarm
 
 from app.model.dynamics import DynamicsModel, plant_model
 from app.model.parameters import PlantModification, beta_from_model
@@ -86,3 +88,13 @@ def geo(robot: RobotModel) -> np.ndarray:
 def beta(plant: DynamicsModel) -> np.ndarray:
     """Planar parameters of the exact plant."""
     return beta_from_model(plant.model)
+
+
+@pytest.fixture
+def swarm() -> Iterator[WireSwarm]:
+    """Raw websocket clients of a running app (tests/viser_wire.py), closed after the test."""
+    clients = WireSwarm()
+    try:
+        yield clients
+    finally:
+        clients.close()

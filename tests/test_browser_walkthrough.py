@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import launch_chromium, project_to_page, require_chromium
 from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -76,17 +76,8 @@ class Page:
         return np.asarray(cam.position) - np.asarray(cam.look_at)
 
     def project(self, p_world: np.ndarray) -> np.ndarray:
-        """World point -> page CSS pixels through the client's camera (OpenCV convention)."""
-        from viser import transforms as vtf
-
-        cam = self.client.camera
-        R_world_cam = vtf.SO3(np.asarray(cam.wxyz)).as_matrix()
-        p = R_world_cam.T @ (np.asarray(p_world, dtype=float) - np.asarray(cam.position))
-        f = 0.5 * cam.image_height / np.tan(0.5 * cam.fov)
-        uv = np.array([f * p[0] / p[2] + 0.5 * cam.image_width, f * p[1] / p[2] + 0.5 * cam.image_height])
-        box = self.page.locator("canvas").first.bounding_box()
-        scale = np.array([box["width"] / cam.image_width, box["height"] / cam.image_height])
-        return np.array([box["x"], box["y"]]) + uv * scale
+        """World point -> page CSS pixels through the client's camera."""
+        return project_to_page(self.page, self.client.camera, p_world)
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,6 @@ import shutil
 import threading
 import time
 import weakref
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -53,15 +52,6 @@ def rss_mb() -> float:
 
 def sim_threads() -> int:
     return sum(1 for t in threading.enumerate() if t.name == "mm-lab-sim" and t.is_alive())
-
-
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    swarm = WireSwarm()
-    try:
-        yield swarm
-    finally:
-        swarm.close()
 
 
 def serving(**kwargs: Any) -> AppServer:
@@ -302,7 +292,7 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
         refs = [weakref.ref(s) for s in mode.by_client.values()]
         swarm.disconnect([a])
         wait_for(lambda: _has(c, "F_x [N]"), what="the waiting browser to get its simulation")
-        assert len(mode.by_client) == 2
+        wait_for(lambda: len(mode.by_client) == 2, what="two simulations again")
         swarm.disconnect([b, c])
         wait_for(lambda: not mode.by_client and len(mode.pacer) == 0, what="every session freed")
         gc.collect()
@@ -470,7 +460,10 @@ def test_presenter_seats_come_and_go(swarm: WireSwarm) -> None:
             time.sleep(0.4)
             swarm.disconnect(group)
         wait_for(lambda: len(presenter(lab).seats) == 1 and len(shared(lab).seats) == 1, what="only the teacher's seat")
-        assert len(shared(lab).scene.extra_handles) == 1 and len(shared(lab).scene._framing) <= 1
+        wait_for(  # a departed viewer is forgotten by the camera a moment after its seat goes
+            lambda: len(shared(lab).scene.extra_handles) == 1 and len(shared(lab).scene._framing) <= 1,
+            what="only the teacher's handle and camera",
+        )
         swarm.disconnect([teacher])
         wait_for(lambda: not presenter(lab).seats and not shared(lab).scene.extra_handles, what="no seat left")
         wait_for(lambda: shared(lab).runner.waiting, what="the simulation to wait for a browser again")

@@ -12,7 +12,6 @@ import os
 import textwrap
 import time
 import urllib.request
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -60,15 +59,6 @@ def ctrl(tmp_path: Path) -> Path:
     save(path, THEOREM_2)
     student.trust(path)  # what `mm-lab serve --controller ctrl.py` does first
     return path
-
-
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    s = WireSwarm()
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def start(path: Path, **kw: object) -> AppServer:

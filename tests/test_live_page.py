@@ -9,13 +9,11 @@ from __future__ import annotations
 import functools
 import json
 import re
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import polling
-import pytest
 from live_app import shared
 from viser_wire import Download, WireClient, WireSwarm
 
@@ -25,15 +23,6 @@ from app.ui.server import AppServer, Rates
 
 TEST_RATES = Rates(scene=15.0, camera=5.0, plots=4.0, paths=1.0, status=4.0)
 wait_for = functools.partial(polling.wait_for, timeout=30.0)
-
-
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    swarm = WireSwarm()
-    try:
-        yield swarm
-    finally:
-        swarm.close()
 
 
 def _serving(**kwargs: Any) -> AppServer:

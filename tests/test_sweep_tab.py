@@ -4,7 +4,6 @@ a cell, and who may start one (presenter mode: the unlocked teacher; lab mode: n
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterator
 
 import numpy as np
 import polling
@@ -126,15 +125,6 @@ def _has(client: WireClient, label: str) -> bool:
         return True
     except KeyError:
         return False
-
-
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    swarm = WireSwarm()
-    try:
-        yield swarm
-    finally:
-        swarm.close()
 
 
 @pytest.mark.slow
