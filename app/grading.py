@@ -9,7 +9,6 @@ them; `gradescope` gives Gradescope's results JSON (`{"score", "tests": [{"name"
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from app.control.student import ControllerFile, ControllerFileError, trust
-from app.lesson import lessons_dir
+from app.lesson import lessons_dir, load_defined
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
@@ -127,15 +126,7 @@ def exercises_dir() -> Path:
 
 def load_exercise_file(path: Path) -> Exercise:
     """The EXERCISE defined by one exercise file."""
-    spec = importlib.util.spec_from_file_location(f"lessons.exercises._{path.stem}", path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot load exercise {path}")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    exercise = getattr(module, "EXERCISE", None)
-    if not isinstance(exercise, Exercise):
-        raise ImportError(f"{path} defines no EXERCISE = Exercise(...)")
-    return exercise
+    return load_defined(path, f"lessons.exercises._{path.stem}", "EXERCISE", Exercise)
 
 
 def discover_exercises() -> list[Exercise]:

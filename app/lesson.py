@@ -12,6 +12,7 @@ import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 from app.sim.scenario import Scenario
 
@@ -46,17 +47,25 @@ def lessons_dir() -> Path:
     return Path(lessons.__file__).resolve().parent
 
 
-def load_lesson_file(path: Path) -> Lesson:
-    """The LESSON defined by one lesson file."""
-    spec = importlib.util.spec_from_file_location(f"lessons._{path.stem}", path)
+T = TypeVar("T")
+
+
+def load_defined(path: Path, module_name: str, name: str, kind: type[T]) -> T:
+    """The object `name` (of type `kind`) that one of the project's own files defines (lessons, exercises)."""
+    spec = importlib.util.spec_from_file_location(module_name, path)
     if spec is None or spec.loader is None:
-        raise ImportError(f"cannot load lesson {path}")
+        raise ImportError(f"cannot load {path}")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    lesson = getattr(module, "LESSON", None)
-    if not isinstance(lesson, Lesson):
-        raise ImportError(f"{path} defines no LESSON = Lesson(...)")
-    return lesson
+    found = getattr(module, name, None)
+    if not isinstance(found, kind):
+        raise ImportError(f"{path} defines no {name} = {kind.__name__}(...)")
+    return found
+
+
+def load_lesson_file(path: Path) -> Lesson:
+    """The LESSON defined by one lesson file."""
+    return load_defined(path, f"lessons._{path.stem}", "LESSON", Lesson)
 
 
 def discover_lessons() -> list[Lesson]:

@@ -19,7 +19,7 @@ from app.sim.claims import Tolerances
 WARN_SECONDS, WARN_CSV_BYTES = 60.0, 200e6
 #: Rough cost of one RK4 step of the compiled loop [s] (benchmarks/bench_closed_loop.py) and of one
 #: CSV row [bytes] (about 53 numbers of ~20 characters).
-STEP_SECONDS, CSV_ROW_BYTES = 25e-6, 1100
+STEP_SECONDS, CSV_ROW_BYTES = 12e-6, 1100
 #: A controller file's Python RK4 step costs about this many compiled steps (benchmarks/bench_student.py).
 FILE_STEP_FACTOR = 10.0
 
