@@ -133,6 +133,9 @@ def test_a3_the_gain_box_takes_the_value_typed(app: Page) -> None:
             lambda v=value: np.allclose(shared(lab).runner.query(lambda s: s.law.Kf), v, rtol=1e-12),  # type: ignore[misc]
             what=f"K_f = {value:g} exactly in the simulation",
         )
+    # A keystroke goes out at once and holds the panel's 50 ms throttle, so the value typed next is
+    # held back: Enter right after it must still commit that value, not the one before (CI saw it lost).
+    box.fill("5")
     box.fill("1e-9")
     box.press("Enter")
     wait_for(lambda: "refused" in app.body(), what="the refusal on the status line")

@@ -5,6 +5,12 @@ no id, so its `<label for=...>` names nothing and a screen reader cannot name th
 passcode, the value boxes of the log sliders). The script links such labels: it gives the input in
 the label's row the id the label points at, again whenever viser re-renders the panel.
 
+viser's panel sends every message through one 50 ms throttle that keeps only the latest message: a
+value typed less than 50 ms after the previous message is held back, and an Enter pressed before it
+leaves replaces it with the form's submit, so the server commits the old value and never hears the
+new one. The script holds Enter in a form's text input back by 120 ms (past that throttle) and then
+submits the form itself, so the value always goes out before its submit.
+
 Everything here is the project's own constant text: nothing a browser sent goes into it.
 """
 
@@ -31,6 +37,15 @@ if (!window.mmLabLabels) {
     if (!due) { due = true; requestAnimationFrame(link); }
   }).observe(document.body, { childList: true, subtree: true });
   link();
+  document.addEventListener('keydown', function (event) {
+    var input = event.target;
+    if (event.key !== 'Enter' || event.isComposing || !input || input.tagName !== 'INPUT') return;
+    var form = input.form;
+    if (!form || typeof form.requestSubmit !== 'function') return;
+    event.preventDefault();
+    event.stopPropagation();
+    setTimeout(function () { if (form.isConnected) form.requestSubmit(); }, 120);
+  }, true);
 }
 """
 

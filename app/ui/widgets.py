@@ -182,11 +182,13 @@ class LogSlider:
 
     def set(self, value: float) -> None:
         """Show `value` (the slider clipped to its range, the box and the label exact)."""
+        changed = float(value) != self._value
         self._value = float(value)
         set_value(self.handle, self._exponent(value))
         if self.bounds is not None:
             self.bounds.remember(self.handle)
-        set_value(self.box, box_text(self._value))
+        if changed:  # the same value again leaves the box alone: it may hold what the user is typing
+            set_value(self.box, box_text(self._value))
         self.relabel()
 
     def relabel(self) -> None:
