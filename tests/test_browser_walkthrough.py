@@ -127,15 +127,16 @@ def test_a3_the_gain_box_takes_the_value_typed(app: Page) -> None:
     box = app.page.get_by_label("type K_f", exact=True)  # its label names it (A11)
     assert box.input_value(timeout=TIMEOUT * 1000) == "0.005"  # the value, not its log10
     for typed, value in (("0.001", 1e-3), ("1e-4", 1e-4)):
-        box.fill(typed)
-        box.press("Enter")
+        # Typed as a user types, Enter at once: the first key goes out and the rest wait in the
+        # panel's 50 ms throttle, where viser let the form's submit replace them (CI lost a value).
+        box.click()
+        app.page.keyboard.press("Control+A")
+        app.page.keyboard.type(typed)
+        app.page.keyboard.press("Enter")
         wait_for(
             lambda v=value: np.allclose(shared(lab).runner.query(lambda s: s.law.Kf), v, rtol=1e-12),  # type: ignore[misc]
             what=f"K_f = {value:g} exactly in the simulation",
         )
-    # A keystroke goes out at once and holds the panel's 50 ms throttle, so the value typed next is
-    # held back: Enter right after it must still commit that value, not the one before (CI saw it lost).
-    box.fill("5")
     box.fill("1e-9")
     box.press("Enter")
     wait_for(lambda: "refused" in app.body(), what="the refusal on the status line")
