@@ -20,19 +20,20 @@ from lessons._common import verdict
 
 TITLE = "The nonholonomic platform: the wheels forbid sideways motion"
 
-TEXT = """
+TEXT = r"""
 The platform rolls on two driven wheels. A wheel can roll and the platform can turn, but no wheel
 can slide along its axle. With q = [x_c, y_c, φ, θ_r, θ_l, θ₁, θ₂] these are m = 3 velocity
-constraints, **Eq. (2)**: A(q) q̇ = 0, whose rows (Appendix) say
+constraints, **Eq. (2)**: $A(q)\,\dot q = 0$, whose rows (Appendix) say
 
-- no side slip: −sin φ ẋ_c + cos φ ẏ_c − d φ̇ = 0
-- the right wheel rolls: −cos φ ẋ_c − sin φ ẏ_c − b φ̇ + r θ̇_r = 0
-- the left wheel rolls: −cos φ ẋ_c − sin φ ẏ_c + b φ̇ + r θ̇_l = 0
+- no side slip: $-\sin\phi\, \dot x_c + \cos\phi\, \dot y_c - d\, \dot\phi = 0$
+- the right wheel rolls: $-\cos\phi\, \dot x_c - \sin\phi\, \dot y_c - b\, \dot\phi + r\, \dot\theta_r = 0$
+- the left wheel rolls: $-\cos\phi\, \dot x_c - \sin\phi\, \dot y_c + b\, \dot\phi + r\, \dot\theta_l = 0$
 
 They restrict velocities, not positions: the platform can still reach every (x, y, φ) by
 manoeuvring, so they cannot be integrated into constraints on q — they are *nonholonomic*. Every
-allowed velocity is q̇ = S(q) η̇, **Eq. (7)**, with the four free rates η̇ = [θ̇_r, θ̇_l, θ̇₁, θ̇₂] of
-**Eq. (8)**, and Sᵀ(q)Aᵀ(q) = 0, **Eq. (9)**. Multiplying the Lagrange equations (13) by Sᵀ removes
+allowed velocity is $\dot q = S(q)\,\dot\eta$, **Eq. (7)**, with the four free rates
+$\dot\eta = [\dot\theta_r, \dot\theta_l, \dot\theta_1, \dot\theta_2]$ of **Eq. (8)**, and $S^T(q)A^T(q) = 0$,
+**Eq. (9)**. Multiplying the Lagrange equations (13) by Sᵀ removes
 the constraint forces Aᵀλ and leaves the reduced model (14) that every controller here uses.
 
 Read the first row again: the point that cannot move sideways is the **midpoint of the wheel
@@ -48,8 +49,8 @@ central differences of x_c, y_c, φ, θ_r, θ_l, then A(q) q̇.
 - Drag the end-effector sideways to the platform's heading. The platform cannot slide: it turns
   and rolls, and the arm takes up the rest.
 - Watch the stripes on the wheels while the platform turns: turning needs θ̇_r ≠ θ̇_l, since
-  φ̇ = r(θ̇_r − θ̇_l)/(2b). *Download CSV* (Run tab) has `phi` and the wheel rates `theta_r_dot`, `theta_l_dot`
-  to check it.
+  $\dot\phi = r(\dot\theta_r - \dot\theta_l)/(2b)$. *Download CSV* (Run tab) has `phi` and the wheel
+  rates `theta_r_dot`, `theta_l_dot` to check it.
 
 **Questions**
 1. Why does the centre of mass move sideways when the platform turns, although no wheel slides?

@@ -18,18 +18,19 @@ from lessons._common import run, verdict
 
 TITLE = "Redundancy and the extended task: the singularity at θ₂ = 0"
 
-TEXT = """
+TEXT = r"""
 The robot has ρ = n − m = 4 free rates η̇ but the task, the end-effector position r = f(q) of
 **Eq. (15)**, has only s = 2 coordinates: it is *redundant* by l = ρ − s = 2. Its Jacobian J(q)
 of **Eq. (16)** is 2 × 4, so η̇ is not fixed by ṙ. The paper adds p = 2 task variables y = g(q),
 **Eq. (17)**: the position of a platform point, the arm's base, L_a ahead of the centre of mass.
 The extended task X = [r; y] = h(q), **Eq. (19)**, has as many coordinates as the robot has free
-rates, so Ẋ = J_e(q) η̇, **Eq. (20)**, has a square 4 × 4 J_e, and η̇ = J_e⁻¹Ẋ, **Eq. (21)**. Every
+rates, so $\dot X = J_e(q)\,\dot\eta$, **Eq. (20)**, has a square 4 × 4 J_e, and
+$\dot\eta = J_e^{-1}\dot X$, **Eq. (21)**. Every
 matrix of the task-space dynamics (22) carries J_e⁻¹ or J_e⁻ᵀ.
 
 The determinant factorises:
 
-det J_e = −(r²/2b) · (d + L_a) · L₁ L₂ · sin θ₂
+$$\det J_e = -\frac{r^2}{2b}\,(d + L_a)\, L_1 L_2 \sin\theta_2$$
 
 Two lessons sit in that formula.
 

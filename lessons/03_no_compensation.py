@@ -16,23 +16,23 @@ from lessons._common import run, verdict
 
 TITLE = "Tracking without force compensation: the steady offset e = −F/(ΛK)"
 
-TEXT = """
+TEXT = r"""
 The tracking errors of **Eq. (23)** are e = X_d − X and ė = Ẋ_d − Ẋ; **Eq. (24)** builds the
-reference velocity Ẋ_r = Ẋ_d + Λe and **Eq. (25)** the filtered error s = Ẋ_r − Ẋ = ė + Λe. The
-control law **Eq. (26)** is
+reference velocity $\dot X_r = \dot X_d + \Lambda e$ and **Eq. (25)** the filtered error
+$s = \dot X_r - \dot X = \dot e + \Lambda e$. The control law **Eq. (26)** is
 
-τ_x = M_x Ẍ_r + C_x Ẋ_r + G_x + K s − E_x F̂.
+$$\tau_x = M_x \ddot X_r + C_x \dot X_r + G_x + K s - E_x \hat F.$$
 
 Here F̂ = 0: the controller knows the robot but ignores the push. Put the law into the task-space
 dynamics (22) and the closed loop is
 
-M_x ṡ + (C_x + K) s = −E_x F,
+$$M_x \dot s + (C_x + K)\, s = -E_x F,$$
 
-the paper's (27) with a right-hand side. E_x = J_e⁻ᵀJᵀ = [I₂; 0]: the force enters the
+the paper's (27) with a right-hand side. $E_x = J_e^{-T} J^T = [I_2;\ 0]$: the force enters the
 end-effector rows only. Holding still (the `hold` trajectory: X_d constant), the robot comes to
 rest with ṡ = 0 and Ẋ = 0, so s = Λe and
 
-e_ee = −F/(ΛK), e_p = 0.
+$$e_{ee} = -F/(\Lambda K), \qquad e_p = 0.$$
 
 The end-effector gives way along the force by |F|/(ΛK), like a spring of stiffness ΛK; the
 platform point does not move at all. Only the product ΛK matters at rest — the same product

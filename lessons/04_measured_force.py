@@ -17,20 +17,20 @@ from lessons._common import ee_error, platform_error, run, verdict
 
 TITLE = "Measured force (Theorem 1): what a sensor's bias and noise cost"
 
-TEXT = """
+TEXT = r"""
 Theorem 1 assumes a force sensor at the tip: F̂ in the law **Eq. (26)**,
-τ_x = M_x Ẍ_r + C_x Ẋ_r + G_x + K s − E_x F̂, is the sensor's reading. If the reading were exact
-(F̂ = F) the closed loop would be **Eq. (27)**, M_x ṡ + (C_x + K) s = 0, the Lyapunov function
-V = ½ sᵀM_x s + eᵀΛKe of **Eq. (28)** would decrease as in **Eq. (32)**, and e, ė → 0. Section 4.2
+$\tau_x = M_x \ddot X_r + C_x \dot X_r + G_x + K s - E_x \hat F$, is the sensor's reading. If the reading were exact
+(F̂ = F) the closed loop would be **Eq. (27)**, $M_x \dot s + (C_x + K)\, s = 0$, the Lyapunov function
+$V = ½\, s^T M_x s + e^T \Lambda K e$ of **Eq. (28)** would decrease as in **Eq. (32)**, and e, ė → 0. Section 4.2
 lists why the paper then drops the sensor: cost, mounting, noise and shock. Here the sensor reads
 
-F̂ = F + b + n(t),
+$$\hat F = F + b + n(t),$$
 
 with a constant bias b and white noise n (Gaussian, standard deviation σ per axis, a new sample
-every 1 ms step). The closed loop becomes M_x ṡ + (C_x + K) s = E_x (b + n):
+every 1 ms step). The closed loop becomes $M_x \dot s + (C_x + K)\, s = E_x (b + n)$:
 
-- **bias** acts like an uncompensated force −b: by lesson 3 it leaves the offset e_ee = b/(ΛK);
-- **noise** goes straight to the motors, because τ = J_eᵀτ_x contains −JᵀF̂. The robot's inertia
+- **bias** acts like an uncompensated force −b: by lesson 3 it leaves the offset $e_{ee} = b/(\Lambda K)$;
+- **noise** goes straight to the motors, because $\tau = J_e^T \tau_x$ contains $-J^T \hat F$. The robot's inertia
   averages it out of the position, but the motors chatter.
 
 The app's scenario has both, b = [5, −3] N and σ = 5 N; the headless check runs them one at a time

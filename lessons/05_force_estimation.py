@@ -21,25 +21,31 @@ from lessons._common import ee_error, q0_on_reference, run, verdict
 
 TITLE = "Sensorless force estimation (Theorem 2): F̂ → F and the K_f trade-off"
 
-TEXT = """
+TEXT = r"""
 Theorem 2 replaces the sensor by an estimate. The law is **Eq. (33)** (the same as (26)) and F̂
 adapts by **Eq. (34)**:
 
-dF̂/dt = −K_f⁻ᵀ E_xᵀ s,
+$$\dot{\hat F} = -K_f^{-T} E_x^T s,$$
 
 using only positions and velocities (encoders). The closed loop is **Eq. (35)**,
-M_x ṡ + (C_x + K) s + E_x F̃ = 0 with F̃ = F − F̂, and the Lyapunov function **Eq. (36)** adds
-½ F̃ᵀK_f F̃ to (28). Its derivative (41) is −eᵀΛKΛe − ėᵀKė, so e, ė → 0, and then (35) gives
-E_x F̃ = 0: since E_x = [I₂; 0] has independent columns, **F̂ → F**.
+
+$$M_x \dot s + (C_x + K)\, s + E_x \tilde F = 0, \qquad \tilde F = F - \hat F,$$
+
+and the Lyapunov function **Eq. (36)** adds $\frac{1}{2}\tilde F^T K_f \tilde F$ to (28). Its derivative
+(41) is $-e^T \Lambda K \Lambda e - \dot e^T K \dot e$, so e, ė → 0, and then (35) gives $E_x \tilde F = 0$: since
+$E_x = [I_2;\ 0]$ has independent columns, **F̂ → F**.
 
 How fast? On the end-effector rows, with m the effective mass there (from M_x), (35) and (34) give
-m s̈ + K ṡ + s/K_f = 0 — a second-order loop with natural frequency ω = 1/√(m K_f) and damping
-ζ = (K/2)√(K_f/m):
 
-- **large K_f** (ζ > 1): F̂ creeps up like a first-order lag of time constant K·K_f — the 2 % settling
-  time is about ln 50 · K·K_f ≈ 3.9 K·K_f — and while it creeps, the uncompensated part of F pushes
+$$m \ddot s + K \dot s + s / K_f = 0,$$
+
+a second-order loop with natural frequency $\omega = 1/\sqrt{m K_f}$ and damping
+$\zeta = \frac{K}{2}\sqrt{K_f/m}$:
+
+- **large K_f** (ζ > 1): F̂ creeps up like a first-order lag of time constant $K K_f$ — the 2 % settling
+  time is about $\ln 50 \cdot K K_f \approx 3.9\, K K_f$ — and while it creeps, the uncompensated part of F pushes
   the end-effector off (lesson 3);
-- **small K_f** (ζ < 1, below the critical K_f = 4m/K²): F̂ is fast but overshoots F and rings.
+- **small K_f** (ζ < 1, below the critical $K_f = 4m/K^2$): F̂ is fast but overshoots F and rings.
 
 A real estimator has one more cost: s comes from differentiated encoder signals, and a small K_f
 passes their noise into F̂ (this simulator's encoders are ideal, so it is not shown here).
@@ -55,7 +61,7 @@ that happens is the estimator meeting the paper's F = [50, 20] N at t = 0.
 - *Compare with* `none` (Controller tab): the orange twin has no F̂ and gives way by F/(ΛK).
 
 **Questions**
-1. From m s̈ + K ṡ + s/K_f = 0, derive the critical K_f. Which m applies in x and which in y, and
+1. From $m \ddot s + K \dot s + s/K_f = 0$, derive the critical K_f. Which m applies in x and which in y, and
    why are they different for this pose?
 2. Why does the settling time grow in proportion to K_f, but not below the critical value?
 3. The paper's Fig. 4 shows F̂ converging "within a small transient phase". Which K_f would you

@@ -19,19 +19,20 @@ from lessons._common import ee_error, run, verdict
 
 TITLE = "Time-varying forces: when Assumption 3 fails, F̂ lags"
 
-TEXT = """
-**Assumption 3** asks that F and Ḟ be bounded and that F become constant: ‖Ḟ(t)‖ → 0. The proof
+TEXT = r"""
+**Assumption 3** asks that F and Ḟ be bounded and that F become constant: $\|\dot F(t)\| \to 0$. The proof
 of Theorem 2 uses it in one place, between **Eq. (39)** and **Eq. (40)**: the derivative of F̃ = F − F̂
 is taken to be −dF̂/dt. For a force that keeps changing it is not, and nothing forces e → 0 any more.
 (Remark 6 argues that a heavy robot is insensitive to fast disturbances; this lesson measures what
 "insensitive" costs.)
 
 What does F̂ do instead? Lesson 5 showed that, for K_f above its critical value, the estimator
-(34) in the closed loop (35) behaves like a first-order filter of time constant T = K·K_f:
+(34) in the closed loop (35) behaves like a first-order filter of time constant $T = K K_f$:
 
-F̂ ≈ F / (1 + T·d/dt).
+$$\hat F \approx \frac{F}{1 + T\, d/dt}.$$
 
-- A **sine** F = F₀ sin ωt is followed with amplitude 1/√(1 + (ωT)²) and a delay atan(ωT)/ω. The
+- A **sine** $F = F_0 \sin\omega t$ is followed with amplitude $1/\sqrt{1 + (\omega T)^2}$ and a delay
+  $\mathrm{atan}(\omega T)/\omega$. The
   difference F − F̂ never dies out and pushes the end-effector off its path all the time.
 - A **square** force jumps by 2F₀ at every edge: each edge restarts lesson 5's transient, which dies
   out within a few T if the half-period is long enough.

@@ -21,31 +21,35 @@ from lessons._common import ee_error, q0_on_reference, run, verdict
 
 TITLE = "Unknown parameters (Theorem 3): tracking recovers, Ψ̂ does not reach Ψ"
 
-TEXT = """
+TEXT = r"""
 Theorem 3 drops the model too. By Property 6 the dynamics are linear in
-Ψ = [m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2]: M_x Ẍ_r + C_x Ẋ_r + G_x = Y(q, q̇, Ẋ_r, Ẍ_r) Ψ. The
-law is **Eq. (43)**, τ_x = Y Ψ̂ + K s − E_x F̂, with F̂ adapted by **Eq. (44)** and Ψ̂ by
-**Eq. (45)**, dΨ̂/dt = K_u⁻ᵀ Yᵀ s, from Ψ̂(0) = 0. The closed loop is **Eq. (46)** and the Lyapunov
+$\Psi = [m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2]$:
+
+$$M_x \ddot X_r + C_x \dot X_r + G_x = Y(q, \dot q, \dot X_r, \ddot X_r)\, \Psi.$$
+
+The law is **Eq. (43)**, $\tau_x = Y \hat\Psi + K s - E_x \hat F$, with F̂ adapted by **Eq. (44)** and Ψ̂ by
+**Eq. (45)**, $\dot{\hat\Psi} = K_u^{-T} Y^T s$, from Ψ̂(0) = 0. The closed loop is **Eq. (46)** and the Lyapunov
 function **Eq. (47)** gives e, ė → 0 — tracking recovers. Part (3) adds: *if the columns of
-Z = [−E_x, Y] are independent*, F̂ → F and Ψ̂ → Ψ. They never are:
+$Z = [-E_x,\ Y]$ are independent*, F̂ → F and Ψ̂ → Ψ. They never are:
 
 - **m_w and I_w only appear as I_w + r² m_w.** A rolling wheel's centre moves at r θ̇, so its kinetic
-  energy is ½(I_w + r² m_w) θ̇². At every instant the column of m_w in Y is r² times the column of
+  energy is $½\,(I_w + r^2 m_w)\, \dot\theta^2$. At every instant the column of m_w in Y is r² times the column of
   I_w, and Y (8 columns) has rank ≤ 7 over *any* motion. Only 7 combinations are identifiable:
   m_c, I_w + r²m_w, m_1, m_2, I_c, I_1, I_2.
 - **Even those need persistent excitation.** After its start the paper's platform runs straight at
   constant speed, so little in Y involves the platform's mass and inertia; the arm only sways at
   0.1 Hz. The `exciting` trajectory weaves the platform and moves the end-effector on several
   faster frequencies.
-- **And a fast enough adaptation.** From (46), s ≈ K⁻¹YΨ̃ when the robot tracks well, so (45) makes
-  dΨ̃/dt ≈ −K_u⁻¹YᵀK⁻¹YΨ̃: a direction v of Ψ̃ is learned once ∫ vᵀYᵀYv dt / (K·K_u) exceeds a few.
+- **And a fast enough adaptation.** From (46), $s \approx K^{-1} Y \tilde\Psi$ when the robot tracks well, so (45) makes
+  $\dot{\tilde\Psi} \approx -K_u^{-1} Y^T K^{-1} Y \tilde\Psi$: a direction v of Ψ̃ is learned once
+  $\int v^T Y^T Y v\, dt / (K K_u)$ exceeds a few.
   The paper's K_u = 2 for every parameter is far too slow for inertias of 10⁻⁴ kg m². The check
-  scales K_u per parameter, K_u,i = κ/ψ_i² with κ = 0.005 and ψ_i Table 2's orders of magnitude
+  scales K_u per parameter, $K_{u,i} = \kappa/\psi_i^2$ with κ = 0.005 and ψ_i Table 2's orders of magnitude
   (Remark 5: the parameters lie in a known range), and counts the directions with
-  σ_i² (T − 5 s)/(K κ) > 3, σ_i being the singular values of Y·diag(Ψ) (RMS, after 5 s): newtons
-  per 100 % error along each direction.
+  $\sigma_i^2\, (T - 5\,\mathrm{s})/(K \kappa) > 3$, σ_i being the singular values of Y·diag(Ψ)
+  (RMS, after 5 s): newtons per 100 % error along each direction.
 
-Tracking recovers whatever Ψ̂ does because the loop only needs YΨ̃ − E_xF̃ → 0 *along the motion
+Tracking recovers whatever Ψ̂ does because the loop only needs $Y\tilde\Psi - E_x \tilde F \to 0$ *along the motion
 actually flown* — not Ψ̃ → 0. Nothing in (45) keeps Ψ̂ physical either: on the paper's run some
 estimates settle below zero (a negative link inertia, for instance). The paper's law has no
 projection onto the known parameter set of Assumption 2; adding one is a classic extension.

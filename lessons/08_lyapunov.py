@@ -21,16 +21,16 @@ from lessons._common import run, verdict
 
 TITLE = "The Lyapunov function: V(t) decreases, and what breaks it"
 
-TEXT = """
+TEXT = r"""
 Every theorem of the paper rests on one function. For Theorem 2 it is **Eq. (36)**:
 
-V = ½ sᵀM_x s + eᵀΛK e + ½ F̃ᵀK_f F̃,
+$$V = \frac{1}{2} s^T M_x s + e^T \Lambda K e + \frac{1}{2} \tilde F^T K_f \tilde F,$$
 
 kinetic-like energy of the filtered error, a spring ΛK on the position error, and the force error
 weighted by K_f. Along the closed loop (35), using the skew symmetry of Ṁ_x − 2C_x (Property 5)
 and the adaptation law (34), its derivative is **Eq. (39)** → **Eq. (41)**:
 
-dV/dt = −eᵀΛKΛe − ėᵀKė + ḞᵀK_f F̃.
+$$\dot V = -e^T \Lambda K \Lambda e - \dot e^T K \dot e + \dot F^T K_f \tilde F.$$
 
 The last term is the one **Assumption 3** removes (Ḟ = 0 for a constant force). What is left is
 never positive, so V never increases: that bounds every signal, and Barbalat's lemma then gives
@@ -39,16 +39,16 @@ diagnostic, not something the robot could compute.)
 
 Three ways to break "V decreases":
 
-- **A fast-changing force.** With Ḟ ≠ 0 the term ḞᵀK_f F̃ can be positive and V rises. The check
+- **A fast-changing force.** With Ḟ ≠ 0 the term $\dot F^T K_f \tilde F$ can be positive and V rises. The check
   integrates dV/dt above over the recorded e, ė, F, F̂ and compares it with the recorded V: the rises
   are exactly that term.
 - **A gain too stiff for the integrator.** The proof is about the continuous-time system. The
-  simulator integrates it with fixed RK4 steps of dt = 1 ms. Near rest (35) reads M_x ṡ ≈ −K s, whose
+  simulator integrates it with fixed RK4 steps of dt = 1 ms. Near rest (35) reads $M_x \dot s \approx -K s$, whose
   fastest rate is K/m for the lightest effective mass m (the smallest eigenvalue of M_x), and RK4
-  is stable on such a decay only while K·dt/m < 2.785. The check computes that limit on K at the
+  is stable on such a decay only while $K\, dt/m < 2.785$. The check computes that limit on K at the
   paper's q(0) and runs 10 % below and 10 % above it: above, V explodes and the run stops as
   'diverged'. The *same* gain with dt = 0.5 ms runs fine — the law was never unstable.
-- **A tiny K_f** does the same through the estimator's frequency 1/√(m K_f) (lesson 5).
+- **A tiny K_f** does the same through the estimator's frequency $1/\sqrt{m K_f}$ (lesson 5).
 
 **Try in the app**
 - Watch V with the scenario (constant force): it only goes down. *Download CSV* and plot the `V`
@@ -57,7 +57,8 @@ Three ways to break "V decreases":
 - Set K = 3000, then K_f = 10⁻⁷. Read the status line. Which dt would rescue each?
 
 **Questions**
-1. Show that −sᵀKs + 2eᵀΛKė = −eᵀΛKΛe − ėᵀKė when Λ and K are diagonal (Eq. (31) → (32)).
+1. Show that $-s^T K s + 2 e^T \Lambda K \dot e = -e^T \Lambda K \Lambda e - \dot e^T K \dot e$
+   when Λ and K are diagonal (Eq. (31) → (32)).
 2. With a sine force V rises and falls but does not grow without bound. What keeps it bounded?
 3. Why must a simulator's fixed step be chosen with the gains in mind, and how would you pick dt
    for K = 3000?

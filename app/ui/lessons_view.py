@@ -16,6 +16,7 @@ from app.lesson import Lesson
 from app.sim.challenge import challenge_score
 from app.ui.commands import Commands
 from app.ui.panels import OPEN, Gate, set_value
+from app.ui.reading import lesson_page, lesson_source
 
 _NONE = "(choose a lesson)"
 
@@ -26,8 +27,8 @@ def lesson_label(lesson: Lesson) -> str:
 
 
 def lesson_markdown(lesson: Lesson) -> str:
-    """Title, text and the claim the lesson checks."""
-    return f"### {lesson.number}. {lesson.title}\n\n{lesson.text}\n\n**What you should see:** {lesson.claim}"
+    """Title, text and the claim the lesson checks, formulas drawn and paragraphs spaced (app.ui.reading)."""
+    return lesson_page(lesson_source(lesson))
 
 
 class LessonsView:

@@ -24,6 +24,7 @@ from app.ui.commands import Commands
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.panels import Gate, Panels, build_panels, set_value
+from app.ui.reading import ReadingView
 from app.ui.sim_thread import Snapshot
 from app.ui.status import status_markdown
 
@@ -84,6 +85,7 @@ class Seat:
         self.panels: Panels = build_panels(gui, self.commands, gate)
         with self.panels.lessons_tab:
             self.lessons = LessonsView(gui, lessons, self.commands, gate)
+            self.reading = ReadingView(gui, after=getattr(self.lessons, "next", None))
         self.panels.controls += self.lessons.controls
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
@@ -157,6 +159,7 @@ class Seat:
         if scored is not None or self.lessons.current is not None:
             self.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
         self.sync()
+        self.reading.show(self.lessons.current)
 
     def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
         """The status line and the Run tab's readouts."""
