@@ -250,6 +250,7 @@ class Panels:
     bias_x: viser.GuiSliderHandle[float]
     bias_y: viser.GuiSliderHandle[float]
     lessons_tab: viser.GuiTabHandle
+    run_tab: viser.GuiTabHandle
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
     download_png: viser.GuiButtonHandle
@@ -342,7 +343,8 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     reset_now = gui.add_button("Reset", color="red", visible=False, hint="Back to t = 0 with the same settings")
     tabs = gui.add_tab_group()
 
-    with tabs.add_tab("Run"):
+    run = tabs.add_tab("Run")
+    with run:
         run_tab = _run_tab(gui, commands, bounds)
     with tabs.add_tab("Controller"):
         controller_tab = _controller_tab(gui, commands, bounds)
@@ -361,6 +363,7 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
         **force_tab,
         **plant_tab,
         lessons_tab=lessons_tab,
+        run_tab=run,
         echo=echo,
         bounds=bounds,
         gate=gate,

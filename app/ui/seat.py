@@ -20,6 +20,7 @@ import viser
 
 from app.lesson import Lesson
 from app.ui import export
+from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
@@ -91,6 +92,9 @@ class Seat:
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
         self.panels.download_page.on_click(lambda event: self._download(event, "html"))
+        with self.panels.run_tab:
+            self.charts = ChartDownload(gui, order=self.panels.download_png.order + 0.5)
+        self.charts.on_download(self._download_chart)
         if self.box is not None:
             self.box.unlock.on_click(self._unlock)
             self.box.lock.on_click(lambda _: self.set_locked(True))
@@ -160,6 +164,7 @@ class Seat:
             self.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
         self.sync()
         self.reading.show(self.lessons.current)
+        self.charts.offer(snap.twin is not None)
 
     def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
         """The status line and the Run tab's readouts."""
@@ -227,6 +232,28 @@ class Seat:
                 data = export.figure_bytes(rec, export.twin_recording(self.commands.runner, self.commands.scenario))
             client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)
             self.notify(f"sent {stem}.{kind} ({len(data) / 1e6:.1f} MB)", warning=False)
+        except Exception as exc:  # a failed export must not take the server down
+            self.notify(f"download failed: {exc!r}")
+        finally:
+            self._exporting.release()
+
+    def _download_chart(self, event: Any, title: str, fmt: str) -> None:
+        """Send this browser one live chart as a slide-sized PNG or SVG (app.ui.chart_export)."""
+        client = getattr(event, "client", None) or self.client
+        if client is None:
+            return
+        if not self._exporting.acquire(blocking=False):
+            self.notify("still preparing your previous download", warning=False)
+            return
+        try:
+            if self.commands.runner.sim.recorder.array().shape[0] < 2:
+                self.notify("nothing to download yet: let the simulation run first", warning=False)
+                return
+            name, data = chart_download(self.commands.runner, title, fmt)
+            client.send_file_download(name, data, save_immediately=True)
+            self.notify(f"sent {name} ({len(data) / 1e3:.0f} kB)", warning=False)
+        except KeyError:
+            self.notify("that chart is not shown now (the twin has stopped?)", warning=False)
         except Exception as exc:  # a failed export must not take the server down
             self.notify(f"download failed: {exc!r}")
         finally:
