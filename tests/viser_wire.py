@@ -95,6 +95,7 @@ class WireClient:
         self.values: dict[str, Any] = {}  #: GUI uuid -> latest value pushed by the server
         self.props: dict[str, dict[str, Any]] = {}  #: GUI uuid -> latest prop updates
         self.downloads: dict[str, Download] = {}
+        self.notifications: list[dict[str, Any]] = []  #: props of every notification shown to this client
         self.nodes: dict[str, dict[str, Any]] = {}  #: scene node name -> its creation message (owner included)
         self.watched: dict[str, list[tuple[float, Any]]] = {}  #: uuid -> (time.monotonic(), value) pushes
         self.robot_frames = 0  #: frames that moved the robot (a SetOrientationMessage under /robot)
@@ -153,6 +154,8 @@ class WireClient:
             if "_markdown" in updates:
                 self.markdown[m["uuid"]] = updates["_markdown"]
             self.props.setdefault(m["uuid"], {}).update(updates)
+        elif kind == "NotificationShowMessage":
+            self.notifications.append(dict(m.get("props", {})))
         elif kind == "FileTransferStartDownload":
             self.downloads[m["transfer_uuid"]] = Download(m["filename"], m["size_bytes"], part_count=m["part_count"])
         elif kind == "FileTransferPart" and m.get("transfer_uuid") in self.downloads:

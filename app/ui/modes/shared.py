@@ -15,6 +15,7 @@ import viser
 
 from app.ui.lock import PasscodeLock, make_passcode
 from app.ui.modes.base import Stage, close_sessions
+from app.ui.modes.open_notice import tell_joiner
 from app.ui.seat import Seat
 from app.ui.session import Rates, Session
 
@@ -115,7 +116,10 @@ class OpenMode(SharedMode):
             seat.lessons.choose(stage.lesson.slug)
 
     def _seat(self, client: viser.ClientHandle) -> None:
-        """Nothing: every browser shares the one panel."""
+        """Nothing to build (every browser shares the one panel); one joining mid-run is told so."""
+        if self._stage is not None:
+            others = sum(1 for cid in self._stage.server.get_clients() if cid != client.client_id)
+            tell_joiner(client, others, self.session.runner.snapshot.t)
 
     def _unseat(self, client_id: int) -> None:
         """Nothing to take back."""
