@@ -131,9 +131,18 @@ def test_reading_view_is_wider_with_drawn_formulas_and_spaced_paragraphs(
         page.get_by_role("button", name="Reading view", exact=True).click(timeout=TIMEOUT * 1000)
         wait_for(lambda: page.locator(".mmlab-reading").count() == 1, what="the reading panel")
         formulas = n_formulas(lesson.text)
-        tab = _metrics(page, ".mmlab-lesson:not(.mmlab-reading) >> xpath=..")
-        wait_for(lambda: _metrics(page, ".mmlab-reading >> xpath=..")["loaded"] == formulas, what="formulas drawn")
-        reading = _metrics(page, ".mmlab-reading >> xpath=..")
+        tab = wait_for(
+            lambda: (m := _metrics(page, ".mmlab-lesson:not(.mmlab-reading) >> xpath=.."))["loaded"] == formulas and m,
+            what="the tab's formulas drawn",
+        )
+        reading = wait_for(  # the panel opens, then takes its width: wait for both
+            lambda: (
+                (m := _metrics(page, ".mmlab-reading >> xpath=.."))["loaded"] == formulas
+                and m["width"] >= min(1.2 * tab["width"], 600)
+                and m
+            ),
+            what="the reading panel's formulas drawn at its width",
+        )
         assert reading["count"] == tab["count"] == formulas
         assert reading["width"] >= min(1.2 * tab["width"], 600), (reading, tab)  # wider than the tab
         assert reading["inline"] and tab["inline"]  # formulas flow in the text, one piece each

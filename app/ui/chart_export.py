@@ -18,7 +18,7 @@ import numpy as np
 import viser
 
 from app.ui.panels import set_value
-from app.ui.plots import CHARTS, COMPARE_TITLE, WINDOW, Chart, chart_data, compare_data
+from app.ui.plots import CHARTS, COMPARE_CHART, COMPARE_TITLE, WINDOW, Chart, chart_data, compare_data
 from app.ui.sim_thread import SimThread
 
 #: Slide size: 16:9, 1920 x 1080 px at DPI.
@@ -36,7 +36,7 @@ class ChartFigure:
     series: tuple[tuple[str, str, bool], ...]
     t: np.ndarray
     ys: tuple[np.ndarray, ...]
-    chart: Chart | None  #: None for the comparison chart
+    chart: Chart  #: the live chart's declaration (axes, floor, ticks)
 
 
 def window(rows: np.ndarray) -> np.ndarray:
@@ -57,7 +57,7 @@ def chart_figure(title: str, rows: np.ndarray, psi_true: np.ndarray, twin_rows: 
             raise KeyError("no comparison twin runs")
         t, mine, twin = compare_data(rows, twin_rows)
         series = (("this run", "#9467bd", False), ("twin", "#e8741c", True))
-        return ChartFigure(title, "m", series, t, (mine, twin), None)
+        return ChartFigure(title, COMPARE_CHART.y_label, series, t, (mine, twin), COMPARE_CHART)
     chart = next((c for c in CHARTS if c.title == title), None)
     if chart is None:
         raise KeyError(title)
@@ -71,13 +71,18 @@ def _axes(fig: Any, data: ChartFigure) -> Any:
     ax = fig.add_subplot()
     for (label, color, dashed), y in zip(data.series, data.ys, strict=True):
         ax.plot(data.t, y, color=color, lw=2.6, ls=(0, (6, 3)) if dashed else "-", label=label)
-    scale: dict[str, Any] = dict(data.chart.y_scale or {}) if data.chart is not None else {}
+    chart = data.chart
+    scale: dict[str, Any] = dict(chart.y_scale or {}) if chart is not None else {}
     if scale.get("asinh"):  # the live chart's arcsinh axis (uPlot distr 4)
         ax.set_yscale("asinh", linear_width=float(scale["asinh"]))
     if isinstance(scale.get("range"), tuple):
         ax.set_ylim(*scale["range"])
-    if data.chart is not None and data.chart.y_splits:
-        ax.set_yticks(data.chart.y_splits, [f"{v:g}".replace("-", "\u2212") for v in data.chart.y_splits])
+    elif chart is not None:  # the live chart's floor: its y range always spans this tolerance
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(min(lo, chart.y_floor[0]), max(hi, chart.y_floor[1]))
+    if chart is not None and chart.y_splits:
+        labels = chart.y_values or tuple(f"{v:g}".replace("-", "\u2212") for v in chart.y_splits)
+        ax.set_yticks(chart.y_splits, labels)
         ax.yaxis.set_minor_locator(NullLocator())
     if data.t.shape[0] > 1:
         ax.set_xlim(float(data.t[0]), float(data.t[-1]))

@@ -12,14 +12,18 @@ import functools
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.control.controllers import CONTROLLERS
+from app.control.student import ControllerFile
 from app.errors import ConfigError, MMLabError
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
+from app.ui.controller_choices import ControllerChoices, reload_notice
 from app.ui.sim_thread import SimThread
+from app.ui.sweep_desk import SweepDesk
+from app.ui.timeline import Timeline
 
 if TYPE_CHECKING:
     from app.lesson import Lesson
@@ -43,6 +47,10 @@ class Commands:
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
         self._compare: str | None = None
+        #: The controllers offered: the built-ins and the controller file the start scenario names.
+        self.choices = ControllerChoices.for_scenario(scenario)
+        self.timeline = Timeline(runner)  #: where the views look in the history; branching (app.ui.timeline)
+        self.sweeps = SweepDesk()  #: the Sweep tab's background sweep on this simulation
 
     @property
     def scenario(self) -> Scenario:
@@ -90,12 +98,25 @@ class Commands:
 
     # -- settings --------------------------------------------------------------------------------
     def change(self, **fields: Any) -> Scenario:
-        """Change some scenario fields live (validated; a ConfigError propagates to `guard`)."""
+        """Change some scenario fields live (validated; a ConfigError propagates to `guard`).
+
+        A new trajectory restarts the run at t = 0: taken mid-run, its X_d(t) is metres from the
+        robot (paper -> hold at 15 s: 3 m) and the controller's pull at full gain blows the run up.
+        """
         with self._lock:
             scenario = self._scenario.replace(**fields)
+            restart = scenario.trajectory != self._scenario.trajectory
             self._scenario = scenario
             self.version += 1
-            self.runner.update(scenario)  # under the lock: two quick changes reach the sim in order
+            # under the lock: two quick changes reach the sim in order
+            (self.runner.load if restart else self.runner.update)(scenario)
+        if restart:
+            self.runner.paused = False
+            self.notify(
+                f"trajectory {scenario.trajectory}: the run restarted at t = 0 (a new path starts at its own "
+                "X_d(0); switched mid-run, the reference would jump by metres)",
+                warning=False,
+            )
         return scenario
 
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
@@ -113,31 +134,51 @@ class Commands:
         """The comparison twin's controller, or None."""
         return self._compare
 
-    def set_compare(self, controller: str | None) -> None:
-        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin)."""
-        if controller is not None and controller not in CONTROLLERS:
+    def set_compare(self, controller: str | None, overrides: dict[str, Any] | None = None) -> None:
+        """A twin under `controller` runs beside the simulation, both restarted at t = 0 (None: no twin).
+
+        `overrides`: Scenario fields the twin keeps its own (the Sweep tab's "compare with this cell").
+        """
+        if controller is not None and controller not in CONTROLLERS and self.choices.file_for(controller) is None:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
+        if overrides:
+            self._scenario.replace(**overrides)  # a bad value is refused here, not in the sim thread
         with self._lock:
             self._compare = controller
             self.version += 1
-            self.runner.compare(controller)
+            self.runner.compare(controller, overrides)
         self.runner.paused = False
+
+    def restart_reloaded(self, files: Sequence[ControllerFile]) -> None:
+        """Controller files this run uses were re-loaded: back to t = 0 under the new version, with a notice."""
+        self.reset()
+        self.notify(*reload_notice(files))
+        self.touch()
+
+    def touch(self) -> None:
+        """Make every panel re-read the settings (a controller file's name may have changed)."""
+        with self._lock:
+            self.version += 1
 
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the scenario's initial state at t = 0 (running)."""
+        """Back to the scenario's initial state at t = 0 (running; the views show the present)."""
+        self.timeline.live()
         self.runner.reset()
         self.runner.paused = False
 
     def set_paused(self, paused: bool) -> None:
-        """Pause or resume; resuming a stopped run is refused with a notice."""
+        """Pause or resume (the views show the present again); resuming a stopped run is refused with a notice."""
+        if not paused:
+            self.timeline.live()
         if not paused and self.runner.snapshot.stop is not None:
             self.notify("the run has stopped; press Reset to start again")
             return
         self.runner.paused = paused
 
     def step(self, seconds: float = 0.1) -> None:
-        """Pause and advance `seconds` of simulated time."""
+        """Pause and advance `seconds` of simulated time (the views show the present again)."""
+        self.timeline.live()
         self.runner.paused = True
         self.runner.step(seconds)
 

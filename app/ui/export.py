@@ -46,9 +46,10 @@ def _recording(
 
 
 def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
-    """The live run so far as a Recording (rows of the rolling log, the current settings)."""
+    """The live run's last LIVE_LOG_SECONDS as a Recording (rows of the rolling log, the current settings)."""
     snap = runner.snapshot
-    return _recording(runner.sim.recorder.array(), scenario, snap.stop, "live run", snap.psi_true)
+    rows = runner.sim.recorder.window(LIVE_LOG_SECONDS)  # the log holds up to twice that (app.sim.recorder)
+    return _recording(rows, scenario, snap.stop, "live run", snap.psi_true)
 
 
 def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
@@ -57,8 +58,8 @@ def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:
     if twin is None:
         return None
     return _recording(
-        twin.recorder.array(),
-        scenario.replace(controller=twin.controller),
+        twin.recorder.window(LIVE_LOG_SECONDS),
+        scenario.replace(controller=twin.controller, **twin.overrides),
         twin.stop,
         "comparison twin of a live run",
         runner.snapshot.psi_true,

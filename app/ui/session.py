@@ -22,9 +22,11 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
+from app.ui.controller_watch import ReloadFollower
+from app.ui.pacer import Pacer
 from app.ui.plots import WINDOW, Plots
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
-from app.ui.sim_thread import TICK, Pacer, SimThread, Snapshot
+from app.ui.sim_thread import TICK, SimThread, Snapshot
 
 
 @dataclass(frozen=True)
@@ -101,12 +103,14 @@ class Session:
         self.rates = rates
         self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
         self.commands = Commands(self.runner, scenario)
+        self.follower = ReloadFollower(self.commands)  #: restarts the run when its controller file is saved
         self.seats: list[SeatView] = []
         self._seats_lock = threading.Lock()
         self.closed = False
         self.frames = 0  #: scene frames pushed (benchmarks and tests)
         self.render_failures = 0  #: render() calls in a row that raised
         self._generation = -1
+        self._cursor: float | None = None  #: the timeline's cursor last drawn
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
         self.scene = RobotScene(target, robot, self._drag_events() if own_handle else None, viewers=self.viewers)
         plot_panel = target.gui.add_panel()
@@ -160,10 +164,13 @@ class Session:
 
     def drag_start(self) -> None:
         if self.commands.scenario.force != DragForce.name:
+            replaced = self.commands.scenario.force
             self.commands.change(force="drag")
             for seat in self.seats:
                 seat.show_settings()
-            self.commands.notify("force switched to drag: a spring pulls the end-effector to the handle", warning=False)
+            self.commands.notify(
+                f"the drag replaces the {replaced} force (Force tab: choose it again after the release)", warning=False
+            )
 
     def drag_move(self, position: np.ndarray) -> None:
         self.runner.drag(position)
@@ -181,6 +188,7 @@ class Session:
         self.closed = True
         for seat in self.seats:
             seat.close()
+        self.commands.sweeps.stop()
         self.runner.stop(timeout)
 
     # -- rendering (the server's render loop) ----------------------------------------------------
@@ -189,10 +197,16 @@ class Session:
         if self.closed:
             return
         now = time.perf_counter() if now is None else now
-        snap = self.runner.snapshot
+        self.follower.poll(now)
+        live = self.runner.snapshot
+        view = self.commands.timeline.view(live)  # the instant shown: the present, or the timeline's cursor
+        snap = view.snap
         if snap.generation != self._generation:
             self._generation = snap.generation
             self._due = dict.fromkeys(self._due, 0.0)
+        if view.cursor != self._cursor:  # scrubbed: the desired paths (2 Hz) follow at once
+            self._cursor = view.cursor
+            self._due["paths"] = 0.0
         due, rates = self._due, self.rates
         camera = now >= due["camera"]
         if camera:
@@ -207,8 +221,7 @@ class Session:
             trails = self.commands.show_trails
             if now >= due["plots"]:
                 due["plots"] = now + 1.0 / rates.plots
-                rows = self.runner.sim.recorder.window(WINDOW)
-                twin_rows = None if snap.twin is None else snap.twin.recorder.window(WINDOW)
+                rows, twin_rows = view.windows(WINDOW)
                 self.plots.update(rows, snap.psi_true, twin_rows)
                 self.scene.update_trails(rows, trails)
                 if self.scene.twin is not None and twin_rows is not None:
@@ -221,4 +234,4 @@ class Session:
                 lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
-                    seat.refresh(snap, self.arm_limits, scored)
+                    seat.refresh(live, self.arm_limits, scored)
