@@ -75,7 +75,7 @@ class Panels:
     bias_x: viser.GuiSliderHandle[float]
     bias_y: viser.GuiSliderHandle[float]
     lessons_tab: viser.GuiTabHandle
-    run_tab: viser.GuiTabHandle  #: for what a seat adds to the Run tab (the timeline)
+    run_tab: viser.GuiTabHandle  #: for what a seat adds to the Run tab (the timeline, the chart downloads)
     # Export (Run tab)
     download_csv: viser.GuiButtonHandle
     download_png: viser.GuiButtonHandle

@@ -20,12 +20,14 @@ import viser
 
 from app.lesson import Lesson
 from app.ui import export
+from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
 from app.ui.keys import KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.page_script import PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
+from app.ui.reading import ReadingView
 from app.ui.sim_thread import Snapshot
 from app.ui.status import status_markdown
 from app.ui.timeline_panel import TimelineControls
@@ -87,6 +89,7 @@ class Seat:
         self.panels: Panels = build_panels(gui, self.commands, gate)
         with self.panels.lessons_tab:
             self.lessons = LessonsView(gui, lessons, self.commands, gate)
+            self.reading = ReadingView(gui, after=getattr(self.lessons, "next", None))
         self.panels.controls += self.lessons.controls
         self.timeline = TimelineControls(gui, self.panels, self.commands)
         self.panels.controls += self.timeline.controls
@@ -100,6 +103,9 @@ class Seat:
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
         self.panels.download_page.on_click(lambda event: self._download(event, "html"))
+        with self.panels.run_tab:
+            self.charts = ChartDownload(gui, order=self.panels.download_png.order + 0.5)
+        self.charts.on_download(self._download_chart)
         if self.box is not None:
             self.box.unlock.on_click(self._unlock)
             self.box.lock.on_click(lambda _: self.set_locked(True))
@@ -178,6 +184,8 @@ class Seat:
         if scored is not None or self.lessons.current is not None:
             self.lessons.update_score(scored if scored is not None else np.empty((0, 0)))
         self.sync()
+        self.reading.show(self.lessons.current)
+        self.charts.offer(snap.twin is not None)
 
     def update_status(self, snap: Snapshot, arm_limits: np.ndarray) -> None:
         """The status line and the Run tab's readouts."""
@@ -246,6 +254,28 @@ class Seat:
                 data = export.figure_bytes(rec, export.twin_recording(self.commands.runner, self.commands.scenario))
             client.send_file_download(f"{stem}.{kind}", data, save_immediately=True)
             self.notify(f"sent {stem}.{kind} ({len(data) / 1e6:.1f} MB)", warning=False)
+        except Exception as exc:  # a failed export must not take the server down
+            self.notify(f"download failed: {exc!r}")
+        finally:
+            self._exporting.release()
+
+    def _download_chart(self, event: Any, title: str, fmt: str) -> None:
+        """Send this browser one live chart as a slide-sized PNG or SVG (app.ui.chart_export)."""
+        client = getattr(event, "client", None) or self.client
+        if client is None:
+            return
+        if not self._exporting.acquire(blocking=False):
+            self.notify("still preparing your previous download", warning=False)
+            return
+        try:
+            if self.commands.runner.sim.recorder.array().shape[0] < 2:
+                self.notify("nothing to download yet: let the simulation run first", warning=False)
+                return
+            name, data = chart_download(self.commands.runner, title, fmt)
+            client.send_file_download(name, data, save_immediately=True)
+            self.notify(f"sent {name} ({len(data) / 1e3:.0f} kB)", warning=False)
+        except KeyError:
+            self.notify("that chart is not shown now (the twin has stopped?)", warning=False)
         except Exception as exc:  # a failed export must not take the server down
             self.notify(f"download failed: {exc!r}")
         finally:
