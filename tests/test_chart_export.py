@@ -59,15 +59,15 @@ def test_the_svg_holds_one_line_per_series_and_the_png_is_slide_sized(run: tuple
     ns = {"s": "http://www.w3.org/2000/svg"}
     lines = [g for g in svg.iterfind(".//s:g", ns) if re.fullmatch(r"line2d_\d+", g.get("id", ""))]
     strokes = [p.get("style", "") for g in lines for p in g.iterfind("s:path", ns)]
-    for _, colour, dashed in data.series:  # each series is a line in its own colour, dashed where the chart dashes it
-        style = next(s for s in strokes if f"stroke: {colour}" in s)
-        assert ("stroke-dasharray" in style) == dashed
+    for _, colour, dash in data.series:  # each series is a line in its own colour, dashed where the chart dashes it
+        style = next(s for s in strokes if f"stroke: {colour.lower()}" in s)
+        assert ("stroke-dasharray" in style) == bool(dash)
     assert svg.get("width") == "921.6pt" and svg.get("height") == "518.4pt"  # 12.8 x 7.2 in
     png = Image.open(io.BytesIO(chart_bytes(data, "png")))
     assert png.size == (1920, 1080)
     psi_chart = chart_figure(CHARTS[1].title, rows, psi, None)
     assert b"-100" in chart_bytes(psi_chart, "svg") or "\u2212100".encode() in chart_bytes(psi_chart, "svg")
-    assert chart_file_stem(FORCE, 25.0) == "mm-lab_chart_Force_F_red_and_estimate_F_blue_N_t25s"
+    assert chart_file_stem(FORCE, 25.0) == "mm-lab_chart_Force_F_solid_and_estimate_F_dashed_N_t25s"
 
 
 # -- through the server ----------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.ui.palette import Series
 from app.ui.panels import set_value
 from app.ui.plots import CHARTS, COMPARE_CHART, COMPARE_TITLE, WINDOW, Chart, chart_data, compare_data
 from app.ui.sim_thread import SimThread
@@ -29,11 +30,11 @@ _LOCK = threading.Lock()
 
 @dataclass(frozen=True)
 class ChartFigure:
-    """What one chart shows now: title, y unit, (label, colour, dashed) per series, t and the ys."""
+    """What one chart shows now: title, y unit, (label, colour, dash) per series, t and the ys."""
 
     title: str
     unit: str
-    series: tuple[tuple[str, str, bool], ...]
+    series: tuple[Series, ...]
     t: np.ndarray
     ys: tuple[np.ndarray, ...]
     chart: Chart  #: the live chart's declaration (axes, floor, ticks)
@@ -56,8 +57,7 @@ def chart_figure(title: str, rows: np.ndarray, psi_true: np.ndarray, twin_rows: 
         if twin_rows is None:
             raise KeyError("no comparison twin runs")
         t, mine, twin = compare_data(rows, twin_rows)
-        series = (("this run", "#9467bd", False), ("twin", "#e8741c", True))
-        return ChartFigure(title, COMPARE_CHART.y_label, series, t, (mine, twin), COMPARE_CHART)
+        return ChartFigure(title, COMPARE_CHART.y_label, COMPARE_CHART.series, t, (mine, twin), COMPARE_CHART)
     chart = next((c for c in CHARTS if c.title == title), None)
     if chart is None:
         raise KeyError(title)
@@ -69,8 +69,9 @@ def _axes(fig: Any, data: ChartFigure) -> Any:
     from matplotlib.ticker import NullLocator
 
     ax = fig.add_subplot()
-    for (label, color, dashed), y in zip(data.series, data.ys, strict=True):
-        ax.plot(data.t, y, color=color, lw=2.6, ls=(0, (6, 3)) if dashed else "-", label=label)
+    for (label, color, dash), y in zip(data.series, data.ys, strict=True):
+        # matplotlib's dashes are in line widths; the page's are pixels at width 1.5: the same look
+        ax.plot(data.t, y, color=color, lw=2.6, ls=(0, tuple(d / 1.5 for d in dash)) if dash else "-", label=label)
     chart = data.chart
     scale: dict[str, Any] = dict(chart.y_scale or {}) if chart is not None else {}
     if scale.get("asinh"):  # the live chart's arcsinh axis (uPlot distr 4)

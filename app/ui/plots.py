@@ -12,24 +12,21 @@ import viser.uplot as up
 
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import COLUMN_INDEX as C
+from app.ui import palette
+from app.ui.palette import Series
 
 #: Seconds of simulated time on screen.
 WINDOW = 20.0
 #: At most this many points per series are sent (the recorder logs at 100 Hz).
 MAX_POINTS = 400
 
-_PSI_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
-_TORQUE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
-#: The comparison chart: this run's end-effector error (as in "Tracking errors") and the twin's.
-_THIS_RUN, _TWIN = "#9467bd", "#e8741c"
-
 
 @dataclass(frozen=True)
 class Chart:
-    """One chart: its title, the series (label, color, dashed) and how to compute them from rows."""
+    """One chart: its title, the series (label, colour, dash: app.ui.palette) and how to compute them from rows."""
 
     title: str
-    series: tuple[tuple[str, str, bool], ...]
+    series: tuple[Series, ...]
     values: Callable[[np.ndarray, np.ndarray], list[np.ndarray]]  #: (rows, psi_true) -> y arrays
     y_label: str
     #: The y range always includes [lo, hi] (a physical tolerance around 0), so round-off noise
@@ -84,8 +81,8 @@ def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
 
 CHARTS: tuple[Chart, ...] = (
     Chart(
-        "Force F (red) and estimate F̂ (blue) [N]",
-        (("F_x", "#d62728", False), ("F_y", "#ff9896", False), ("F̂_x", "#1f4e9c", True), ("F̂_y", "#6fa8dc", True)),
+        "Force F (solid) and estimate F̂ (dashed) [N]",
+        palette.FORCE,
         lambda r, _: [r[:, C[k]] for k in ("f_x", "f_y", "f_x_hat", "f_y_hat")],
         "N",
     ),
@@ -93,7 +90,7 @@ CHARTS: tuple[Chart, ...] = (
         # arcsinh axis: linear around the true value 1, logarithmic beyond, so estimates that end
         # 26x or -73x off (Theorem 3 on the paper's trajectory) stay on screen beside those near 1.
         "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; arcsinh axis)",
-        tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
+        palette.psi_series(PSI_NAMES),
         lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
         "ratio",
         y_scale=up.Scale(auto=False, range=(-PSI_RANGE, PSI_RANGE), distr=4, asinh=1.0),
@@ -104,14 +101,14 @@ CHARTS: tuple[Chart, ...] = (
     ),
     Chart(
         "Tracking errors [mm]",
-        (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
+        palette.ERRORS,
         lambda r, _: [MM * _norm(r, "e_x_ee", "e_y_ee"), MM * _norm(r, "e_x_p", "e_y_p")],
         "mm",
         y_floor=(0.0, 1.0),  # norms: from 0; 1 mm shows sub-millimetre convergence
     ),
     Chart(
         "Arm: sin θ₂ (det J_e ∝ sin θ₂; J_e singular at 0)",
-        (("sin θ₂", "#8c564b", False),),
+        palette.ARM,
         lambda r, _: [np.sin(r[:, C["theta_2"]])],
         "",
         y_scale=up.Scale(auto=False, range=(-1.1, 1.1)),
@@ -119,13 +116,13 @@ CHARTS: tuple[Chart, ...] = (
     ),
     Chart(
         "Torques τ [N m]",
-        tuple((name, color, False) for name, color in zip(("τ_r", "τ_l", "τ_1", "τ_2"), _TORQUE_COLORS, strict=True)),
+        palette.TORQUES,
         lambda r, _: [r[:, C[k]] for k in ("tau_r", "tau_l", "tau_1", "tau_2")],
         "N m",
     ),
     Chart(
         "Lyapunov function V(t)",
-        (("V", "#2ca02c", False),),
+        palette.LYAPUNOV,
         lambda r, _: [r[:, C["V"]]],
         "V",
         y_floor=(0.0, 1.0),  # V >= 0: from 0, so a slowly moving V reads 400, not 405.62 / 405.64
@@ -163,9 +160,20 @@ def compare_data(rows: np.ndarray, twin_rows: np.ndarray) -> tuple[np.ndarray, n
 
 #: The comparison chart's title. Fixed: after a uPlot's title changes (viser 1.1.1), the chart in the
 #: page stops moving its x axis with new data (the status line names both controllers instead).
-COMPARE_TITLE = "‖e_ee‖ [mm]: this run (purple) vs its twin (orange, dashed)"
-#: The comparison chart's axes (its data come from `compare_data`).
-COMPARE_CHART = Chart(COMPARE_TITLE, (), lambda r, _: [], "mm", y_floor=(0.0, 1.0))
+COMPARE_TITLE = "‖e_ee‖ [mm]: this run (solid) vs its twin (dashed)"
+#: The comparison chart's axes and series (its data come from `compare_data`).
+COMPARE_CHART = Chart(COMPARE_TITLE, palette.COMPARE, lambda r, _: [], "mm", y_floor=(0.0, 1.0))
+
+
+def uplot_series(chart: Chart, width: float = 1.5) -> tuple[up.Series, ...]:
+    """uPlot's series of a chart: the x axis, then a line per series in its colour and dashes."""
+    return (
+        up.Series(label="t [s]"),
+        *(
+            up.Series(label=label, stroke=color, width=width, **({"dash": dash} if dash else {}))
+            for label, color, dash in chart.series
+        ),
+    )
 
 
 class Plots:
@@ -176,11 +184,7 @@ class Plots:
         #: Shown (first) while a comparison twin runs.
         self.compare = gui.add_uplot(
             data=(empty, empty, empty),
-            series=(
-                up.Series(label="t [s]"),
-                up.Series(label="this run", stroke=_THIS_RUN, width=1.5),
-                up.Series(label="twin", stroke=_TWIN, width=2.0, dash=(6.0, 3.0)),
-            ),
+            series=uplot_series(COMPARE_CHART),
             title=COMPARE_TITLE,
             scales={"x": up.Scale(time=False, auto=True), "y": y_scale(COMPARE_CHART)},
             axes=(up.Axis(label="t [s]", size=30, labelSize=14), y_axis(COMPARE_CHART)),
@@ -191,17 +195,10 @@ class Plots:
         )
         self.handles: list[viser.GuiUplotHandle] = []
         for chart in CHARTS:
-            series = (
-                up.Series(label="t [s]"),
-                *(
-                    up.Series(label=label, stroke=color, width=1.5, **({"dash": (6.0, 3.0)} if dashed else {}))
-                    for label, color, dashed in chart.series
-                ),
-            )
             self.handles.append(
                 gui.add_uplot(
                     data=(empty, *[empty for _ in chart.series]),
-                    series=series,
+                    series=uplot_series(chart),
                     title=chart.title,
                     scales={"x": up.Scale(time=False, auto=True), "y": y_scale(chart)},
                     axes=(up.Axis(label="t [s]", size=30, labelSize=14), y_axis(chart)),

@@ -16,24 +16,23 @@ from app.control.controllers import controller_spec
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
+from app.ui import palette
+from app.ui.palette import Series
 
 #: At most this many points per series (a 60 s download holds 6000 rows; a chart is ~500 px wide).
 MAX_POINTS = 2000
 #: Significant digits kept per value (the charts need ~3; the CSV holds the full numbers).
 DIGITS = 5
 
-_PSI_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
-_TORQUE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
-
 Values = Callable[[np.ndarray, np.ndarray], list[np.ndarray]]
 
 
 @dataclass(frozen=True)
 class PageChart:
-    """One chart of the page: title, series (label, colour, dashed), values, y axis."""
+    """One chart of the page: title, series (label, colour, dash: app.ui.palette), values, y axis."""
 
     title: str
-    series: tuple[tuple[str, str, bool], ...]
+    series: tuple[Series, ...]
     values: Values  #: (rows, psi_true) -> one array per series
     unit: str
     asinh: bool = False  #: arcsinh y axis with fixed ticks (the live app's Psi_hat/Psi chart)
@@ -48,19 +47,19 @@ def _norm(rows: np.ndarray, a: str, b: str) -> np.ndarray:
 
 ERRORS = PageChart(
     "Tracking errors ‖e_ee‖, ‖e_p‖ [m]",
-    (("‖e_ee‖", "#9467bd", False), ("‖e_p‖", "#7f7f7f", False)),
+    palette.ERRORS,
     lambda r, _: [_norm(r, "e_x_ee", "e_y_ee"), _norm(r, "e_x_p", "e_y_p")],
     "m",
 )
 FORCE = PageChart(
-    "Force F (red) and estimate F̂ (blue) [N]",
-    (("F_x", "#d62728", False), ("F_y", "#ff9896", False), ("F̂_x", "#1f4e9c", True), ("F̂_y", "#6fa8dc", True)),
+    "Force F (solid) and estimate F̂ (dashed) [N]",
+    palette.FORCE,
     lambda r, _: [r[:, C[k]] for k in ("f_x", "f_y", "f_x_hat", "f_y_hat")],
     "N",
 )
 PSI = PageChart(
     "Estimates Ψ̂ᵢ / Ψᵢ (1 = true value; arcsinh axis)",
-    tuple((name, color, False) for name, color in zip(PSI_NAMES, _PSI_COLORS, strict=True)),
+    palette.psi_series(PSI_NAMES),
     lambda r, psi: [r[:, C[f"{name}_hat"]] / psi[i] for i, name in enumerate(PSI_NAMES)],
     "ratio",
     asinh=True,
@@ -70,7 +69,7 @@ PSI = PageChart(
 )
 TORQUES = PageChart(
     "Torques τ [N m]",
-    tuple((name, color, False) for name, color in zip(("τ_r", "τ_l", "τ_1", "τ_2"), _TORQUE_COLORS, strict=True)),
+    palette.TORQUES,
     lambda r, _: [r[:, C[k]] for k in ("tau_r", "tau_l", "tau_1", "tau_2")],
     "N m",
 )
@@ -111,8 +110,8 @@ def chart_payload(rows: np.ndarray, scenario: Scenario, psi_true: np.ndarray) ->
                 "ticks": list(chart.ticks),
                 "height": chart.height,
                 "series": [
-                    {"label": label, "color": color, "dash": dashed, "y": _rounded(np.asarray(y, dtype=float))}
-                    for (label, color, dashed), y in zip(chart.series, ys, strict=True)
+                    {"label": label, "color": color, "dash": list(dash), "y": _rounded(np.asarray(y, dtype=float))}
+                    for (label, color, dash), y in zip(chart.series, ys, strict=True)
                 ],
             }
         )

@@ -82,7 +82,7 @@
       const item = el("span", legend);
       const sw = el("span", item, undefined, "swatch");
       sw.style.borderTopColor = s.color;
-      if (s.dash) sw.style.borderTopStyle = "dashed";
+      if (s.dash.length) sw.style.borderTopStyle = s.dash[0] < 3 ? "dotted" : "dashed";
       el("span", item, s.label + " = ");
       return el("span", item, "");
     });
@@ -132,7 +132,7 @@
     for (const s of c.chart.series) {
       g.strokeStyle = s.color;
       g.lineWidth = 1.5;
-      g.setLineDash(s.dash ? [6, 3] : []);
+      g.setLineDash(s.dash);
       g.beginPath();
       let pen = false;
       for (let i = 0; i < t.length; i++) {
