@@ -8,8 +8,11 @@ nothing but say so); view keys (follow) work for everyone, as the view checkboxe
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
+
+from viser._gui_handles import GuiModalHandle
 
 from app.sim.recorder import TIME_TOL
 from app.ui.commands import Commands
@@ -60,3 +63,51 @@ def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
         "r": gated(commands.reset),
         "f": follow,
     }
+
+
+def help_markdown(keys: tuple[tuple[str, str], ...]) -> str:
+    """The key map as a table (the help overlay's text)."""
+    rows = "\n".join(f"| **{key}** | {what} |" for key, what in keys)
+    return (
+        f"| key | does |\n|---|---|\n{rows}\n\n"
+        "Keys work while the focus is not in a text box, slider or dropdown (click the 3D view first). "
+        "In presenter mode a locked viewer's run keys do nothing; f, p and ? are theirs."
+    )
+
+
+class HelpOverlay:
+    """The `?` overlay: a modal with the key map, one per browser that asked; `?` again or Esc closes it."""
+
+    def __init__(self, keys: tuple[tuple[str, str], ...]) -> None:
+        self._text = help_markdown(keys)
+        self._open: dict[int, GuiModalHandle] = {}
+        self._lock = threading.Lock()
+
+    def is_open(self, client_id: int) -> bool:
+        return client_id in self._open
+
+    def toggle(self, client: Any) -> None:
+        """Open the overlay in this browser, or close it if it is open."""
+        if client is None:
+            return
+        with self._lock:
+            modal = self._open.pop(client.client_id, None)
+            if modal is None:
+                self._open[client.client_id] = self._build(client)
+        if modal is not None:
+            modal.close()
+
+    def close(self, client: Any) -> None:
+        """Close the overlay in this browser (Esc), if open."""
+        with self._lock:
+            modal = None if client is None else self._open.pop(client.client_id, None)
+        if modal is not None:
+            modal.close()
+
+    def _build(self, client: Any) -> GuiModalHandle:
+        gui = client.gui
+        with gui.add_modal("Keyboard shortcuts") as modal:
+            gui.add_markdown(self._text)
+            button = gui.add_button("Close (Esc)")
+        button.on_click(lambda _e: self.close(client))
+        return modal

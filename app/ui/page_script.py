@@ -11,6 +11,7 @@ key goes through the same lock as a click (a locked viewer's keys do nothing).
 from __future__ import annotations
 
 import html
+import re
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -41,6 +42,8 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("?", "this help"),
 )
 _MARKER = "__mm_page__"
+#: A page size: two integers of at most 5 digits.
+_SIZE = re.compile(r"[0-9]{1,5}x[0-9]{1,5}")
 #: Longest message the channel reads [characters].
 MAX_MESSAGE = 2100
 
@@ -70,7 +73,12 @@ _SCRIPT = r"""
   }
   function hello(tries) {
     if (!send("url:" + window.location.search) && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
+    else if (tries > 0) setTimeout(reportSize, 120);
   }
+  // The page's size in CSS pixels (viser reports only the 3D canvas, in device pixels): presentation
+  // mode sizes its charts to it.
+  var sized = null;
+  function reportSize() { queue.push("size:" + window.innerWidth + "x" + window.innerHeight); if (!pumping) pump(); }
   // viser sends a panel's widget updates at most once per 50 ms and drops all but the latest in
   // between: keys pressed faster are queued and sent GAP ms apart, so none is lost.
   var queue = [], pumping = false, GAP = 70;
@@ -82,6 +90,7 @@ _SCRIPT = r"""
   }
   if (window.__mmPage) return; window.__mmPage = true;
   hello(120);
+  window.addEventListener("resize", function () { clearTimeout(sized); sized = setTimeout(reportSize, 300); });
   document.addEventListener("keydown", function (ev) {
     var t = ev.target, tag = t && t.tagName, role = t && t.getAttribute && t.getAttribute("role");
     if (tag === "INPUT" || tag === "TEXTAREA" || tag === "SELECT" || (t && t.isContentEditable)) return;
@@ -116,7 +125,15 @@ def parse_message(text: str) -> tuple[str, str] | None:
         return ("key", value)
     if kind == "url":
         return ("url", value)
+    if kind == "size" and _SIZE.fullmatch(value):
+        return ("size", value)
     return None
+
+
+def parse_size(value: str) -> tuple[int, int]:
+    """(width, height) [CSS px] from a size message's 'WxH'."""
+    w, h = value.split("x")
+    return int(w), int(h)
 
 
 class PageChannel:
@@ -127,11 +144,12 @@ class PageChannel:
         gui: viser.GuiApi,
         on_key: Callable[[str, Any], None],
         on_url: Callable[[str, Any], None],
+        on_size: Callable[[int, int, Any], None] | None = None,
     ) -> None:
         self._lock = threading.Lock()
         self.box = gui.add_text("page", _MARKER)
         self.script = gui.add_html(script_html())
-        self._on_key, self._on_url = on_key, on_url
+        self._on_key, self._on_url, self._on_size = on_key, on_url, on_size
         self.box.on_update(self._received)
 
     def _received(self, event: Any) -> None:
@@ -142,7 +160,11 @@ class PageChannel:
         client = getattr(event, "client", None)
         with self._lock:  # one key at a time, in order
             set_value(self.box, _MARKER)  # so the script finds the box again if the panel re-renders it
-            (self._on_key if kind == "key" else self._on_url)(value, client)
+            if kind == "size":
+                if self._on_size is not None:
+                    self._on_size(*parse_size(value), client)
+            else:
+                (self._on_key if kind == "key" else self._on_url)(value, client)
 
     def remove(self) -> None:
         """Take the widgets out of the page."""

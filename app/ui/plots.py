@@ -36,6 +36,7 @@ class Chart:
     y_splits: tuple[float, ...] | None = None  #: fixed y ticks (default: uPlot's own, at Y_INCRS)
     y_values: tuple[str, ...] | None = None  #: the labels of fixed ticks (default: uPlot's)
     height: float = 1.0  #: x the panel's chart height
+    short: str = ""  #: the title on a projector (presentation mode), where the long one wraps
 
 
 #: Tick steps uPlot may choose: 1, 2, 5 x 10^k only (its default has 2.5, whose ticks round to unequal
@@ -85,6 +86,7 @@ CHARTS: tuple[Chart, ...] = (
         palette.FORCE,
         lambda r, _: [r[:, C[k]] for k in ("f_x", "f_y", "f_x_hat", "f_y_hat")],
         "N",
+        short="F (solid), F̂ (dashed) [N]",
     ),
     Chart(
         # arcsinh axis: linear around the true value 1, logarithmic beyond, so estimates that end
@@ -98,6 +100,7 @@ CHARTS: tuple[Chart, ...] = (
         # 0 and -1 unlabelled: on a ±5000 arcsinh axis their labels overlap the one at 1 (the true value)
         y_values=tuple("" if v in (0.0, -1.0) else f"{v:g}".replace("-", "−") for v in _PSI_TICKS),
         height=1.5,
+        short="Ψ̂ᵢ / Ψᵢ (arcsinh axis)",
     ),
     Chart(
         "Tracking errors [mm]",
@@ -105,6 +108,7 @@ CHARTS: tuple[Chart, ...] = (
         lambda r, _: [MM * _norm(r, "e_x_ee", "e_y_ee"), MM * _norm(r, "e_x_p", "e_y_p")],
         "mm",
         y_floor=(0.0, 1.0),  # norms: from 0; 1 mm shows sub-millimetre convergence
+        short="Tracking errors [mm]",
     ),
     Chart(
         "Arm: sin θ₂ (det J_e ∝ sin θ₂; J_e singular at 0)",
@@ -113,12 +117,14 @@ CHARTS: tuple[Chart, ...] = (
         "",
         y_scale=up.Scale(auto=False, range=(-1.1, 1.1)),
         y_splits=(-1.0, -0.5, 0.0, 0.5, 1.0),
+        short="Arm: sin θ₂",
     ),
     Chart(
         "Torques τ [N m]",
         palette.TORQUES,
         lambda r, _: [r[:, C[k]] for k in ("tau_r", "tau_l", "tau_1", "tau_2")],
         "N m",
+        short="Torques τ [N m]",
     ),
     Chart(
         "Lyapunov function V(t)",
@@ -126,6 +132,7 @@ CHARTS: tuple[Chart, ...] = (
         lambda r, _: [r[:, C["V"]]],
         "V",
         y_floor=(0.0, 1.0),  # V >= 0: from 0, so a slowly moving V reads 400, not 405.62 / 405.64
+        short="Lyapunov V(t)",
     ),
 )
 

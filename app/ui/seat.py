@@ -22,10 +22,10 @@ from app.lesson import Lesson
 from app.ui import export
 from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
-from app.ui.keys import KeyHandler, seat_keys
+from app.ui.keys import HelpOverlay, KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
-from app.ui.page_script import PageChannel
+from app.ui.page_script import KEY_HELP, PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
 from app.ui.reading import ReadingView
 from app.ui.sim_thread import Snapshot
@@ -96,9 +96,20 @@ class Seat:
         #: Keyboard: token (app.ui.page_script.KEYS) -> handler; a feature adds one with one line,
         #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.keys).
         self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
+        self.help = HelpOverlay(KEY_HELP)
+        self.keys["help"], self.keys["escape"] = self.help.toggle, self.help.close
+        with self.panels.run_tab:  # the buttons of the view keys, under "paths & trails"
+            order = self.panels.trails.order
+            present = gui.add_button("Presentation mode (p)", icon=viser.Icon.PRESENTATION, order=order + 0.1)
+            shortcuts = gui.add_button("Keyboard shortcuts (?)", icon=viser.Icon.KEYBOARD, order=order + 0.2)
+        present.on_click(lambda event: self._on_key("p", event.client))
+        shortcuts.on_click(lambda event: self._on_key("help", event.client))
         #: The page's query string (a link, app.ui.links) goes here once per page load; None: ignored.
         self.on_url: Callable[[str, Any], None] | None = None
-        self.page = PageChannel(gui, self._on_key, self._on_page_url)
+        #: Each browser's page size [CSS px] as its script reports it; `on_size` hears every report.
+        self.page_sizes: dict[int, tuple[int, int]] = {}
+        self.on_size: Callable[[int, int, Any], None] | None = None
+        self.page = PageChannel(gui, self._on_key, self._on_page_url, self._on_page_size)
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
@@ -117,6 +128,22 @@ class Seat:
         handler = self.keys.get(token)
         if handler is not None and not self.closed:
             handler(client)
+
+    def _on_page_size(self, width: int, height: int, client: Any) -> None:
+        if client is None or self.closed:
+            return
+        self.page_sizes[client.client_id] = (width, height)
+        if self.on_size is not None:
+            self.on_size(width, height, client)
+
+    def page_channel(self, gui: viser.GuiApi) -> PageChannel:
+        """Another way in for this seat's page script, in a panel of `gui` (the keys still work while
+        this seat's panel is minimized: a minimized panel's widgets leave the page)."""
+        return PageChannel(gui, self._on_key, self._on_page_url, self._on_page_size)
+
+    def page_size(self, client_id: int) -> tuple[int, int] | None:
+        """The last size [CSS px] this browser's page reported, or None."""
+        return self.page_sizes.get(client_id)
 
     def _on_page_url(self, query: str, client: Any) -> None:
         if self.on_url is not None and not self.closed:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import viser
@@ -23,10 +23,14 @@ from app.sim.forces import DragForce
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
 from app.ui.controller_watch import ReloadFollower
+from app.ui.keys import KeyHandler
 from app.ui.pacer import Pacer
+from app.ui.page_script import PageChannel
 from app.ui.plots import WINDOW, Plots
+from app.ui.presentation import Presentations
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
 from app.ui.sim_thread import TICK, SimThread, Snapshot
+from app.ui.status import status_markdown
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,21 @@ class SeatView(Protocol):
     @property
     def follow(self) -> bool:
         """Whether its camera follows the robot."""
+        ...
+
+    @property
+    def keys(self) -> dict[str, KeyHandler]:
+        """Its keyboard shortcuts (token -> handler; the session adds p, presentation mode)."""
+        ...
+
+    on_size: Callable[[int, int, Any], None] | None  #: hears each page size report (w, h [CSS px], client)
+
+    def page_size(self, client_id: int) -> tuple[int, int] | None:
+        """The size [CSS px] of this browser's page, if it reported one."""
+        ...
+
+    def page_channel(self, gui: viser.GuiApi) -> PageChannel:
+        """Its page script's channel again, in another panel (keys while its own is minimized)."""
         ...
 
     def refresh(self, snap: Snapshot, arm_limits: np.ndarray, scored: np.ndarray | None) -> None:
@@ -119,10 +138,17 @@ class Session:
         plot_panel.dock_left()
         plot_panel.set_width(380)
         target.gui.main_panel.dock_right()
+        #: Browsers in presentation mode (key p): their own large charts, this session's data.
+        self.presentations = Presentations(plot_panel._placement_uuid)
         self.arm_limits = np.asarray(robot.arm_limits, dtype=float)
 
     # -- seats -----------------------------------------------------------------------------------
     def add_seat(self, seat: SeatView) -> None:
+        # A view of this browser's page, like follow: no gate (a locked viewer may present too).
+        seat.keys["p"] = lambda client: self.presentations.toggle(
+            client, None if client is None else seat.page_size(client.client_id), seat.page_channel
+        )
+        seat.on_size = self.presentations.resize
         with self._seats_lock:
             self.seats = [*self.seats, seat]
 
@@ -131,7 +157,12 @@ class Session:
         with self._seats_lock:
             self.seats = [s for s in self.seats if s is not seat]
         if seat.client is not None:
-            self.scene.forget(seat.client.client_id)
+            self.forget(seat.client.client_id)
+
+    def forget(self, client_id: int) -> None:
+        """A browser left: its camera state and its presentation panel go."""
+        self.scene.forget(client_id)
+        self.presentations.forget(client_id)
 
     def viewers(self) -> Iterator[tuple[viser.ClientHandle, bool]]:
         """(client, follow?) for every browser watching this session."""
@@ -223,6 +254,7 @@ class Session:
                 due["plots"] = now + 1.0 / rates.plots
                 rows, twin_rows = view.windows(WINDOW)
                 self.plots.update(rows, snap.psi_true, twin_rows)
+                self.presentations.update(rows, snap.psi_true)
                 self.scene.update_trails(rows, trails)
                 if self.scene.twin is not None and twin_rows is not None:
                     self.scene.twin.update_trail(twin_rows, trails)
@@ -235,3 +267,5 @@ class Session:
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
                     seat.refresh(live, self.arm_limits, scored)
+                if self.presentations.active():
+                    self.presentations.show_status(status_markdown(live, self.arm_limits))

@@ -68,7 +68,7 @@ class SharedMode(ABC):
     def client_disconnected(self, client: viser.ClientHandle) -> None:
         self._unseat(client.client_id)
         session = self.session
-        session.scene.forget(client.client_id)
+        session.forget(client.client_id)
         stage = self._stage
         if stage is not None and stage.wait_for_client and not stage.server.get_clients():
             session.runner.waiting = True

@@ -1,0 +1,38 @@
+"""Presentation mode's sizing and the page's size reports (#11 B2; the page itself: test_browser_presentation)."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.ui.keys import help_markdown
+from app.ui.page_script import KEY_HELP, parse_message, parse_size
+from app.ui.presentation import CHART_CHROME, PANEL_CHROME, WIDTH_BOUNDS, chart_height, panel_width
+
+
+def test_the_page_reports_its_size_and_nothing_else_passes_as_one() -> None:
+    assert parse_message("size:853x480|4") == ("size", "853x480")
+    assert parse_size("853x480") == (853, 480)
+    for bad in ("size:853|4", "size:-1x480|4", "size:1e3x480|4", "size:123456x1|4", "size:853x480"):
+        assert parse_message(bad) is None, bad
+
+
+@pytest.mark.parametrize("height", [480, 720, 900, 1080])
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_the_charts_fill_the_page_height(height: int, n: int) -> None:
+    h = chart_height(height, n)
+    used = PANEL_CHROME + n * (h + CHART_CHROME)
+    assert used <= height + 1 or h == 100  # they fit, unless at the smallest legible plot
+    assert used >= height - n  # and leave no more than rounding unused
+    assert chart_height(height, 1) > chart_height(height, 2) > chart_height(height, 3) or height == 480
+
+
+def test_the_panel_takes_a_share_of_the_page_within_bounds() -> None:
+    lo, hi = WIDTH_BOUNDS
+    assert panel_width(600) == lo and panel_width(4000) == hi
+    assert lo < panel_width(1600) < hi
+
+
+def test_the_help_overlay_lists_every_key() -> None:
+    text = help_markdown(KEY_HELP)
+    for key, what in KEY_HELP:
+        assert f"| **{key}** | {what} |" in text
