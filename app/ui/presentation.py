@@ -6,9 +6,7 @@ the shared Plots panel are minimized, and a panel of its own holds the status li
 chosen (F and F̂, and the tracking errors, to start with; any 1 to 3 of the six), drawn with large
 fonts and thick lines, sized to the page. p again (or *Leave presentation*) puts the page back.
 
-viser minimizes a panel for every browser in the panel's scope; the shared Plots panel is in the
-server's scope, so for one browser the minimize is sent to that browser only (`_collapse_for`), as
-a client-scoped panel command of viser's own message type.
+The panels are minimized for this browser only (`app.ui.layout.collapse_for`).
 """
 
 from __future__ import annotations
@@ -20,8 +18,8 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 import viser.uplot as up
-from viser import _messages
 
+from app.ui.layout import collapse_for
 from app.ui.panels import set_value
 from app.ui.plots import CHARTS, PADDING, Chart, chart_data, decimate, uplot_series, y_axis, y_scale
 
@@ -50,16 +48,6 @@ class Removable(Protocol):
     """Widgets that can leave the page (app.ui.page_script.PageChannel)."""
 
     def remove(self) -> None: ...
-
-
-def _collapse_for(client: viser.ClientHandle, panel_uuid: str, collapsed: bool) -> None:
-    """Minimize or expand a panel in this browser only (whatever scope the panel was made in)."""
-    gui = client.gui
-    gui._websock_interface.queue_message(
-        _messages.GuiSetPanelCollapsedMessage(
-            panel_uuid, collapsed, counter=gui._next_layout_counter(), run_id=gui._layout_run_id
-        )
-    )
 
 
 def chart_height(page_height: float, n: int) -> int:
@@ -108,7 +96,7 @@ class Presentation:
         self._resize()
         self.panel.dock_left()
         self.panel.set_width(panel_width(page_w))
-        _collapse_for(client, self._plot_panel, True)
+        collapse_for(client, self._plot_panel, True)
         gui.main_panel.minimize()
 
     def _add_chart(self, gui: viser.GuiApi, chart: Chart, visible: bool) -> viser.GuiUplotHandle:
@@ -184,7 +172,7 @@ class Presentation:
 
     def remove(self) -> None:
         """Put the page back: the panels expanded, this panel gone."""
-        _collapse_for(self.client, self._plot_panel, False)
+        collapse_for(self.client, self._plot_panel, False)
         self.client.gui.main_panel.expand()
         if self.channel is not None:
             self.channel.remove()

@@ -24,6 +24,7 @@ from app.sim.scenario import Scenario
 from app.ui.commands import Commands
 from app.ui.controller_watch import ReloadFollower
 from app.ui.keys import KeyHandler
+from app.ui.layout import PageFit
 from app.ui.pacer import Pacer
 from app.ui.page_script import PageChannel
 from app.ui.plots import WINDOW, Plots
@@ -140,6 +141,8 @@ class Session:
         target.gui.main_panel.dock_right()
         #: Browsers in presentation mode (key p): their own large charts, this session's data.
         self.presentations = Presentations(plot_panel._placement_uuid)
+        #: The panels narrowed on small pages, per browser.
+        self.page_fit = PageFit(plot_panel._placement_uuid)
         self.arm_limits = np.asarray(robot.arm_limits, dtype=float)
 
     # -- seats -----------------------------------------------------------------------------------
@@ -148,7 +151,7 @@ class Session:
         seat.keys["p"] = lambda client: self.presentations.toggle(
             client, None if client is None else seat.page_size(client.client_id), seat.page_channel
         )
-        seat.on_size = self.presentations.resize
+        seat.on_size = self._page_size
         with self._seats_lock:
             self.seats = [*self.seats, seat]
 
@@ -160,9 +163,14 @@ class Session:
             self.forget(seat.client.client_id)
 
     def forget(self, client_id: int) -> None:
-        """A browser left: its camera state and its presentation panel go."""
+        """A browser left: its camera state, its presentation panel and its page's size go."""
         self.scene.forget(client_id)
         self.presentations.forget(client_id)
+        self.page_fit.forget(client_id)
+
+    def _page_size(self, width: int, height: int, client: Any) -> None:
+        self.page_fit.fit(width, height, client)
+        self.presentations.resize(width, height, client)
 
     def viewers(self) -> Iterator[tuple[viser.ClientHandle, bool]]:
         """(client, follow?) for every browser watching this session."""
