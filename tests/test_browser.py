@@ -25,6 +25,7 @@ from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
+from app.ui import palette
 from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
 from app.ui.scene import HANDLE_SCALE
@@ -133,8 +134,9 @@ def test_plots_receive_data(app: App) -> None:
     assert scales is not None and scales["x"]["time"] is False  # simulation seconds, not clock time
     assert "F̂_x" in charts.first.inner_text(timeout=TIMEOUT * 1000)  # its legend
     img = _image(charts.first.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
-    red = (img[..., 0] > 180) & (img[..., 1] < 90) & (img[..., 2] < 90)  # the F_x line
-    assert red.sum() > 20, "the force chart draws no line"
+    r, g, b = (int(palette.FORCE[0][1][i : i + 2], 16) for i in (1, 3, 5))  # the F_x line's colour
+    line = (np.abs(img[..., 0] - r) < 40) & (np.abs(img[..., 1] - g) < 40) & (np.abs(img[..., 2] - b) < 40)
+    assert line.sum() > 20, "the force chart draws no line"
 
 
 def test_kf_slider_changes_the_gain_in_the_running_simulation(app: App) -> None:

@@ -120,3 +120,34 @@ def test_p_presents_large_charts_beside_the_robot_and_p_again_restores(app: tupl
     wait_for(lambda: client.client_id not in session.presentations, what="presentation mode off")
     wait_for(lambda: page.get_by_role("button", name="Pause").is_visible(), what="the control panel back")
     assert not page.get_by_role("button", name="Leave presentation (p)").count()
+
+
+_FOCUSED = """() => {
+  const e = document.activeElement;
+  if (!e) return "";
+  const label = e.getAttribute("aria-label") || (e.labels && e.labels[0] && e.labels[0].innerText) || "";
+  return (e.getAttribute("role") || e.tagName) + ":" + (label || e.innerText || "").trim();
+}"""
+
+
+def test_every_run_control_is_reachable_with_tab(app: tuple[AppServer, Any]) -> None:
+    """B6: the Run tab's controls take the focus in turn with Tab (a keyboard-only user reaches them)."""
+    _lab, page = app
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Reset").focus()
+    seen = []
+    for _ in range(40):
+        page.keyboard.press("Tab")
+        seen.append(page.evaluate(_FOCUSED))
+    text = " | ".join(seen)
+    for control in (
+        "timeline",
+        "speed",
+        "trajectory",
+        "follow robot",
+        "paths & trails",
+        "Presentation mode (p)",
+        "Keyboard shortcuts (?)",
+        "Download CSV",
+    ):
+        assert control in text, f"{control!r} not reached by Tab: {text}"

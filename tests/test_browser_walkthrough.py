@@ -195,9 +195,12 @@ def test_a4_orbit_and_zoom_work_while_following(app: Page) -> None:
 
 def test_a5_charts_floor_round_off_and_label_their_ticks(app: Page) -> None:
     lab = app.lab
+    generation = shared(lab).runner.snapshot.generation
     shared(lab).commands.load(Scenario(controller="measured"))  # errors decay to round-off (~1e-13 m)
     shared(lab).commands.set_speed(4.0)
     try:
+        # the previous run may be past 38 s already: wait for the load to reach the simulation first
+        wait_for(lambda: shared(lab).runner.snapshot.generation > generation, what="the measured run")
         wait_for(lambda: shared(lab).runner.snapshot.t > 38.0, timeout=60.0, what="38 s simulated")
         window = shared(lab).runner.sim.recorder.window(20.0)
         e_ee = np.hypot(window[:, C["e_x_ee"]], window[:, C["e_y_ee"]])
