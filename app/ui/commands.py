@@ -41,6 +41,7 @@ class Commands:
         self.runner = runner
         self._lock = threading.Lock()
         self._scenario = scenario
+        self.start = scenario  #: the settings it started with: what a link without a lesson changes (app.ui.links)
         self._notice: tuple[str, bool, float] | None = None
         self.listeners: list[Callable[[Scenario], None]] = []  #: told when a whole scenario is loaded
         self.version = 0  #: +1 at every change of settings, speed, spring or lesson

@@ -2,10 +2,12 @@
 
 viser's client has no keyboard API and strips the URL's query from its websocket address, so the
 panel carries a small script of the server's own (an <img onerror> in an HTML widget: React does
-not run <script> tags). It finds a marker text input, hides its row, writes the page's query
-string into it once, and then one token per key press. Everything it sends is a token from a fixed
-set or a query string that `app.ui.links` validates; nothing from the page is ever executed, and a
-key goes through the same lock as a click (a locked viewer's keys do nothing).
+not run <script> tags). It finds a marker text input, hides its row, writes the page's
+address into it once (its base makes *Copy link*'s link, its query a link `app.ui.links`
+validates), then one token per key press, and a copy script's result (`app.ui.link_panel`).
+Everything it sends is a token from a fixed set or an address; nothing from the page is ever
+executed or used as a path, and a key goes through the same lock as a click (a locked viewer's
+keys do nothing).
 """
 
 from __future__ import annotations
@@ -42,11 +44,15 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
 )
 _MARKER = "__mm_page__"
 #: Longest message the channel reads [characters].
-MAX_MESSAGE = 2100
+MAX_MESSAGE = 2500
+#: The script cuts a longer page address to this [characters] (its query is then refused as too long).
+MAX_URL = 2400
+#: What the copy script reports: on the clipboard, or not allowed (the link is left selected).
+COPY_TOKENS = ("ok", "no")
 
 _SCRIPT = r"""
 (function () {
-  var marker = "%(marker)s", keys = %(keys)s, n = 0, input = null;
+  var marker = "%(marker)s", keys = %(keys)s, n = 0, input = null, MAX_URL = %(max_url)d;
   function find() {
     if (input && document.contains(input)) return input;
     var all = document.querySelectorAll("input");
@@ -69,7 +75,8 @@ _SCRIPT = r"""
     return true;
   }
   function hello(tries) {
-    if (!send("url:" + window.location.search) && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
+    var sent = send("url:" + window.location.href.slice(0, MAX_URL));
+    if (!sent && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
   }
   // viser sends a panel's widget updates at most once per 50 ms and drops all but the latest in
   // between: keys pressed faster are queued and sent GAP ms apart, so none is lost.
@@ -81,6 +88,7 @@ _SCRIPT = r"""
     setTimeout(pump, GAP);
   }
   if (window.__mmPage) return; window.__mmPage = true;
+  window.__mmSend = function (text) { queue.push(text); if (!pumping) pump(); };  // the copy script's report
   hello(120);
   document.addEventListener("keydown", function (ev) {
     var t = ev.target, tag = t && t.tagName, role = t && t.getAttribute && t.getAttribute("role");
@@ -100,12 +108,12 @@ def script_html() -> str:
     """The HTML widget that runs the page script (attribute-escaped)."""
     import json
 
-    js = _SCRIPT % {"marker": _MARKER, "keys": json.dumps(KEYS)}
+    js = _SCRIPT % {"marker": _MARKER, "keys": json.dumps(KEYS), "max_url": MAX_URL}
     return f'<img src="data:," alt="" style="display:none" onerror="{html.escape(js, quote=True)}">'
 
 
 def parse_message(text: str) -> tuple[str, str] | None:
-    """('key', token) or ('url', query) from what the script wrote, or None for anything else."""
+    """('key', token), ('url', address) or ('copy', token) from what the script wrote, or None for anything else."""
     if not isinstance(text, str) or len(text) > MAX_MESSAGE or text == _MARKER:
         return None
     body, sep, counter = text.rpartition("|")
@@ -116,22 +124,25 @@ def parse_message(text: str) -> tuple[str, str] | None:
         return ("key", value)
     if kind == "url":
         return ("url", value)
+    if kind == "copy" and value in COPY_TOKENS:
+        return ("copy", value)
     return None
 
 
 class PageChannel:
-    """The marker widget and the script in one GUI scope; calls back per key press and per page URL."""
+    """The marker widget and the script in one GUI scope; calls back per key press, page address and copy."""
 
     def __init__(
         self,
         gui: viser.GuiApi,
         on_key: Callable[[str, Any], None],
         on_url: Callable[[str, Any], None],
+        on_copy: Callable[[str, Any], None] | None = None,
     ) -> None:
         self._lock = threading.Lock()
         self.box = gui.add_text("page", _MARKER)
         self.script = gui.add_html(script_html())
-        self._on_key, self._on_url = on_key, on_url
+        self._calls = {"key": on_key, "url": on_url, "copy": on_copy or (lambda _value, _client: None)}
         self.box.on_update(self._received)
 
     def _received(self, event: Any) -> None:
@@ -142,7 +153,7 @@ class PageChannel:
         client = getattr(event, "client", None)
         with self._lock:  # one key at a time, in order
             set_value(self.box, _MARKER)  # so the script finds the box again if the panel re-renders it
-            (self._on_key if kind == "key" else self._on_url)(value, client)
+            self._calls[kind](value, client)
 
     def remove(self) -> None:
         """Take the widgets out of the page."""

@@ -24,6 +24,7 @@ from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
 from app.ui.keys import KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
+from app.ui.link_panel import LinkDesk
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.page_script import PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
@@ -96,9 +97,11 @@ class Seat:
         #: Keyboard: token (app.ui.page_script.KEYS) -> handler; a feature adds one with one line,
         #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.keys).
         self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
-        #: The page's query string (a link, app.ui.links) goes here once per page load; None: ignored.
+        with self.panels.run_tab:  # Copy link; a page's link applies to this seat's run (app.ui.link_panel)
+            self.links = LinkDesk(gui, commands, self.lessons, self.notify, after=self.show_settings)
+        #: Also told the page's address (after `links` applied its link) once per page load; None: nobody.
         self.on_url: Callable[[str, Any], None] | None = None
-        self.page = PageChannel(gui, self._on_key, self._on_page_url)
+        self.page = PageChannel(gui, self._on_key, self._on_page_url, on_copy=self.links.copied)
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
@@ -118,9 +121,12 @@ class Seat:
         if handler is not None and not self.closed:
             handler(client)
 
-    def _on_page_url(self, query: str, client: Any) -> None:
-        if self.on_url is not None and not self.closed:
-            self.on_url(query, client)
+    def _on_page_url(self, href: str, client: Any) -> None:
+        if self.closed:
+            return
+        self.links.page_reported(href, client, locked=self.locked)
+        if self.on_url is not None:
+            self.on_url(href, client)
 
     # -- the lock --------------------------------------------------------------------------------
     def _allowed(self) -> bool:
@@ -156,6 +162,8 @@ class Seat:
         self.box.lock.visible = not locked
         if self._on_lock_change is not None:
             self._on_lock_change(self, locked)
+        if not locked:
+            self.links.unlocked()  # the teacher's page's link, held while it was locked
 
     # -- notices and status ----------------------------------------------------------------------
     def notify(self, message: str, warning: bool = True) -> None:
