@@ -165,6 +165,12 @@ def test_open_mode_applies_a_link_to_the_shared_run_and_copies_it(swarm: WireSwa
         wait_for(lambda: NOT_COPIED[:40] in page.markdown_text(), what="the select-it-by-hand notice")
         swarm.set_value(page, page.find("page"), "copy:ok|10")
         wait_for(lambda: COPIED in page.markdown_text(), what="the copied notice")
+        # a second browser's link without a lesson: the lesson closes, its settings on the served ones from t = 0
+        generation = shared(lab).runner.snapshot.generation
+        open_page(swarm, lab, "?controller=none")
+        wait_for(lambda: commands.lesson is None and commands.scenario == Scenario(controller="none"), what="no lesson")
+        wait_for(lambda: shared(lab).runner.snapshot.generation > generation, what="the restart")
+        wait_for(lambda: "lesson 5 closed" in page.markdown_text(), what="the notice saying so")
     finally:
         lab.stop()
 

@@ -2,7 +2,8 @@
 
 A page reports its address once it loads (`app.ui.page_script`); `LinkDesk.page_reported` checks
 the query (`app.ui.links.plan_link`) and applies it as the same changes made by hand would be:
-the lesson chosen in the Lessons tab, then `Commands.change` of the settings that differ. A locked
+the lesson chosen in the Lessons tab, then `Commands.change` of the settings that differ. A link
+without a lesson closes the one loaded (its settings then start at t = 0). A locked
 seat (a presenter-mode viewer) does not apply it and says so; the seat applies it when its page is
 unlocked as the teacher's, once per page load. *Copy link* writes the link of the current scenario
 into a text field (always there to select by hand) and the small script below copies it to the
@@ -98,11 +99,11 @@ class LinkDesk:
     ) -> None:
         self.commands, self.lessons, self._notify, self._after = commands, lessons, notify, after
         self.button = gui.add_button(
-            COPY_BUTTON, icon=viser.Icon.LINK, hint="The address of this scenario and lesson, to open or share"
+            COPY_BUTTON,
+            icon=viser.Icon.LINK,
+            hint="The address of this lesson and these settings (shown below); opening it sets them again",
         )
-        self.field = gui.add_text(
-            LINK_LABEL, "", hint="Press Copy link; opening this address sets the same lesson and settings"
-        )
+        self.field = gui.add_text(LINK_LABEL, "")  # no hint: its tooltip would cover the button while selected
         self.script = gui.add_html(copy_script_html())
         self._shown = ""
         self._bases: OrderedDict[int, str] = OrderedDict()  #: client id -> the address its page reported
@@ -140,13 +141,17 @@ class LinkDesk:
         plan = plan_link(query, self.lessons.lessons, c.start, c.choices)
         if plan is None:
             return
+        closed = c.lesson if plan.lesson is None else None
         if plan.lesson is not None:
             self.lessons.choose(plan.lesson.slug)
-        changes = differences(c.scenario, plan.target)
-        if changes:
-            c.change(**changes)
+        if closed is not None:  # a link without a lesson opens none: its settings from t = 0, the lesson closed
+            c.load(plan.target, None)
+        else:
+            changes = differences(c.scenario, plan.target)
+            if changes:
+                c.change(**changes)
         self._after()
-        self._notify(plan.notice(), bool(plan.ignored))
+        self._notify(plan.notice(closed.number if closed is not None else None), bool(plan.ignored))
 
     # -- Copy link ----------------------------------------------------------------------------
     def link(self, client: Any) -> str:

@@ -130,9 +130,10 @@ class LinkPlan:
     changed: tuple[str, ...]  #: the fields the link set, for the notice
     ignored: tuple[str, ...]  #: one entry per parameter ignored, saying why
 
-    def notice(self) -> str:
-        """One line: what was applied and what was ignored."""
+    def notice(self, closed: int | None = None) -> str:
+        """One line: what was applied (`closed`: the number of the lesson it closed) and what was ignored."""
         applied = [f"lesson {self.lesson.number}"] if self.lesson is not None else []
+        applied += [f"lesson {closed} closed (the link has none), restarted at t = 0"] if closed is not None else []
         applied += [_describe(self.target, f) for f in self.changed]
         text = "link: " + (", ".join(applied) if applied else "nothing applied")
         if self.ignored:

@@ -76,7 +76,7 @@ _SCRIPT = r"""
   }
   function hello(tries) {
     var sent = send("url:" + window.location.href.slice(0, MAX_URL));
-    if (!sent && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);
+    if (!sent && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);  // a slow page: up to 60 s
   }
   // viser sends a panel's widget updates at most once per 50 ms and drops all but the latest in
   // between: keys pressed faster are queued and sent GAP ms apart, so none is lost.
@@ -89,7 +89,7 @@ _SCRIPT = r"""
   }
   if (window.__mmPage) return; window.__mmPage = true;
   window.__mmSend = function (text) { queue.push(text); if (!pumping) pump(); };  // the copy script's report
-  hello(120);
+  hello(240);
   document.addEventListener("keydown", function (ev) {
     var t = ev.target, tag = t && t.tagName, role = t && t.getAttribute && t.getAttribute("role");
     if (tag === "INPUT" || tag === "TEXTAREA" || tag === "SELECT" || (t && t.isContentEditable)) return;
