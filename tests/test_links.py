@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import html
+import re
 from pathlib import Path
 
 import polling
@@ -19,7 +20,7 @@ from app.lesson import discover_lessons
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices
 from app.ui.link_panel import COPIED, HELD_NOTICE, LINK_LABEL, NOT_COPIED
-from app.ui.links import MAX_QUERY, link_query, page_address, parse_link, plan_link
+from app.ui.links import LINK_SETTINGS, MAX_QUERY, link_query, page_address, parse_link, plan_link
 from app.ui.server import AppServer, Rates
 
 LESSONS = discover_lessons()
@@ -216,3 +217,17 @@ def test_lab_mode_applies_a_link_to_that_students_simulation_only(swarm: WireSwa
         assert "link:" not in plain.markdown_text()
     finally:
         lab.stop()
+
+
+def test_the_readme_links_open_what_they_say() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    part = readme[readme.index("### Links") :]
+    links = [line.strip() for line in part[: part.index("\n#")].splitlines() if line.strip().startswith("http://")]
+    assert len(links) == 2
+    names = set(re.findall(r"`\??([a-z-]+)(?:=[^`]*)?`", part[: part.index("Lesson 5 with")]))
+    assert names == {"lesson"} | {s.flag.lstrip("-") for s in LINK_SETTINGS if s.flag}
+    plans = [plan_link(page_address(link)[1], LESSONS, Scenario()) for link in links]
+    assert all(plan is not None and not plan.ignored for plan in plans), [p.notice() for p in plans if p]
+    assert plans[0] is not None and plans[0].lesson is not None and plans[0].lesson.number == 5
+    assert plans[0].target.Kf == (0.0005,)
+    assert plans[1] is not None and plans[1].target == Scenario(controller="none", Kf=(0.001,))
