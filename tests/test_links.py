@@ -50,6 +50,10 @@ def test_bad_parameters_are_ignored_with_a_notice_each() -> None:
     assert "'dt'" in link.notices[3]  # a setting no widget changes live is not a link parameter
     assert "'gain'" in link.notices[4] and "takes 1 number" in link.notices[6]
     assert parse_link("a=" + "x" * MAX_QUERY, Scenario()).notices[0].startswith("link ignored")
+    # the status line is markdown: a notice repeats no link, emphasis or markup from the link
+    sneaky = parse_link("%5Bclick%5D(http%3A%2F%2Fevil)=1&force=%5Bx%5D(http%3A%2F%2Fe)&kf=**1**", Scenario()).notices
+    assert not any(bad in n for n in sneaky for bad in ("](", "**", "://", "[click")), sneaky
+    assert sneaky[0] == "unknown parameter '?click??http???evil?'" and sneaky[1].startswith("force='?x??http???e?' (")
     # a controller file is never named by a path; by its label only when the server was started with it
     assert "unknown controller" in parse_link(f"controller={SOLUTION}", Scenario()).notices[0]
     choices = ControllerChoices([student.trust(SOLUTION)])

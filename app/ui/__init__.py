@@ -20,12 +20,13 @@ plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
 publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 links.py        links that open the app on a scenario (?lesson=5&kf=0.001), parsed like any input
+link_panel.py   LinkDesk: a page's link applied to its seat's run (held for a locked viewer); Copy link
 page_script.py  the page's own script: key presses and the page's URL reach the server as tokens
 keys.py         a seat's keyboard shortcuts (space, arrows, r, f): a dict of handlers, gated like clicks
 timeline.py     Timeline: where a session's views look in its history (the present or a cursor), branching
 timeline_panel.py the Run tab's timeline slider, its readout and "Resume from here"
 
 Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> keys, timeline_panel,
-commands, panels, lessons_view, scene, plots -> timeline -> sim_thread; a session knows its seats only
+link_panel, commands, panels, lessons_view, scene, plots -> timeline -> sim_thread; a session knows its seats only
 through the SeatView protocol.
 """

@@ -31,6 +31,8 @@ MAX_QUERY = 2000
 LESSON_KEY = "lesson"
 #: The settings a link may set: those the panel offers (not dt, duration, seed: no widget changes them live).
 LINK_SETTINGS: tuple[Setting, ...] = tuple(s for s in CLI_SETTINGS if s.tab is not None and s.scope == "scenario")
+#: What of a parameter's text a notice repeats (the status line is markdown: no link or emphasis from a link).
+_ECHO = re.compile(r"[^A-Za-z0-9 .,+\-]")
 #: What a page address may look like to be shown back as a link's base (scheme, host[:port], path).
 _BASE = re.compile(r"^https?://[A-Za-z0-9.\-\[\]:]{1,260}(/[A-Za-z0-9._~\-/]{0,200})?$")
 
@@ -57,11 +59,11 @@ def _components(s: Setting) -> int:
 def _value(s: Setting, text: str, choices: ControllerChoices) -> Any:
     """One parameter's text as its Setting's value (ValueError/ConfigError when the panel would refuse it)."""
     if s.kind == "choice":
-        if s.field == "controller":  # a label the server offers -> a built-in or a trusted file, never a path
-            if text not in choices.labels():
-                raise ConfigError(f"unknown controller; choose one of {list(choices.labels())}")
-            return choices.value(text)
-        return text
+        options = choices.labels() if s.field == "controller" else s.options()
+        if text not in options:  # said here: the Scenario's own message would repeat the text
+            raise ConfigError(f"unknown {s.field}; choose one of {list(options)}")
+        # a controller's label -> a built-in or a trusted file, never a path
+        return choices.value(text) if s.field == "controller" else text
     if s.kind == "int":
         return int(text)
     values = tuple(float(v) for v in text.split(",")) if s.kind == "vector" else (float(text),)
@@ -100,17 +102,22 @@ def parse_link(query: str, base: Scenario, choices: ControllerChoices | None = N
             continue
         s = _link_setting(key)
         if s is None:
-            notices.append(f"unknown parameter {key[:40]!r}")
+            notices.append(f"unknown parameter '{echo(key)}'")
             continue
         try:
             value = _value(s, text, choices)
             base.replace(**{**changes, s.field: value})  # validated together with what came before
         except (ValueError, ConfigError) as exc:
             reason = str(exc) if isinstance(exc, ConfigError) else f"not a value for {s.label}"
-            notices.append(f"{key}={text[:40]!r} ({reason})")
+            notices.append(f"{key}='{echo(text)}' ({reason})")
             continue
         changes[s.field] = value
     return Link(changes, lesson, tuple(notices))
+
+
+def echo(text: str) -> str:
+    """A parameter's text as a notice repeats it: 40 characters at most, letters, digits and . , + - only."""
+    return _ECHO.sub("?", text[:40]) + ("…" if len(text) > 40 else "")
 
 
 def find_lesson(text: str, lessons: Sequence[Lesson]) -> Lesson | None:
@@ -153,7 +160,7 @@ def plan_link(
     ignored = list(link.notices)
     if first.lesson is not None and lesson is None:
         numbers = f"{lessons[0].number} to {lessons[-1].number}" if lessons else "none on this server"
-        ignored.insert(0, f"lesson={first.lesson[:40]!r} (no such lesson: {numbers})")
+        ignored.insert(0, f"lesson='{echo(first.lesson)}' (no such lesson: {numbers})")
     base = lesson.scenario if lesson is not None else start
     return LinkPlan(lesson, base.replace(**link.changes), tuple(link.changes), tuple(ignored))
 
