@@ -24,6 +24,7 @@ from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
 from app.ui.keys import HelpOverlay, KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
+from app.ui.link_panel import LinkDesk
 from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.page_script import KEY_HELP, PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
@@ -104,12 +105,14 @@ class Seat:
             shortcuts = gui.add_button("Keyboard shortcuts (?)", icon=viser.Icon.KEYBOARD, order=order + 0.2)
         present.on_click(lambda event: self._on_key("p", event.client))
         shortcuts.on_click(lambda event: self._on_key("help", event.client))
-        #: The page's query string (a link, app.ui.links) goes here once per page load; None: ignored.
+        with self.panels.run_tab:  # Copy link; a page's link applies to this seat's run (app.ui.link_panel)
+            self.links = LinkDesk(gui, commands, self.lessons, self.notify, after=self.show_settings)
+        #: Also told the page's address (after `links` applied its link) once per page load; None: nobody.
         self.on_url: Callable[[str, Any], None] | None = None
         #: Each browser's page size [CSS px] as its script reports it; `on_size` hears every report.
         self.page_sizes: dict[int, tuple[int, int]] = {}
         self.on_size: Callable[[int, int, Any], None] | None = None
-        self.page = PageChannel(gui, self._on_key, self._on_page_url, self._on_page_size)
+        self.page = self.page_channel(gui)
         self.panels.trails.on_update(self._on_trails)
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
@@ -137,17 +140,20 @@ class Seat:
             self.on_size(width, height, client)
 
     def page_channel(self, gui: viser.GuiApi) -> PageChannel:
-        """Another way in for this seat's page script, in a panel of `gui` (the keys still work while
-        this seat's panel is minimized: a minimized panel's widgets leave the page)."""
-        return PageChannel(gui, self._on_key, self._on_page_url, self._on_page_size)
+        """This seat's page channel in a panel of `gui`; presentation mode adds a second one (the keys
+        still work while this seat's panel is minimized: a minimized panel's widgets leave the page)."""
+        return PageChannel(gui, self._on_key, self._on_page_url, on_copy=self.links.copied, on_size=self._on_page_size)
 
     def page_size(self, client_id: int) -> tuple[int, int] | None:
         """The last size [CSS px] this browser's page reported, or None."""
         return self.page_sizes.get(client_id)
 
-    def _on_page_url(self, query: str, client: Any) -> None:
-        if self.on_url is not None and not self.closed:
-            self.on_url(query, client)
+    def _on_page_url(self, href: str, client: Any) -> None:
+        if self.closed:
+            return
+        self.links.page_reported(href, client, locked=self.locked)
+        if self.on_url is not None:
+            self.on_url(href, client)
 
     # -- the lock --------------------------------------------------------------------------------
     def _allowed(self) -> bool:
@@ -183,6 +189,8 @@ class Seat:
         self.box.lock.visible = not locked
         if self._on_lock_change is not None:
             self._on_lock_change(self, locked)
+        if not locked:
+            self.links.unlocked()  # the teacher's page's link, held while it was locked
 
     # -- notices and status ----------------------------------------------------------------------
     def notify(self, message: str, warning: bool = True) -> None:
