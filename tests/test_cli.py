@@ -250,6 +250,90 @@ def test_serve_unknown_lesson_lists_the_slugs(
     assert not served
 
 
+# -- serve --replay -------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short headless run to replay."""
+    path = tmp_path_factory.mktemp("replay") / "run.csv"
+    assert main(["run", "--duration", "0.5", "--out", str(path), "--quiet"]) == 0
+    return path
+
+
+def _broken(recording: Path, folder: Path, kind: str) -> Path:
+    """A file that is not a complete recording: binary, text without the scenario line, rows cut short."""
+    out = folder / f"{kind}.csv"
+    text = recording.read_text()
+    if kind == "binary":
+        out.write_bytes(bytes(range(256)) * 4)
+    elif kind == "no_scenario":
+        out.write_text("\n".join(ln for ln in text.split("\n") if not ln.startswith("# scenario:")))
+    elif kind == "truncated":
+        out.write_text(text[: len(text) // 2])  # cut inside a row, as an interrupted download
+    else:  # a row with a value missing
+        lines = text.split("\n")
+        lines[-3] = lines[-3].rsplit(",", 1)[0]
+        out.write_text("\n".join(lines))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("kind", "says"),
+    [
+        ("binary", "not a text file"),
+        ("no_scenario", "no '# scenario:' line"),
+        ("truncated", "cut off"),
+        ("short_row", "values, expected"),
+    ],
+)
+def test_serve_replay_of_a_bad_file_exits_2_with_one_line_before_serving(
+    kind: str, says: str, recording: Path, tmp_path: Path, served: dict[str, Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = _serve_error(["--replay", str(_broken(recording, tmp_path, kind))], capsys)
+    assert says in err, err
+    assert not served
+
+
+def test_serve_replay_passes_the_recording_and_its_scenario(recording: Path, served: dict[str, Any]) -> None:
+    assert main(["serve", "--replay", str(recording), "--presenter", "--port", "0"]) == 0
+    run = served["replay"]
+    assert run is not None and run.recording.data.shape[0] == 51 and served["mode"] == "presenter"
+    assert served["scenario"] == run.scenario and run.scenario.duration == 0.5
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--kf", "1e-3"], "so --kf would be ignored"),
+        (["--from", "x.csv"], "so --from would be ignored"),
+        (["--lesson", "3"], "choose one"),
+        (["--controller", "my_controller.py"], "ran the built-in 'adaptive'"),
+        (["--replay", "/nonexistent/run.csv"], "cannot read /nonexistent/run.csv"),
+    ],
+)
+def test_serve_replay_refuses_what_makes_no_sense_with_it(
+    argv: list[str], says: str, recording: Path, served: dict[str, Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = _serve_error(["--replay", str(recording), *argv], capsys)
+    assert says in err, err
+    assert not served
+
+
+def test_serve_replay_warns_of_a_recording_made_on_another_robot(
+    recording: Path, tmp_path: Path, served: dict[str, Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = tmp_path / "other_robot.csv"
+    lines = recording.read_text().split("\n")
+    i = next(k for k, line in enumerate(lines) if line.startswith("# plant: "))
+    psi = json.loads(lines[i][len("# plant: ") :])["psi"]
+    lines[i] = "# plant: " + json.dumps({"psi": [2.0 * psi[0], *psi[1:]]})  # a heavier platform
+    other.write_text("\n".join(lines))
+    assert main(["serve", "--replay", str(other), "--port", "0"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: other_robot.csv was simulated on a robot whose parameters" in err and served["replay"]
+    assert main(["serve", "--replay", str(recording), "--port", "0"]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
 def _lesson() -> Lesson:
     return Lesson(99, "launcher", "A lesson to launch", "(1)", Scenario(), "none", lambda: Verdict(True, {}, "ok"))
 

@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import socket
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.cli.common import trust_controller_file, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_flags_given, scenario_from_args
 from app.errors import MMLabError
+
+if TYPE_CHECKING:
+    from app.model.robot import RobotModel
+    from app.sim.recording_io import SavedRun
 
 
 def register(sub: Any) -> None:
@@ -22,6 +28,13 @@ def register(sub: Any) -> None:
         metavar="LESSON",
         help="open on this lesson, by number, slug or file name (3, no_compensation, 03_no_compensation; "
         "see lessons/); it sets the scenario, so no scenario flags with it",
+    )
+    srv.add_argument(
+        "--replay",
+        metavar="FILE.csv",
+        help="open on this recording (mm-lab run --out, the app's Download CSV): the robot and charts follow "
+        "its rows on the timeline, no simulation runs, its settings are read only until 'Run this scenario "
+        "live'; no scenario flags with it (--controller FILE.py only to name the controller file it ran)",
     )
     cls = srv.add_argument_group("classroom (default: open on 127.0.0.1, presenter on any other --host)")
     modes = cls.add_mutually_exclusive_group()
@@ -98,7 +111,10 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab serve."""
     from app.model.robot import load_robot
 
+    replay = None
     try:
+        if args.replay is not None:
+            replay = replay_from_args(args)
         if args.lesson is not None:
             given = scenario_flags_given(args)
             if given:
@@ -107,9 +123,12 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                     "drop --lesson or those flags"
                 )
             args.lesson = resolve_lesson(args.lesson)
-        scenario = scenario_from_args(args)
-        trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
+        scenario = scenario_from_args(args) if replay is None else replay.scenario
+        if replay is None or args.controller is not None:
+            trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
         robot = load_robot(args.urdf)
+        if replay is not None:
+            warn_if_other_plant(replay, robot)
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:
         parser.error(str(exc))
@@ -126,5 +145,56 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         passcode=args.passcode,
         max_sims=args.max_sims,
         robot=robot,
+        replay=replay,
     )
     return 0
+
+
+def replay_from_args(args: argparse.Namespace) -> SavedRun:
+    """The recording `--replay` names, read strictly (one-line error), with the options that go with it checked.
+
+    A replay takes its scenario from the file, so no scenario flag nor --lesson goes with it, except
+    --controller FILE.py naming the controller file the recording ran (same file name): the file a
+    live run of it may then run, as `mm-lab run --from` asks.
+    """
+    from app.control.controllers import is_controller_file
+    from app.sim.recording_io import read_recording
+
+    if args.lesson is not None:
+        raise MMLabError("--replay opens on the recording's own scenario, --lesson on the lesson's: choose one")
+    run = read_recording(args.replay)
+    recorded = run.scenario.controller
+    given = [flag for flag in scenario_flags_given(args) if flag != "--controller"]
+    if given:
+        raise MMLabError(
+            f"--replay replays {Path(args.replay).name} with its own scenario, so {' '.join(given)} would be "
+            "ignored; drop them (change settings after 'Run this scenario live')"
+        )
+    if args.controller is None:
+        return run
+    if not (is_controller_file(recorded) and Path(args.controller).name == Path(recorded).name):
+        what = f"the controller file {recorded}" if is_controller_file(recorded) else f"the built-in {recorded!r}"
+        raise MMLabError(
+            f"--replay: {Path(args.replay).name} ran {what}; with --replay, --controller only names the "
+            "controller file a recording ran (so that 'Run this scenario live' may run it)"
+        )
+    return dataclasses.replace(run, scenario=run.scenario.replace(controller=args.controller))
+
+
+def warn_if_other_plant(run: SavedRun, robot: RobotModel) -> None:
+    """Say so when the recording's plant (its '# plant:' Psi) is not the one this robot gives its scenario."""
+    import numpy as np
+
+    from app.model.parameters import psi_from_model
+
+    recorded = run.recording.psi_true
+    if recorded is None:
+        return  # an older file: nothing to compare
+    here = psi_from_model(robot.model) * run.scenario.param_scale  # as app.sim.simulation builds the plant
+    if not np.allclose(recorded, here, rtol=1e-6, atol=1e-12):
+        print(
+            f"mm-lab: warning: {Path(run.name).name} was simulated on a robot whose parameters Ψ differ from "
+            "this one's (recorded with another --urdf?): its rows are replayed as recorded, drawn on this robot, "
+            "and 'Run this scenario live' runs this robot; pass the --urdf it was made with",
+            file=sys.stderr,
+        )

@@ -15,12 +15,13 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from app.control.controllers import CONTROLLERS
+from app.control.controllers import CONTROLLERS, is_controller_file
 from app.control.student import ControllerFile
 from app.errors import ConfigError, MMLabError
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices, reload_notice
+from app.ui.replay import READ_ONLY, ReplayThread, ReplayTimeline, replay_name
 from app.ui.sim_thread import SimThread
 from app.ui.sweep_desk import SweepDesk
 from app.ui.timeline import Timeline
@@ -32,10 +33,16 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 #: How long a notice stays on the status line [s].
 NOTICE_SECONDS = 8.0
+#: Why the Sweep tab is off during a replay.
+REPLAY_SWEEPS = "A replay runs no simulation: press *Run this scenario live* first, then sweep around it."
 
 
 class Commands:
-    """The scenario the GUI edits and the actions on the running simulation; thread-safe."""
+    """The scenario the GUI edits and the actions on the running simulation; thread-safe.
+
+    The runner may be a `ReplayThread` (`mm-lab serve --replay`): the settings are then read only
+    (every change is refused with a notice) until `run_live` replaces it by a live simulation.
+    """
 
     def __init__(self, runner: SimThread, scenario: Scenario) -> None:
         self.runner = runner
@@ -47,10 +54,28 @@ class Commands:
         self.lesson: Lesson | None = None  #: the lesson loaded last
         self.show_trails = True  #: desired paths and trails drawn (a view setting every panel shares)
         self._compare: str | None = None
-        #: The controllers offered: the built-ins and the controller file the start scenario names.
-        self.choices = ControllerChoices.for_scenario(scenario)
-        self.timeline = Timeline(runner)  #: where the views look in the history; branching (app.ui.timeline)
+        replay = isinstance(runner, ReplayThread)
+        #: The controllers offered: the built-ins and the controller file the start scenario names
+        #: (a recording's file that the command line did not name is shown, never run).
+        self.choices = (ControllerChoices.for_recording if replay else ControllerChoices.for_scenario)(scenario)
+        #: Where the views look in the history; branching (app.ui.timeline); a replay's: the playhead.
+        self.timeline: Timeline = ReplayTimeline(runner) if isinstance(runner, ReplayThread) else Timeline(runner)
         self.sweeps = SweepDesk()  #: the Sweep tab's background sweep on this simulation
+        if replay:
+            self.sweeps.disabled = REPLAY_SWEEPS
+
+    @property
+    def replay(self) -> ReplayThread | None:
+        """The recording replayed (its settings read only), or None: a live run."""
+        runner = self.runner
+        return runner if isinstance(runner, ReplayThread) else None
+
+    def _writable(self) -> None:
+        """Refuse a change of settings during a replay (the panels then show the recording's again)."""
+        if self.replay is not None:
+            with self._lock:
+                self.version += 1  # every panel re-reads the settings: a refused value does not stay shown
+            raise ConfigError(READ_ONLY)
 
     @property
     def scenario(self) -> Scenario:
@@ -103,6 +128,7 @@ class Commands:
         A new trajectory restarts the run at t = 0: taken mid-run, its X_d(t) is metres from the
         robot (paper -> hold at 15 s: 3 m) and the controller's pull at full gain blows the run up.
         """
+        self._writable()
         with self._lock:
             scenario = self._scenario.replace(**fields)
             restart = scenario.trajectory != self._scenario.trajectory
@@ -121,6 +147,7 @@ class Commands:
 
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
         """A whole new scenario from its initial state (a lesson, or the paper defaults)."""
+        self._writable()
         with self._lock:
             self._scenario = scenario
             self.lesson = lesson
@@ -139,6 +166,7 @@ class Commands:
 
         `overrides`: Scenario fields the twin keeps its own (the Sweep tab's "compare with this cell").
         """
+        self._writable()
         if controller is not None and controller not in CONTROLLERS and self.choices.file_for(controller) is None:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
         if overrides:
@@ -151,6 +179,9 @@ class Commands:
 
     def restart_reloaded(self, files: Sequence[ControllerFile]) -> None:
         """Controller files this run uses were re-loaded: back to t = 0 under the new version, with a notice."""
+        if self.replay is not None:  # nothing runs the file yet: a live run will take the new version
+            self.touch()
+            return
         self.reset()
         self.notify(*reload_notice(files))
         self.touch()
@@ -206,6 +237,40 @@ class Commands:
 
     def set_spring(self, k_s: float, F_max: float) -> None:
         """The drag handle's spring: stiffness k_s [N/m] and force cap F_max [N]."""
+        self._writable()
         self.runner.spring = DragSpring(k_s=float(k_s), F_max=float(F_max))
         with self._lock:
             self.version += 1
+
+    # -- leaving a replay ------------------------------------------------------------------------
+    def run_live(self) -> None:
+        """Replace the replay by a live run of its scenario from t = 0; the recording stays as the
+        translucent twin, in step with it, until Reset."""
+        replay = self.replay
+        if replay is None:
+            raise ConfigError("this is a live run already")
+        scenario, name = replay.run.scenario, replay_name(replay.run)
+        if is_controller_file(scenario.controller) and self.choices.file_for(scenario.controller) is None:
+            raise ConfigError(untrusted_file(scenario.controller, name))
+        live = SimThread(scenario, tick=replay.tick, robot=replay.sim.robot, pacer=replay.pacer)
+        live.waiting = replay.waiting
+        timeline = Timeline(live)
+        note = f"**the recording** {name}: the translucent robot replays it in step with this run (until Reset)"
+        timeline.keep_recording(replay.run.recording.data, f"the recording {name}", note)
+        with self._lock:
+            self.runner, self.timeline = live, timeline
+            self._scenario = scenario
+            self.version += 1
+        if self.sweeps.disabled == REPLAY_SWEEPS:
+            self.sweeps.disabled = None
+        live.start()
+        replay.stop(0.5)
+        self.notify(f"running the scenario of {name} live from t = 0; the translucent robot is the recording", False)
+
+
+def untrusted_file(controller: str, name: str) -> str:
+    """Why a recording of a controller file cannot run live here, and the command that lets it."""
+    return (
+        f"{name} ran the controller file {controller}, and mm-lab runs a controller file only when its command "
+        f"line names it: start mm-lab serve --replay {name} --controller {controller} to run it live"
+    )

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import html
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from app.control.controllers import CONTROLLERS, is_controller_file
 from app.control.student import ControllerFile, trusted
+from app.errors import ConfigError
 from app.sim.scenario import Scenario
 from app.ui.panel_text import controller_markdown
 
@@ -22,13 +24,23 @@ from app.ui.panel_text import controller_markdown
 class ControllerChoices:
     """Built-in names and controller files: labels for the dropdowns, and back to scenario values."""
 
-    def __init__(self, files: Sequence[ControllerFile] = ()) -> None:
+    def __init__(self, files: Sequence[ControllerFile] = (), shown: Sequence[str] = ()) -> None:
         self.files = tuple(files)
+        self.shown = tuple(shown)  #: controller files a recording names, shown but never loaded
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> ControllerChoices:
         """The built-ins, plus the scenario's controller file if it names one (it must be trusted)."""
         return cls([trusted(scenario.controller)] if is_controller_file(scenario.controller) else [])
+
+    @classmethod
+    def for_recording(cls, scenario: Scenario) -> ControllerChoices:
+        """As `for_scenario`, but a recording's controller file that the command line did not name is
+        only shown (the replay runs nothing; a live run of it is refused)."""
+        try:
+            return cls.for_scenario(scenario)
+        except ConfigError:  # not trusted
+            return cls([], shown=[scenario.controller])
 
     def file_for(self, value: str) -> ControllerFile | None:
         """The offered file a scenario's controller value names, or None (a built-in, or unknown)."""
@@ -40,22 +52,32 @@ class ControllerChoices:
     def label(self, value: str) -> str:
         """What a dropdown shows for a scenario's controller value."""
         file = self.file_for(value)
-        return value if file is None else f"{file.name} ({file.path.name})"
+        if file is None:
+            return f"{Path(value).name} (recorded, not loaded)" if value in self.shown else value
+        return f"{file.name} ({file.path.name})"
 
     def labels(self) -> tuple[str, ...]:
-        """The controller dropdown's options: the built-ins, then the files."""
-        return (*CONTROLLERS, *(self.label(str(f.path)) for f in self.files))
+        """The controller dropdown's options: the built-ins, then the files (and a recording's, shown)."""
+        return (*CONTROLLERS, *(self.label(str(f.path)) for f in self.files), *map(self.label, self.shown))
 
     def value(self, label: str) -> str:
         """The scenario's controller value of a dropdown label (built-in name or trusted path)."""
         for file in self.files:
             if self.label(str(file.path)) == label:
                 return str(file.path)
+        for value in self.shown:
+            if self.label(value) == label:
+                return value  # untrusted: a Simulation refuses to run it
         return label
 
     def markdown(self, value: str) -> str:
         """What the chosen controller knows and adapts (a file: its name, path and load state)."""
         file = self.file_for(value)
+        if file is None and value in self.shown:
+            return (
+                f"**a controller file**, `{html.escape(value)}`: the recording ran it. It is shown, not loaded: "
+                "mm-lab runs a controller file only when its command line names it (`--controller`)."
+            )
         if file is None:
             return controller_markdown(value)
         state = "loaded" if file.current is not None else "**does not load** (see the status line)"

@@ -22,6 +22,7 @@ from app.model.robot import RobotModel
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
+from app.ui.replay import ReplayThread
 from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
 
 #: matplotlib's rcParams are global: one figure is drawn at a time (a figure takes ~1 s).
@@ -46,7 +47,10 @@ def _recording(
 
 
 def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
-    """The live run's last LIVE_LOG_SECONDS as a Recording (rows of the rolling log, the current settings)."""
+    """The live run's last LIVE_LOG_SECONDS as a Recording (rows of the rolling log, the current settings);
+    a replay's: the recording itself, every row."""
+    if isinstance(runner, ReplayThread):
+        return runner.run.recording
     snap = runner.snapshot
     rows = runner.sim.recorder.window(LIVE_LOG_SECONDS)  # the log holds up to twice that (app.sim.recorder)
     return _recording(rows, scenario, snap.stop, "live run", snap.psi_true)

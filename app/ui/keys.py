@@ -23,7 +23,6 @@ STEP_SECONDS = 0.1
 
 def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
     """space play/pause, → step (scrubbed: one log step on), ← one log step back (paused), r reset, f follow."""
-    runner, timeline = commands.runner, commands.timeline
 
     def gated(fn: Callable[[], object]) -> KeyHandler:
         safe = commands.guard(fn)
@@ -37,9 +36,10 @@ def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
         return call
 
     def play() -> None:
-        commands.set_paused(not runner.paused)
+        commands.set_paused(not commands.runner.paused)
 
-    def forward() -> None:
+    def forward() -> None:  # the runner and the timeline are read at each press: a replay may have gone live
+        timeline = commands.timeline
         cursor, span = timeline.cursor, timeline.span()
         if cursor is not None and span is not None and cursor < span[1] - TIME_TOL:
             timeline.nudge(+1)
@@ -47,8 +47,9 @@ def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
             commands.step(STEP_SECONDS)
 
     def back() -> None:
+        runner = commands.runner
         if runner.paused or runner.snapshot.stop is not None:
-            timeline.nudge(-1)
+            commands.timeline.nudge(-1)
 
     def follow(_client: Any) -> None:
         set_value(panels.follow, not panels.follow.value)

@@ -85,7 +85,10 @@ class Panels:
     gate: Gate = OPEN
     settings: dict[str, SettingWidget] = field(default_factory=dict)  #: every declared setting's widget
     controls: list[Any] = field(default_factory=list)  #: every input a locked panel disables
+    #: the inputs of `controls` a replay keeps (play, step, reset, speed, trails, the timeline): the rest is read only
+    playback: list[Any] = field(default_factory=list)
     locked: bool = False  #: settings disabled (presenter mode's viewers)
+    read_only: bool = False  #: a replay: every input but `playback` disabled
     stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
     choices: ControllerChoices = field(default_factory=ControllerChoices)  #: built-ins + controller files
 
@@ -102,9 +105,20 @@ class Panels:
     def set_locked(self, locked: bool) -> None:
         """Disable (True) or enable every setting; view options and downloads stay enabled."""
         self.locked = locked
+        self._disable()
+
+    def set_read_only(self, read_only: bool) -> None:
+        """A replay (True): disable every setting but the playback inputs; False: a live run again."""
+        if read_only != self.read_only:
+            self.read_only = read_only
+            self._disable()
+
+    def _disable(self) -> None:
+        keep = {id(handle) for handle in self.playback}
         for handle in self.controls:
-            if handle.disabled != locked:
-                handle.disabled = locked
+            off = self.locked or (self.read_only and id(handle) not in keep)
+            if handle.disabled != off:
+                handle.disabled = off
         self.show_stopped(self.stopped)
 
     def show_stopped(self, stopped: bool) -> None:
@@ -186,6 +200,8 @@ def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Pa
     )
     _limit(panels)
     panels.controls = _lockable(panels) + sweep_controls
+    speed = panels.settings["speed"].inputs
+    panels.playback = [panels.reset_now, panels.play, panels.step, panels.reset, panels.trails, *speed]
     gui.add_html(page_extras(css=[css for w in panels.settings.values() for css in w.css]))
     _wire(panels, commands)
     return panels
@@ -320,7 +336,6 @@ def _lockable(p: Panels) -> list[Any]:
 
 def _wire(p: Panels, commands: Commands) -> None:
     """Callbacks: each one sets a target or posts a command, nothing slow."""
-    runner = commands.runner
 
     def live(fn: Callable[..., object]) -> Callable[..., None]:
         return guarded(p, commands, fn)
@@ -338,7 +353,7 @@ def _wire(p: Panels, commands: Commands) -> None:
         return True
 
     def on_play(_: Any) -> None:
-        commands.set_paused(not runner.paused)
+        commands.set_paused(not commands.runner.paused)
 
     for button in (p.reset, p.reset_now):
         button.on_click(live(lambda _: commands.reset()))

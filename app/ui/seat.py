@@ -28,6 +28,7 @@ from app.ui.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.page_script import PageChannel
 from app.ui.panels import Gate, Panels, build_panels, set_value
 from app.ui.reading import ReadingView
+from app.ui.replay_panel import ReplayControls
 from app.ui.sim_thread import Snapshot
 from app.ui.status import status_markdown
 from app.ui.timeline_panel import TimelineControls
@@ -93,6 +94,9 @@ class Seat:
         self.panels.controls += self.lessons.controls
         self.timeline = TimelineControls(gui, self.panels, self.commands)
         self.panels.controls += self.timeline.controls
+        self.replay = ReplayControls(gui, self.panels, self.commands)  #: the replay box (hidden in a live run)
+        self.panels.controls += self.replay.controls
+        self.panels.playback += [self.timeline.slider, *self.replay.controls]
         #: Keyboard: token (app.ui.page_script.KEYS) -> handler; a feature adds one with one line,
         #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.keys).
         self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
@@ -211,6 +215,8 @@ class Seat:
             return
         self._shown = version
         c = self.commands
+        self.panels.set_read_only(c.replay is not None)
+        self.replay.refresh()
         self.panels.show(c.scenario)
         self.panels.show_run(c.speed, c.spring.k_s, c.spring.F_max)
         self.panels.show_compare(c.compare)

@@ -22,12 +22,14 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import viser
 
 from app.errors import ConfigError
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
+from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.simulation import warm_up
 from app.ui.controller_choices import ControllerChoices
@@ -54,6 +56,8 @@ class AppServer:
         lessons: the lessons offered (default: every file in lessons/).
         rates: push rates (default: the mode's).
         wait_for_client: hold a shared simulation while no browser watches.
+        replay: a recording to open on instead of a simulation (`mm-lab serve --replay`): every session
+            replays it, read only, until *Run this scenario live*; its scenario replaces `scenario`.
     """
 
     def __init__(
@@ -70,8 +74,10 @@ class AppServer:
         lessons: Sequence[Lesson] | None = None,
         rates: Rates | None = None,
         wait_for_client: bool = True,
+        replay: SavedRun | None = None,
     ) -> None:
-        self.scenario = scenario or Scenario()
+        self.replay = replay
+        self.scenario = replay.scenario if replay is not None else scenario or Scenario()
         self.host, self._port = host, port
         self.mode: Mode = make_mode(mode or default_mode(host), passcode=passcode, max_sims=max_sims)
         self.robot = robot
@@ -83,7 +89,8 @@ class AppServer:
         self.server: viser.ViserServer | None = None
         self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene)
         #: Re-loads the scenario's controller file when it is saved (sessions restart on it).
-        self.watcher = FileWatcher(ControllerChoices.for_scenario(self.scenario).files)
+        choices = ControllerChoices.for_recording if replay is not None else ControllerChoices.for_scenario
+        self.watcher = FileWatcher(choices(self.scenario).files)
 
     @property
     def passcode(self) -> str | None:
@@ -104,7 +111,9 @@ class AppServer:
                 show_share_button=False,
                 brand_color=(30, 90, 220),
             )
-            stage = Stage(server, self.scenario, robot, lessons, start_lesson, self.rates, self.wait_for_client)
+            stage = Stage(
+                server, self.scenario, robot, lessons, start_lesson, self.rates, self.wait_for_client, self.replay
+            )
             self.mode.open(stage)
         except BaseException:
             self.mode.close(time.monotonic() + 1.0)
@@ -201,20 +210,30 @@ def serve(
     passcode: str | None = None,
     max_sims: int | None = None,
     robot: RobotModel | None = None,
+    replay: SavedRun | None = None,
 ) -> None:
     """Run the live app until Ctrl-C (blocking); prints the URL(s) to open (and the passcode) once it is ready."""
     # The first run after installing compiles the kernels (10-30 s): a page opened before that
     # stayed blank, so the URL is printed only once they are compiled (cached: ~0.1 s).
     warm_up(robot)
     app = AppServer(
-        scenario, host=host, port=port, lesson=lesson, mode=mode, passcode=passcode, max_sims=max_sims, robot=robot
+        scenario,
+        host=host,
+        port=port,
+        lesson=lesson,
+        mode=mode,
+        passcode=passcode,
+        max_sims=max_sims,
+        robot=robot,
+        replay=replay,
     )
     try:
         app.start()
     except OSError as exc:
         raise ConfigError(f"cannot serve on {host}:{port}: {exc}") from exc
     try:  # Ctrl-C may come as soon as the first line is out
-        print(f"mm-lab live app ({app.mode.summary()}): open " + "  or  ".join(app.urls()), flush=True)
+        what = "live app" if replay is None else f"replay of {Path(replay.name).name}"
+        print(f"mm-lab {what} ({app.mode.summary()}): open " + "  or  ".join(app.urls()), flush=True)
         if app.port != port and port != 0:
             print(f"(port {port} was busy; using {app.port})", flush=True)
         if app.passcode is not None:

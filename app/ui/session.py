@@ -20,11 +20,13 @@ import viser
 
 from app.model.robot import RobotModel
 from app.sim.forces import DragForce
+from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.ui.commands import Commands
 from app.ui.controller_watch import ReloadFollower
 from app.ui.pacer import Pacer
 from app.ui.plots import WINDOW, Plots
+from app.ui.replay import ReplayThread
 from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
 from app.ui.sim_thread import TICK, SimThread, Snapshot
 
@@ -86,6 +88,8 @@ class Session:
         rates: push rates of the render loop.
         tick: the simulation thread's pacing period [s].
         pacer: the thread that steps this simulation with others (lab mode); None: a thread of its own.
+        replay: a recording to replay instead of a simulation (`mm-lab serve --replay`; `scenario`
+            is then its scenario), until *Run this scenario live* (`Commands.run_live`).
     """
 
     def __init__(
@@ -98,11 +102,17 @@ class Session:
         rates: Rates = Rates(),
         tick: float = TICK,
         pacer: Pacer | None = None,
+        replay: SavedRun | None = None,
     ) -> None:
         self.target = target
         self.rates = rates
-        self.runner = SimThread(scenario, tick=pacer.period if pacer else tick, robot=robot, pacer=pacer)
-        self.commands = Commands(self.runner, scenario)
+        period = pacer.period if pacer else tick
+        runner = (
+            SimThread(scenario, tick=period, robot=robot, pacer=pacer)
+            if replay is None
+            else ReplayThread(replay, tick=period, robot=robot, pacer=pacer)
+        )
+        self.commands = Commands(runner, scenario)
         self.follower = ReloadFollower(self.commands)  #: restarts the run when its controller file is saved
         self.seats: list[SeatView] = []
         self._seats_lock = threading.Lock()
@@ -111,6 +121,7 @@ class Session:
         self.render_failures = 0  #: render() calls in a row that raised
         self._generation = -1
         self._cursor: float | None = None  #: the timeline's cursor last drawn
+        self._handles = True  #: drag handles shown (not during a replay: no force reaches a recording)
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
         self.scene = RobotScene(target, robot, self._drag_events() if own_handle else None, viewers=self.viewers)
         plot_panel = target.gui.add_panel()
@@ -120,6 +131,11 @@ class Session:
         plot_panel.set_width(380)
         target.gui.main_panel.dock_right()
         self.arm_limits = np.asarray(robot.arm_limits, dtype=float)
+
+    @property
+    def runner(self) -> SimThread:
+        """The simulation thread (a `ReplayThread` while replaying a recording)."""
+        return self.commands.runner
 
     # -- seats -----------------------------------------------------------------------------------
     def add_seat(self, seat: SeatView) -> None:
@@ -147,6 +163,7 @@ class Session:
         """A drag handle in this client's scene only (presenter mode: the unlocked teacher)."""
         if client.client_id not in self.scene.extra_handles:
             handle = DragHandle(client.scene, self.scene.ee_height, self._drag_events())
+            handle.gizmo.visible = self._handles
             self.scene.extra_handles[client.client_id] = handle
 
     def take_handle(self, client: viser.ClientHandle) -> None:
@@ -178,6 +195,15 @@ class Session:
     def drag_end(self) -> None:
         self.runner.drag(None)
 
+    def _show_handles(self, shown: bool) -> None:
+        """Show or hide every drag handle (hidden while a recording is replayed)."""
+        if shown == self._handles:
+            return
+        self._handles = shown
+        for handle in (self.scene.drag_handle, *self.scene.extra_handles.values()):
+            if handle is not None:
+                handle.gizmo.visible = shown
+
     # -- life cycle ------------------------------------------------------------------------------
     def start(self) -> Session:
         self.runner.start()
@@ -204,8 +230,8 @@ class Session:
         if snap.generation != self._generation:
             self._generation = snap.generation
             self._due = dict.fromkeys(self._due, 0.0)
-        if view.cursor != self._cursor:  # scrubbed: the desired paths (2 Hz) follow at once
-            self._cursor = view.cursor
+        if view.held != self._cursor:  # scrubbed: the desired paths (2 Hz) follow at once
+            self._cursor = view.held
             self._due["paths"] = 0.0
         due, rates = self._due, self.rates
         camera = now >= due["camera"]
@@ -215,6 +241,7 @@ class Session:
         # not once per message; every wake-up costs a GIL hand-over, and with one thread per
         # student those add up (benchmarks/bench_lab.py).
         with self.target.atomic():
+            self._show_handles(self.commands.replay is None)
             self.scene.update_robot(snap, follow=camera)
             self.scene.update_twin(snap.twin)
             self.frames += 1

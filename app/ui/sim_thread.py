@@ -31,6 +31,7 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce, DragSpring, SharedForce
 from app.sim.history import ring_rows
 from app.sim.recorder import COLUMN_INDEX, Recorder
+from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.settings import setting
 from app.sim.simulation import Simulation, StopReason
@@ -93,6 +94,7 @@ class Snapshot:
     drag_handle: np.ndarray | None  #: where the handle is held (x, y), or None
     error: str | None  #: the last command that failed, for the status line
     twin: TwinSnapshot | None = None  #: the comparison twin, when one runs
+    replay: SavedRun | None = None  #: the recording these rows come from (`app.ui.replay`), or None: a live run
 
 
 class SimThread:
@@ -125,6 +127,11 @@ class SimThread:
         self.snapshot = self._make_snapshot(0.0)
 
     # -- life cycle ----------------------------------------------------------------------------
+    @property
+    def pacer(self) -> Ticker | None:
+        """The thread that steps this one with others (lab mode), or None: a thread of its own."""
+        return self._pacer
+
     def start(self) -> None:
         """Start stepping (idempotent)."""
         if self._pacer is not None:

@@ -81,11 +81,32 @@ def twin_line(snapshot: Snapshot) -> str:
     )
 
 
+def replay_head(snapshot: Snapshot) -> str:
+    """The status line's first line(s) during a replay: playing, paused or at the end, and how the file ends."""
+    run = snapshot.replay
+    assert run is not None
+    t_end = float(run.recording.data[-1, 0])
+    where = f"t = {snapshot.t:.2f} s of {t_end:.2f} s"
+    name = html.escape(Path(run.name).name)
+    if not snapshot.paused:
+        head = f"**▶ Replaying** {name} · {where} · {snapshot.rtf:.2f}× real time"
+    elif snapshot.t >= t_end - 1e-9:
+        head = f"**‖ End of the recording** {name} · {where} · Play replays it from the start"
+    else:
+        head = f"**‖ Replay paused** {name} · {where} · Play (space) plays the file"
+    status = run.recording.status
+    if status not in ("ok", "unknown"):
+        head += f"  \n⚠️ the recorded run stopped ({html.escape(status)}): {html.escape(run.recording.message)}"
+    return head
+
+
 def status_markdown(
     snapshot: Snapshot, arm_limits: np.ndarray, notice: str | None = None, notice_icon: str = "⚠️"
 ) -> str:
     """The status line: state, time, speed, then warnings (one per line)."""
-    if snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
+    if snapshot.replay is not None:
+        head = replay_head(snapshot)
+    elif snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
         head = (
             f"**‖ Paused**, your controller {html.escape(snapshot.stop.message)}  \n"
             "**Fix the file and save it**: mm-lab reloads it and restarts at t = 0."

@@ -28,6 +28,8 @@ from app.ui.sim_thread import SimThread, Snapshot, TwinSnapshot
 
 #: The twin's controller label while it shows the original continuation of a branch.
 ORIGINAL = "original continuation"
+#: What the timeline's readout says while the views show the present.
+LIVE_TEXT = "**at the present** · drag the timeline back to rewind (it pauses); Play returns here"
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,8 @@ class Ghost:
 
     rows: Recorder  #: a plain (not rolling) log
     branched_at: float  #: the latest branch point [s]
+    label: str = ORIGINAL  #: what the status line calls the twin
+    note: str | None = None  #: the timeline's line about it (None: "branched at ...")
 
     @property
     def start(self) -> float:
@@ -51,8 +55,13 @@ class View:
         self.snap = snap
         self.cursor = cursor
         self._recorder = runner.sim.recorder
-        self._twin = snap.twin.recorder if snap.twin is not None and snap.twin.controller != ORIGINAL else None
-        self._ghost = ghost if self._twin is None else None
+        self._ghost = ghost  # the twin drawn is the ghost; else a comparison twin, or none
+        self._twin = snap.twin.recorder if snap.twin is not None and ghost is None else None
+
+    @property
+    def held(self) -> float | None:
+        """The instant shown while the views stand still (paused at a cursor), else None."""
+        return self.cursor if self.snap.paused else None
 
     def windows(self, seconds: float) -> tuple[np.ndarray, np.ndarray | None]:
         """(the run's rows, the twin's or the original continuation's rows) of the `seconds` up to the instant."""
@@ -101,6 +110,38 @@ class Timeline:
     def log_dt(self) -> float:
         """One step along the timeline [s]."""
         return float(self.runner.sim.scenario.log_dt)
+
+    @property
+    def can_branch(self) -> bool:
+        """Whether "Resume from here" is offered (a replay has no state to resume from)."""
+        return True
+
+    def readout(self, span: tuple[float, float]) -> str:
+        """What the timeline shows, one or two lines of markdown."""
+        cursor = self._cursor
+        if cursor is None:
+            text = LIVE_TEXT
+        else:
+            text = (
+                f"**viewing t = {cursor:.2f} s** of {span[1]:.2f} s · ← → one step of {self.log_dt:g} s · "
+                "*Resume from here* branches · Play returns to the present"
+            )
+        ghost = self._ghost
+        if ghost is not None and ghost.note is not None:
+            text += f"  \n{ghost.note}"
+        elif ghost is not None:
+            text += (
+                f"  \n**branched** at t = {ghost.branched_at:.2f} s: the translucent robot is the original "
+                "continuation (until Reset)"
+            )
+        return text
+
+    def keep_recording(self, rows: np.ndarray, label: str, note: str) -> None:
+        """Draw these recorded rows as the translucent twin, in step with the run, until the next reset."""
+        log = Recorder()
+        log.extend(rows)
+        with self._lock:
+            self._ghost = Ghost(log, float(rows[0, 0]), label, note)
 
     # -- commands (GUI callbacks) ------------------------------------------------------------------
     def scrub(self, t: float) -> float | None:
@@ -155,8 +196,9 @@ class Timeline:
             rows = np.concatenate([continuation[continuation[:, 0] < ghost.start - TIME_TOL], older])
         log = Recorder()
         log.extend(rows)
+        kept = Ghost(log, t) if ghost is None else Ghost(log, t, ghost.label, ghost.note)  # a recording stays one
         with self._lock:
-            self._ghost = Ghost(log, t) if rows.shape[0] else ghost
+            self._ghost = kept if rows.shape[0] else ghost
 
     # -- the render loop ---------------------------------------------------------------------------
     def view(self, snap: Snapshot) -> View:
@@ -187,4 +229,4 @@ class Timeline:
         source = ghost.rows if t >= ghost.start - TIME_TOL else self.runner.sim.recorder
         row = source.at(t)
         assert row is not None  # a ghost has rows, and so has the run it branched from
-        return TwinSnapshot(controller=ORIGINAL, row=row, stop=None, recorder=ghost.rows)
+        return TwinSnapshot(controller=ghost.label, row=row, stop=None, recorder=ghost.rows)

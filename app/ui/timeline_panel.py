@@ -17,7 +17,7 @@ from app.sim.recorder import TIME_TOL
 from app.ui.commands import Commands
 from app.ui.panels import Panels, guarded, set_value
 from app.ui.sim_thread import LIVE_LOG_SECONDS
-from app.ui.timeline import Timeline
+from app.ui.timeline import LIVE_TEXT, Timeline
 
 SLIDER_HINT = (
     f"The recorded history (the last {LIVE_LOG_SECONDS:g} s at least): drag to pause and see the robot, arrows, "
@@ -27,33 +27,12 @@ RESUME_HINT = (
     "Restart the simulation from the state at this instant with the current settings (change a gain "
     "first); the original continuation stays as the translucent twin until Reset"
 )
-LIVE_TEXT = "**at the present** · drag the timeline back to rewind (it pauses); Play returns here"
-
-
-def readout(timeline: Timeline, span: tuple[float, float]) -> str:
-    """What the timeline shows, one or two lines of markdown."""
-    cursor = timeline.cursor
-    if cursor is None:
-        text = LIVE_TEXT
-    else:
-        text = (
-            f"**viewing t = {cursor:.2f} s** of {span[1]:.2f} s · ← → one step of {timeline.log_dt:g} s · "
-            "*Resume from here* branches · Play returns to the present"
-        )
-    ghost = timeline.ghost
-    if ghost is not None:
-        text += (
-            f"  \n**branched** at t = {ghost.branched_at:.2f} s: the translucent robot is the original "
-            "continuation (until Reset)"
-        )
-    return text
 
 
 class TimelineControls:
     """The slider labelled 'timeline', its readout and the 'Resume from here' button of one panel."""
 
     def __init__(self, gui: viser.GuiApi, panels: Panels, commands: Commands) -> None:
-        self.timeline = commands.timeline
         self.commands = commands
         self._panels = panels
         self.step = self.timeline.log_dt
@@ -69,6 +48,11 @@ class TimelineControls:
         self.slider.on_update(guarded(panels, commands, self._on_slider))
         self.resume.on_click(guarded(panels, commands, self._on_resume))
         self.controls: list[Any] = [self.slider, self.resume]  #: disabled while the panel is locked
+
+    @property
+    def timeline(self) -> Timeline:
+        """The session's timeline now (a replay's, or the live run's once it runs live)."""
+        return self.commands.timeline
 
     def _on_slider(self, _: Any) -> None:
         value = self.slider.value
@@ -102,9 +86,9 @@ class TimelineControls:
                 slider.max = hi
             if abs(float(slider.value) - value) > 0.5 * self.step:
                 set_value(slider, value)
-        scrubbed = cursor is not None and cursor < t1 - TIME_TOL
+        scrubbed = cursor is not None and cursor < t1 - TIME_TOL and self.timeline.can_branch
         if self.resume.visible != scrubbed:
             self.resume.visible = scrubbed
-        text = readout(self.timeline, span)
+        text = self.timeline.readout(span)
         if self.readout.content != text:
             self.readout.content = text

@@ -11,6 +11,7 @@ import viser
 
 from app.lesson import Lesson
 from app.model.robot import RobotModel
+from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.ui.session import Rates, Session
 
@@ -26,6 +27,7 @@ class Stage:
     lesson: Lesson | None  #: the lesson to open on
     rates: Rates  #: push rates of the render loop
     wait_for_client: bool  #: hold a shared simulation while no browser watches
+    replay: SavedRun | None = None  #: a recording every session replays first (`scenario` is its scenario)
 
     def connected(self, client_id: int) -> bool:
         """Whether this browser is still connected."""

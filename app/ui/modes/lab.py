@@ -119,7 +119,7 @@ class LabMode:
     def _build(self, client: viser.ClientHandle) -> Session:
         stage = self._stage
         assert stage is not None, "open() first"
-        session = Session(client, stage.scenario, stage.robot, rates=stage.rates, pacer=self.pacer)
+        session = Session(client, stage.scenario, stage.robot, rates=stage.rates, pacer=self.pacer, replay=stage.replay)
         session.commands.sweeps.disabled = LAB_REASON  # README 'Sweeps': no sweeps in lab mode
         seat = Seat(client.gui, session.commands, stage.lessons, client=client, banner=LAB_BANNER)
         session.add_seat(seat)

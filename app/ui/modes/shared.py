@@ -51,7 +51,14 @@ class SharedMode(ABC):
 
     def open(self, stage: Stage) -> None:
         self._stage = stage
-        session = Session(stage.server, stage.scenario, stage.robot, own_handle=self.own_handle, rates=stage.rates)
+        session = Session(
+            stage.server,
+            stage.scenario,
+            stage.robot,
+            own_handle=self.own_handle,
+            rates=stage.rates,
+            replay=stage.replay,
+        )
         session.runner.waiting = stage.wait_for_client
         self._session = session
         self._furnish(stage, session)
