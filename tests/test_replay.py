@@ -236,3 +236,22 @@ def test_lab_mode_gives_every_browser_its_own_replay(csv: Path, swarm: WireSwarm
         wait_for(lambda: sorted(s.runner.snapshot.t for s in mode.sessions()) == [0.0, 1.5], what="a's scrub only")
     finally:
         server.stop()
+
+
+def test_a_recorded_controller_file_named_on_the_command_line_runs_live(tmp_path: Path) -> None:
+    solution = ROOT / "lessons" / "exercises" / "solutions" / "05_force_estimation.py"
+    out = tmp_path / "student.csv"
+    assert main(["run", "--controller", str(solution), "--duration", "0.5", "--out", str(out), "--quiet"]) == 0
+    server = AppServer(port=0, lessons=[], wait_for_client=False, replay=read_recording(out)).start()
+    try:
+        session, seat = shared(server), panel(server)
+        assert seat.replay.button.visible  # `mm-lab run` trusted it, as `serve --controller FILE.py` does
+        set_value(seat.replay.button, True)
+        runner = session.runner
+        assert not isinstance(runner, ReplayThread) and runner.sim.student is not None
+        wait_for(lambda: runner.snapshot.t > 0.3, what="the file running live")
+    finally:
+        server.stop()
+
+
+ROOT = Path(__file__).resolve().parents[1]

@@ -24,8 +24,10 @@ page_script.py  the page's own script: key presses and the page's URL reach the 
 keys.py         a seat's keyboard shortcuts (space, arrows, r, f): a dict of handlers, gated like clicks
 timeline.py     Timeline: where a session's views look in its history (the present or a cursor), branching
 timeline_panel.py the Run tab's timeline slider, its readout and "Resume from here"
+replay.py       `serve --replay`: ReplayThread (a recording's rows played back as a SimThread's snapshots)
+                and ReplayTimeline (the playhead); replay_panel.py: the read-only box, "Run this scenario live"
 
 Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> keys, timeline_panel,
-commands, panels, lessons_view, scene, plots -> timeline -> sim_thread; a session knows its seats only
-through the SeatView protocol.
+replay_panel, commands, panels, lessons_view, scene, plots -> replay -> timeline -> sim_thread; a session
+knows its seats only through the SeatView protocol.
 """
