@@ -25,9 +25,12 @@ from app.cli import main
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import read_csv
 from app.sim.recording_io import read_recording
+from app.sim.scenario import Scenario
+from app.ui import export
 from app.ui.panels import set_value
 from app.ui.plots import WINDOW
 from app.ui.replay import ReplayThread
+from app.ui.replay_panel import ReplayControls
 from app.ui.seat import SYNC_HOLD, Seat
 from app.ui.server import AppServer
 from app.ui.session import Session
@@ -123,6 +126,12 @@ def test_play_moves_through_the_file_and_stops_at_its_end(app: AppServer, csv: P
     assert session.runner.sim.step_count == 0
 
 
+def _box(seat: Seat) -> ReplayControls:
+    """The seat's replay box (a panel made for a replay has one)."""
+    assert seat.replay is not None
+    return seat.replay
+
+
 def _synced(seat: Seat) -> bool:
     """Re-read the shared settings into the panel now (the render loop does it at the status rate)."""
     seat.sync(force=True)
@@ -140,7 +149,7 @@ def test_the_settings_are_read_only(app: AppServer, csv: Path) -> None:
     p = seat.panels
     assert p.Kf.handle.disabled and p.controller.disabled and p.force.disabled and p.compare.disabled
     assert not (p.play.disabled or p.step.disabled or seat.timeline.slider.disabled or p.speed.disabled)
-    assert seat.replay.text.visible and "read only" in seat.replay.text.content and seat.replay.button.visible
+    assert _box(seat).text.visible and "read only" in _box(seat).text.content and _box(seat).button.visible
     set_value(p.Kf.handle, -4.0)  # what a forged message (or a stale page) would send
     assert session.commands.scenario == recorded and "read only" in (session.commands.notice or "")
     set_value(p.compare, "none")
@@ -149,6 +158,10 @@ def test_the_settings_are_read_only(app: AppServer, csv: Path) -> None:
     assert p.Kf.value == pytest.approx(5e-3)  # the refused value is not left on show
     with pytest.raises(Exception, match="no state to resume"):
         session.commands.timeline.branch()
+    session.render()
+    assert not session.scene.handle.visible  # no force reaches a recording: no drag handle
+    download = export.live_recording(session.runner, session.commands.scenario)  # Download CSV: the file back
+    assert np.array_equal(download.data, read_csv(csv).data) and Scenario.from_dict(download.scenario) == recorded
 
 
 def test_run_this_scenario_live_runs_the_files_scenario_beside_the_recording(
@@ -156,7 +169,7 @@ def test_run_this_scenario_live_runs_the_files_scenario_beside_the_recording(
 ) -> None:
     session, seat = shared(app), panel(app)
     recorded = read_recording(csv)
-    set_value(seat.replay.button, True)  # a click
+    set_value(_box(seat).button, True)  # a click
     runner = session.runner
     assert isinstance(runner, SimThread) and not isinstance(runner, ReplayThread)
     assert runner.sim.scenario == recorded.scenario and session.commands.scenario == recorded.scenario
@@ -176,7 +189,9 @@ def test_run_this_scenario_live_runs_the_files_scenario_beside_the_recording(
     at_or_before = data[data[:, 0] <= seen["snap"].t + 1e-9][-1]
     assert np.array_equal(twin.row, at_or_before) and seen["twin_rows"] is not None  # in step with the run
     wait_for(lambda: _synced(seat) and not seat.panels.Kf.handle.disabled, what="the settings enabled")
-    assert not seat.replay.button.visible and not seat.replay.text.visible
+    assert not _box(seat).button.visible and not _box(seat).text.visible
+    session.render()
+    assert session.scene.handle.visible
     set_value(seat.panels.Kf.handle, -4.0)  # live now: a change is taken
     assert session.commands.scenario.Kf == pytest.approx((1e-4,))
 
@@ -187,7 +202,7 @@ def test_a_recorded_controller_file_is_shown_but_never_run(tmp_path: Path) -> No
     try:
         session, seat = shared(server), panel(server)
         assert "(recorded, not loaded)" in seat.panels.controller.value
-        assert not seat.replay.button.visible and "--controller" in seat.replay.text.content
+        assert not _box(seat).button.visible and "--controller" in _box(seat).text.content
         with pytest.raises(Exception, match="only when its command line names it"):
             session.commands.run_live()
         assert isinstance(session.runner, ReplayThread)
@@ -216,9 +231,9 @@ def test_presenter_mode_a_locked_viewer_cannot_scrub_the_replay(csv: Path) -> No
         seat = Seat(session.target.gui, session.commands, [], passcode=presenter(server).lock)
         set_value(seat.timeline.slider, 1.0)
         seat.keys["space"](None)
-        set_value(seat.replay.button, True)
+        set_value(_box(seat).button, True)
         assert session.runner.paused and session.commands.timeline.cursor == 0.0
-        assert isinstance(session.runner, ReplayThread) and seat.replay.button.disabled
+        assert isinstance(session.runner, ReplayThread) and _box(seat).button.disabled
     finally:
         server.stop()
 
@@ -245,8 +260,8 @@ def test_a_recorded_controller_file_named_on_the_command_line_runs_live(tmp_path
     server = AppServer(port=0, lessons=[], wait_for_client=False, replay=read_recording(out)).start()
     try:
         session, seat = shared(server), panel(server)
-        assert seat.replay.button.visible  # `mm-lab run` trusted it, as `serve --controller FILE.py` does
-        set_value(seat.replay.button, True)
+        assert _box(seat).button.visible  # `mm-lab run` trusted it, as `serve --controller FILE.py` does
+        set_value(_box(seat).button, True)
         runner = session.runner
         assert not isinstance(runner, ReplayThread) and runner.sim.student is not None
         wait_for(lambda: runner.snapshot.t > 0.3, what="the file running live")

@@ -94,9 +94,11 @@ class Seat:
         self.panels.controls += self.lessons.controls
         self.timeline = TimelineControls(gui, self.panels, self.commands)
         self.panels.controls += self.timeline.controls
-        self.replay = ReplayControls(gui, self.panels, self.commands)  #: the replay box (hidden in a live run)
-        self.panels.controls += self.replay.controls
-        self.panels.playback += [self.timeline.slider, *self.replay.controls]
+        #: The replay box while the session replays a recording (a live session's panel has none).
+        self.replay = ReplayControls(gui, self.panels, self.commands) if self.commands.replay is not None else None
+        replay_inputs = self.replay.controls if self.replay is not None else []
+        self.panels.controls += replay_inputs
+        self.panels.playback += [self.timeline.slider, *replay_inputs]
         #: Keyboard: token (app.ui.page_script.KEYS) -> handler; a feature adds one with one line,
         #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.keys).
         self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
@@ -216,7 +218,8 @@ class Seat:
         self._shown = version
         c = self.commands
         self.panels.set_read_only(c.replay is not None)
-        self.replay.refresh()
+        if self.replay is not None:
+            self.replay.refresh()
         self.panels.show(c.scenario)
         self.panels.show_run(c.speed, c.spring.k_s, c.spring.F_max)
         self.panels.show_compare(c.compare)
