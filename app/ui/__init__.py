@@ -22,11 +22,17 @@ publish/        `mm-lab publish`: a recording as one offline HTML page (3D repla
 links.py        links that open the app on a scenario (?lesson=5&kf=0.001), parsed like any input
 link_panel.py   LinkDesk: a page's link applied to its seat's run (held for a locked viewer); Copy link
 page_script.py  the page's own script: key presses and the page's URL reach the server as tokens
-keys.py         a seat's keyboard shortcuts (space, arrows, r, f): a dict of handlers, gated like clicks
+keys.py         a seat's keyboard shortcuts (space, arrows, r, f; p from the session): a dict of handlers,
+                gated like clicks; the ? overlay (HelpOverlay)
+presentation.py presentation mode (p): one browser's panel of 1-3 large charts, its other panels minimized
+layout.py       the panels' placement for one browser (narrower on small pages, minimized for presenting)
+palette.py      the charts' colours and line styles (Okabe-Ito; true solid, estimate dashed)
 timeline.py     Timeline: where a session's views look in its history (the present or a cursor), branching
 timeline_panel.py the Run tab's timeline slider, its readout and "Resume from here"
+replay.py       `serve --replay`: ReplayThread (a recording's rows played back as a SimThread's snapshots)
+                and ReplayTimeline (the playhead); replay_panel.py: the read-only box, "Run this scenario live"
 
 Imports inside app/ui go one way: server -> modes, render_loop -> session, seat -> keys, timeline_panel,
-link_panel, commands, panels, lessons_view, scene, plots -> timeline -> sim_thread; a session knows its seats only
-through the SeatView protocol.
+link_panel, replay_panel, commands, panels, lessons_view, scene, plots -> replay -> timeline -> sim_thread; a
+session knows its seats only through the SeatView protocol.
 """
