@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from app.ui.modes import LabMode, OpenMode, PresenterMode, SharedMode
 from app.ui.seat import Seat
 from app.ui.server import AppServer
@@ -32,3 +36,21 @@ def lab_mode(app: AppServer) -> LabMode:
     """The server's lab mode."""
     assert isinstance(app.mode, LabMode)
     return app.mode
+
+
+def capture(session: Session, monkeypatch: Any) -> dict[str, Any]:
+    """What the render hands the scene and the charts: seen["snap"], seen["rows"], seen["twin_rows"]."""
+    seen: dict[str, Any] = {}
+    update_robot, update_plots = session.scene.update_robot, session.plots.update
+
+    def robot(snap: Any, follow: bool = True) -> None:
+        seen["snap"] = snap
+        update_robot(snap, follow)
+
+    def plots(rows: np.ndarray, psi: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
+        seen["rows"], seen["twin_rows"] = rows, twin_rows
+        update_plots(rows, psi, twin_rows)
+
+    monkeypatch.setattr(session.scene, "update_robot", robot)
+    monkeypatch.setattr(session.plots, "update", plots)
+    return seen

@@ -12,12 +12,11 @@ import json
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import polling
 import pytest
-from live_app import lab_mode, panel, presenter, shared
+from live_app import capture, lab_mode, panel, presenter, shared
 from viser.extras import ViserUrdf
 from viser_wire import WireSwarm
 
@@ -58,24 +57,6 @@ def app(csv: Path) -> Iterator[AppServer]:
         server.stop()
 
 
-def _capture(session: Session, monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
-    """What the render hands the scene and the charts."""
-    seen: dict[str, Any] = {}
-    update_robot, update_plots = session.scene.update_robot, session.plots.update
-
-    def robot(snap: Any, follow: bool = True) -> None:
-        seen["snap"] = snap
-        update_robot(snap, follow)
-
-    def plots(rows: np.ndarray, psi: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
-        seen["rows"], seen["twin_rows"] = rows, twin_rows
-        update_plots(rows, psi, twin_rows)
-
-    monkeypatch.setattr(session.scene, "update_robot", robot)
-    monkeypatch.setattr(session.plots, "update", plots)
-    return seen
-
-
 def _row(data: np.ndarray, t: float) -> np.ndarray:
     return data[int(np.argmin(np.abs(data[:, 0] - t)))]
 
@@ -90,7 +71,7 @@ def test_the_scene_and_the_charts_get_the_files_rows_at_the_timeline(
     assert session.runner.snapshot.paused and session.runner.snapshot.t == 0.0
     set_value(seat.timeline.slider, 1.23)  # a drag to 1.23 s
     wait_for(lambda: session.runner.snapshot.t == pytest.approx(1.23), what="the playhead at 1.23 s")
-    seen = _capture(session, monkeypatch)
+    seen = capture(session, monkeypatch)
     session.render()
     row = _row(data, 1.23)
     assert np.array_equal(seen["snap"].row, row)  # the file's row itself
@@ -182,7 +163,7 @@ def test_run_this_scenario_live_runs_the_files_scenario_beside_the_recording(
     assert n > 100 and np.allclose(
         live[:n], data[:n], rtol=1e-8, atol=1e-9
     )  # noise-free: the same run (CSV: 10 digits)
-    seen = _capture(session, monkeypatch)
+    seen = capture(session, monkeypatch)
     session.render()
     twin = seen["snap"].twin
     assert twin is not None and twin.controller == "the recording run.csv"

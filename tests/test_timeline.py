@@ -8,19 +8,17 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 import polling
 import pytest
-from live_app import panel, presenter, shared
+from live_app import capture, panel, presenter, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.ui.panels import set_value
 from app.ui.seat import Seat
 from app.ui.server import AppServer
-from app.ui.session import Session
 from app.ui.timeline import ORIGINAL
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
@@ -35,28 +33,10 @@ def lab() -> Iterator[AppServer]:
         server.stop()
 
 
-def _capture(session: Session, monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
-    """What the render hands the scene and the charts."""
-    seen: dict[str, Any] = {}
-    update_robot, update_plots = session.scene.update_robot, session.plots.update
-
-    def robot(snap: Any, follow: bool = True) -> None:
-        seen["snap"] = snap
-        update_robot(snap, follow)
-
-    def plots(rows: np.ndarray, psi: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
-        seen["rows"], seen["twin_rows"] = rows, twin_rows
-        update_plots(rows, psi, twin_rows)
-
-    monkeypatch.setattr(session.scene, "update_robot", robot)
-    monkeypatch.setattr(session.plots, "update", plots)
-    return seen
-
-
 def test_scrub_shows_exactly_the_recorded_row(lab: AppServer, monkeypatch: pytest.MonkeyPatch) -> None:
     session, seat = shared(lab), panel(lab)
     wait_for(lambda: session.runner.snapshot.t > 1.5, what="t > 1.5 s")
-    seen = _capture(session, monkeypatch)
+    seen = capture(session, monkeypatch)
     set_value(seat.timeline.slider, 0.73)  # a drag to 0.73 s
     assert session.runner.paused and session.commands.timeline.cursor == pytest.approx(0.73)
     wait_for(lambda: session.runner.snapshot.paused, what="paused")
@@ -95,7 +75,7 @@ def test_resume_from_here_branches_and_keeps_the_original(lab: AppServer, monkey
     after = original[original[:, 0] > 1.0 + 1e-9]
     assert np.array_equal(ghost.rows.array(), after)  # the original continuation, kept whole
     wait_for(lambda: session.runner.snapshot.t > 1.3, what="the branch runs")
-    seen = _capture(session, monkeypatch)
+    seen = capture(session, monkeypatch)
     session.render()
     twin = seen["snap"].twin
     assert twin is not None and twin.controller == ORIGINAL

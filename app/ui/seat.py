@@ -275,13 +275,20 @@ class Seat:
         self.commands.set_trails(bool(self.panels.trails.value))
 
     # -- downloads -------------------------------------------------------------------------------
-    def _download(self, event: Any, kind: str) -> None:
-        """Send this browser the run as CSV, PNG or HTML page (one download at a time per seat)."""
+    def _download_client(self, event: Any) -> Any:
+        """The browser a download goes to, holding this seat's one download at a time (None: busy or unknown)."""
         client = getattr(event, "client", None) or self.client
         if client is None:
-            return
+            return None
         if not self._exporting.acquire(blocking=False):
             self.notify("still preparing your previous download", warning=False)
+            return None
+        return client  # the caller releases self._exporting when done
+
+    def _download(self, event: Any, kind: str) -> None:
+        """Send this browser the run as CSV, PNG or HTML page (one download at a time per seat)."""
+        client = self._download_client(event)
+        if client is None:
             return
         try:
             rec = export.live_recording(self.commands.runner, self.commands.scenario)
@@ -305,11 +312,8 @@ class Seat:
 
     def _download_chart(self, event: Any, title: str, fmt: str) -> None:
         """Send this browser one live chart as a slide-sized PNG or SVG (app.ui.chart_export)."""
-        client = getattr(event, "client", None) or self.client
+        client = self._download_client(event)
         if client is None:
-            return
-        if not self._exporting.acquire(blocking=False):
-            self.notify("still preparing your previous download", warning=False)
             return
         try:
             if self.commands.runner.sim.recorder.array().shape[0] < 2:
