@@ -227,9 +227,17 @@ def test_lab_mode_gives_every_browser_its_own_replay(csv: Path, swarm: WireSwarm
         wait_for(lambda: len(mode.sessions()) == 2, what="two sessions")
         sessions = {id(s): s for s in mode.sessions()}
         assert all(isinstance(s.runner, ReplayThread) for s in sessions.values())
-        wait_for(lambda: a.find("timeline"), what="a's timeline")
-        swarm.set_value(a, a.find("timeline"), 1.5)
-        wait_for(lambda: sorted(s.runner.snapshot.t for s in mode.sessions()) == [0.0, 1.5], what="a's scrub only")
+
+        def scrubbed() -> bool:
+            # sent again until it lands: a's panel may still be (re)built when its timeline first shows
+            try:
+                swarm.set_value(a, a.find("timeline"), 1.5)
+            except KeyError:
+                return False
+            time.sleep(0.2)
+            return sorted(s.runner.snapshot.t for s in mode.sessions()) == [0.0, 1.5]
+
+        wait_for(scrubbed, what="a's scrub only")
     finally:
         server.stop()
 
