@@ -233,7 +233,8 @@ def serve(
         raise ConfigError(f"cannot serve on {host}:{port}: {exc}") from exc
     try:  # Ctrl-C may come as soon as the first line is out
         what = "live app" if replay is None else f"replay of {Path(replay.name).name}"
-        print(f"mm-lab {what} ({app.mode.summary()}): open " + "  or  ".join(app.urls()), flush=True)
+        summary = app.mode.summary() if replay is None else app.mode.summary().replace("simulation", "replay")
+        print(f"mm-lab {what} ({summary}): open " + "  or  ".join(app.urls()), flush=True)
         if app.port != port and port != 0:
             print(f"(port {port} was busy; using {app.port})", flush=True)
         if app.passcode is not None:
