@@ -11,7 +11,6 @@ import functools
 import io
 import re
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
 
 import numpy as np
 import polling
@@ -71,21 +70,6 @@ def test_the_svg_holds_one_line_per_series_and_the_png_is_slide_sized(run: tuple
 
 
 # -- through the server ----------------------------------------------------------------------------
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    swarm = WireSwarm()
-    try:
-        yield swarm
-    finally:
-        swarm.close()
-
-
-def _has(client: WireClient, label: str) -> bool:
-    try:
-        client.find(label)
-        return True
-    except KeyError:
-        return False
 
 
 def _chart(swarm: WireSwarm, c: WireClient, title: str, fmt: str) -> Download:
@@ -106,9 +90,9 @@ def test_download_chart_through_the_server(swarm: WireSwarm, mode: str) -> None:
     lab = AppServer(Scenario(), port=0, lessons=[], rates=TEST_RATES, mode=mode, passcode=passcode).start()
     try:
         (c,) = swarm.connect(lab.urls()[0], 1)
-        wait_for(functools.partial(_has, c, "download"), what="the chart download buttons")
+        wait_for(functools.partial(c.has, "download"), what="the chart download buttons")
         if mode == "presenter":  # a locked viewer: the settings are disabled, the downloads are not
-            wait_for(lambda: _has(c, "F_x [N]") and c.disabled(c.find("F_x [N]")), what="the viewer locked")
+            wait_for(lambda: c.has("F_x [N]") and c.disabled(c.find("F_x [N]")), what="the viewer locked")
         wait_for(lambda: shared(lab).runner.snapshot.t > 1.0, what="1 s of simulation")
         png = _chart(swarm, c, FORCE, "PNG")
         assert png.filename.startswith("mm-lab_chart_Force") and png.filename.endswith(".png")

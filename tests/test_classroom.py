@@ -63,21 +63,13 @@ def connected(lab: AppServer, swarm: WireSwarm, n: int = 1, label: str = "F_x [N
     """n clients whose panel (the widget `label`) has arrived."""
     clients = swarm.connect(lab.urls()[0], n)
     for c in clients:
-        wait_for(functools.partial(_has, c, label), what=f"the panel ({label}) on a client")
+        wait_for(functools.partial(c.has, label), what=f"the panel ({label}) on a client")
     return clients
 
 
 def _moving(client: WireClient, sim_time: str, frames: int, t_shown: float) -> bool:
     """The client got 20 frames more and its sim-time readout moved 2 s on."""
     return client.frames - frames >= 20 and client.values[sim_time] > t_shown + 2.0
-
-
-def _has(client: WireClient, label: str) -> bool:
-    try:
-        client.find(label)
-        return True
-    except KeyError:
-        return False
 
 
 # -- modes and the passcode ----------------------------------------------------------------------
@@ -158,7 +150,7 @@ def test_thirty_clients_keep_receiving_updates(swarm: WireSwarm) -> None:
         clients = swarm.connect(lab.urls()[0], 30)
         wait_for(lambda: len(presenter(lab).seats) == 30, timeout=30.0, what="30 seats")
         for c in clients:
-            wait_for(functools.partial(_has, c, "sim time [s]"), timeout=30.0, what="every panel")
+            wait_for(functools.partial(c.has, "sim time [s]"), timeout=30.0, what="every panel")
         sim_time = [c.find("sim time [s]") for c in clients]
         before = [(c.frames, c.values[u]) for c, u in zip(clients, sim_time, strict=True)]
         runner = shared(lab).runner
@@ -291,7 +283,7 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
         assert len(mode.by_client) == 2 and len(mode.pacer) == 2 and sim_threads() == threads0
         refs = [weakref.ref(s) for s in mode.by_client.values()]
         swarm.disconnect([a])
-        wait_for(lambda: _has(c, "F_x [N]"), what="the waiting browser to get its simulation")
+        wait_for(lambda: c.has("F_x [N]"), what="the waiting browser to get its simulation")
         wait_for(lambda: len(mode.by_client) == 2, what="two simulations again")
         swarm.disconnect([b, c])
         wait_for(lambda: not mode.by_client and len(mode.pacer) == 0, what="every session freed")

@@ -217,15 +217,6 @@ def test_compare_a_builtin_beside_the_file_and_the_file_beside_a_builtin(ctrl: P
         app.stop()
 
 
-def _has(client: WireClient, label: str) -> bool:
-    """The panel's widget `label` has reached the raw client (a loaded machine sends the panel in parts)."""
-    try:
-        client.find(label, "GuiDropdownMessage")
-    except KeyError:
-        return False
-    return True
-
-
 def test_nothing_a_browser_sends_is_used_as_a_path(ctrl: Path, tmp_path: Path, swarm: WireSwarm) -> None:
     marker = tmp_path / "executed"
     evil = tmp_path / "evil.py"
@@ -235,7 +226,7 @@ def test_nothing_a_browser_sends_is_used_as_a_path(ctrl: Path, tmp_path: Path, s
         (client,) = swarm.connect(app.urls()[0])
         session = shared(app)
         for label in ("controller", "compare with"):
-            wait_for(functools.partial(_has, client, label), what=f"the {label!r} dropdown in the panel")
+            wait_for(functools.partial(client.has, label), what=f"the {label!r} dropdown in the panel")
             uuid = client.find(label, "GuiDropdownMessage")
             swarm.set_value(client, uuid, str(evil))
         time.sleep(0.5)

@@ -33,16 +33,8 @@ def _connected(lab: AppServer, swarm: WireSwarm, n: int) -> list[WireClient]:
     clients = swarm.connect(lab.urls()[0], n)
     for c in clients:
         for label in ("Download page", "F_x [N]"):
-            wait_for(functools.partial(_has, c, label), what=f"the panel ({label}) on a client")
+            wait_for(functools.partial(c.has, label), what=f"the panel ({label}) on a client")
     return clients
-
-
-def _has(client: WireClient, label: str) -> bool:
-    try:
-        client.find(label)
-        return True
-    except KeyError:
-        return False
 
 
 def _download(swarm: WireSwarm, client: WireClient, button: str, suffix: str) -> Download:

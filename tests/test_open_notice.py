@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Iterator
 
 import polling
-import pytest
 from live_app import shared
 from viser_wire import WireClient, WireSwarm
 
@@ -28,15 +26,6 @@ def test_the_notice_names_the_others_the_time_and_reset() -> None:
     assert "3 other browsers are" in body and "it had run 42.0 s" in body
     _, body = shared_run_notice(0, 12.0) or ("", "")
     assert body.startswith("Someone started this simulation before you") and "for everyone" in body
-
-
-@pytest.fixture
-def swarm() -> Iterator[WireSwarm]:
-    swarm = WireSwarm()
-    try:
-        yield swarm
-    finally:
-        swarm.close()
 
 
 def _connected(lab: AppServer, swarm: WireSwarm) -> WireClient:

@@ -9,7 +9,7 @@ import numpy as np
 import polling
 import pytest
 from live_app import shared
-from viser_wire import WireClient, WireSwarm
+from viser_wire import WireSwarm
 
 from app.errors import ConfigError
 from app.sim.forces import SharedForce
@@ -119,14 +119,6 @@ def test_a_twin_keeps_the_cell_fields_whatever_the_live_settings() -> None:
         runner.stop()
 
 
-def _has(client: WireClient, label: str) -> bool:
-    try:
-        client.find(label)
-        return True
-    except KeyError:
-        return False
-
-
 @pytest.mark.slow
 def test_presenter_mode_only_the_unlocked_teacher_starts_a_sweep(swarm: WireSwarm) -> None:
     app = AppServer(
@@ -136,7 +128,7 @@ def test_presenter_mode_only_the_unlocked_teacher_starts_a_sweep(swarm: WireSwar
     try:
         viewer, teacher = swarm.connect(app.urls()[0], 2)
         for c in (viewer, teacher):
-            wait_for(functools.partial(_has, c, "Start sweep"), what="the Sweep tab on each browser")
+            wait_for(functools.partial(c.has, "Start sweep"), what="the Sweep tab on each browser")
         desk = shared(app).commands.sweeps
         wait_for(lambda: viewer.disabled(viewer.find("Start sweep")), what="the viewer's Start disabled")
         swarm.set_value(viewer, viewer.find("Start sweep"), True)  # a hand-made click on a disabled button

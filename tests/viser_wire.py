@@ -172,6 +172,10 @@ class WireClient:
             raise KeyError(f"no widget labelled {label!r}")
         return hits[-1]
 
+    def has(self, label: str) -> bool:
+        """Whether a widget labelled `label` has been created."""
+        return any(m["props"].get("label") == label for m in self.widgets.values())
+
     def watch(self, label: str) -> list[tuple[float, Any]]:
         """Record every value the server pushes to the widget `label`, with its arrival time."""
         return self.watched.setdefault(self.find(label), [])
