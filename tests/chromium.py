@@ -5,8 +5,10 @@ Never `playwright install` (its download fails here); playwright drives the apt 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,3 +56,42 @@ def project_to_page(page: Any, cam: Any, p_world: Any) -> Any:
     box = page.locator("canvas").first.bounding_box()
     scale = np.array([box["width"] / cam.image_width, box["height"] / cam.image_height])
     return np.array([box["x"], box["y"]]) + uv * scale
+
+
+@contextlib.contextmanager
+def app_page(
+    lab: Any, viewport: dict[str, int], timeout: float, scale: float = 1.0, close_notice: bool = False
+) -> Iterator[tuple[Any, list[str]]]:
+    """A chromium page on a started AppServer's URL, once its panel and camera are up: (page, errors).
+
+    `errors` collects the page's uncaught exceptions and console errors; `close_notice` dismisses
+    the first notification (SwiftShader's "software WebGL" warning covers part of the view).
+    """
+    from playwright.sync_api import sync_playwright
+    from polling import wait_for
+
+    with sync_playwright() as pw:
+        browser = launch_chromium(pw)
+        context = browser.new_context(viewport=viewport, device_scale_factor=scale)
+        page = context.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
+        page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
+        try:
+            page.goto(lab.urls()[0], timeout=timeout * 1000)
+            wait_for(lambda: lab.clients(), timeout=timeout, what="the page to connect")
+            page.get_by_role("tab", name="Controller").wait_for(timeout=timeout * 1000)
+            wait_for(lambda: _camera_ready(lab), timeout=timeout, what="the client camera")
+            if close_notice:
+                close = page.locator(".mantine-Notification-closeButton")
+                if close.count():
+                    close.first.click()
+            yield page, errors
+        finally:
+            context.close()  # before the server stops: with the context open, stop takes seconds
+            browser.close()
+
+
+def _camera_ready(lab: Any) -> bool:
+    clients = list(lab.clients().values())
+    return bool(clients) and clients[0].camera._state.update_timestamp > 0

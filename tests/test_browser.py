@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, project_to_page, require_chromium
+from chromium import app_page, project_to_page, require_chromium
 from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -75,28 +75,11 @@ class App:
 def app() -> Iterator[App]:
     lab = AppServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
     lab.start()
-    errors: list[str] = []
-    with playwright_api.sync_playwright() as pw:
-        browser = launch_chromium(pw)
-        context = browser.new_context(viewport=VIEWPORT)
-        page = context.new_page()
-        page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
-        page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
-        try:
-            page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
-            wait_for(lambda: lab.clients(), what="the page to connect")
-            page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
-            wait_for(lambda: _camera_ready(lab), what="the client camera")
+    try:
+        with app_page(lab, VIEWPORT, TIMEOUT) as (page, errors):
             yield App(lab, page, errors)
-        finally:
-            context.close()  # before server.stop(): with the context open, stop takes seconds
-            browser.close()
-            lab.stop()
-
-
-def _camera_ready(lab: AppServer) -> bool:
-    clients = list(lab.clients().values())
-    return bool(clients) and clients[0].camera._state.update_timestamp > 0
+    finally:
+        lab.stop()
 
 
 def _image(png: bytes) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, project_to_page, require_chromium
+from chromium import app_page, project_to_page, require_chromium
 from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -45,22 +45,11 @@ wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 def app() -> Iterator[tuple[AppServer, Any]]:
     lab = AppServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
     lab.start()
-    with playwright_api.sync_playwright() as pw:
-        browser = launch_chromium(pw)
-        context = browser.new_context(viewport=VIEWPORT, device_scale_factor=SCALE)
-        page = context.new_page()
-        try:
-            page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
-            wait_for(lambda: lab.clients(), what="the page to connect")
-            page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
-            close = page.locator(".mantine-Notification-closeButton")
-            if close.count():
-                close.first.click()
+    try:
+        with app_page(lab, VIEWPORT, TIMEOUT, scale=SCALE, close_notice=True) as (page, _errors):
             yield lab, page
-        finally:
-            context.close()
-            browser.close()
-            lab.stop()
+    finally:
+        lab.stop()
 
 
 _CANVAS_AT = """([x, y]) => { const e = document.elementFromPoint(x, y); return !!e && e.tagName === 'CANVAS'; }"""

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, project_to_page, require_chromium
+from chromium import app_page, project_to_page, require_chromium
 from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -84,26 +84,11 @@ class Page:
 def app() -> Iterator[Page]:
     lab = AppServer(Scenario(), port=0, lessons=[], rates=Rates(scene=15.0, plots=4.0, paths=1.0, status=3.0))
     lab.start()
-    errors: list[str] = []
-    with playwright_api.sync_playwright() as pw:
-        browser = launch_chromium(pw)
-        context = browser.new_context(viewport=VIEWPORT)
-        page = context.new_page()
-        page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
-        page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
-        try:
-            page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
-            wait_for(lambda: lab.clients(), what="the page to connect")
-            page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
-            wait_for(lambda: next(iter(lab.clients().values())).camera._state.update_timestamp > 0, what="a camera")
-            close = page.locator(".mantine-Notification-closeButton")
-            if close.count():
-                close.first.click()
+    try:
+        with app_page(lab, VIEWPORT, TIMEOUT, close_notice=True) as (page, errors):
             yield Page(lab, page, errors)
-        finally:
-            context.close()
-            browser.close()
-            lab.stop()
+    finally:
+        lab.stop()
 
 
 def test_a2_choosing_a_trajectory_mid_run_restarts_it(app: Page) -> None:
