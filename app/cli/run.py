@@ -24,6 +24,15 @@ STEP_SECONDS, CSV_ROW_BYTES = 12e-6, 1100
 FILE_STEP_FACTOR = 10.0
 
 
+#: --tol-* flags: (Tolerances field, metavar, what it bounds).
+_TOLERANCE_FLAGS = (
+    ("position", "M", "|e_ee| and |e_p| tolerance [m]"),
+    ("force", "N", "|F - F_hat| tolerance [N]"),
+    ("psi_rate", "R", "largest |dPsi_hat/dt| [1/s]"),
+    ("window", "S", "the final window the claims judge [s]"),
+)
+
+
 def register(sub: Any) -> None:
     """Add `run` to the subcommands."""
     run = sub.add_parser("run", help="run one scenario headless; CSV, summary, convergence check")
@@ -33,30 +42,14 @@ def register(sub: Any) -> None:
     out.add_argument("--summary", metavar="FILE.json", help="write the summary and scenario as JSON")
     out.add_argument("--assert-converged", action="store_true", help="exit 1 if the controller's claim fails")
     tol = Tolerances()
-    out.add_argument(
-        "--tol-position",
-        type=float,
-        default=tol.position,
-        metavar="M",
-        help="|e_ee| and |e_p| tolerance [m]; default %(default)g",
-    )
-    out.add_argument(
-        "--tol-force", type=float, default=tol.force, metavar="N", help="|F - F_hat| tolerance [N]; default %(default)g"
-    )
-    out.add_argument(
-        "--tol-psi-rate",
-        type=float,
-        default=tol.psi_rate,
-        metavar="R",
-        help="largest |dPsi_hat/dt| [1/s]; default %(default)g",
-    )
-    out.add_argument(
-        "--tol-window",
-        type=float,
-        default=tol.window,
-        metavar="S",
-        help="the final window the claims judge [s]; default %(default)g",
-    )
+    for field, metavar, what in _TOLERANCE_FLAGS:
+        out.add_argument(
+            f"--tol-{field.replace('_', '-')}",
+            type=float,
+            default=getattr(tol, field),
+            metavar=metavar,
+            help=f"{what}; default %(default)g",
+        )
     out.add_argument("--quiet", action="store_true", help="print nothing but errors")
     run.set_defaults(func=cmd_run)
 
