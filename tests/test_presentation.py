@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
-import pytest
+import functools
 
+import polling
+import pytest
+from live_app import shared
+from viser_wire import WireSwarm
+
+from app.sim.scenario import Scenario
 from app.ui.keys import help_markdown
 from app.ui.page_script import KEY_HELP, parse_message, parse_size
 from app.ui.presentation import CHART_CHROME, PANEL_CHROME, WIDTH_BOUNDS, chart_height, panel_width
+from app.ui.server import AppServer
 
 
 def test_the_page_reports_its_size_and_nothing_else_passes_as_one() -> None:
@@ -36,3 +43,18 @@ def test_the_help_overlay_lists_every_key() -> None:
     text = help_markdown(KEY_HELP)
     for key, what in KEY_HELP:
         assert f"| **{key}** | {what} |" in text
+
+
+def test_a_locked_presenter_viewer_may_present_but_not_pause(swarm: WireSwarm) -> None:
+    """p is a view of one's own page (no gate); space changes the run (gated): README's claim."""
+    lab = AppServer(Scenario(), port=0, lessons=[], mode="presenter", passcode="4321", wait_for_client=False).start()
+    try:
+        (viewer,) = swarm.connect(lab.urls()[0], 1)
+        polling.wait_for(functools.partial(viewer.has, "page"), timeout=20.0, what="the page channel")
+        session, client_id = shared(lab), next(iter(lab.clients()))
+        swarm.set_value(viewer, viewer.find("page"), "key:space|1")
+        swarm.set_value(viewer, viewer.find("page"), "key:p|2")
+        polling.wait_for(lambda: client_id in session.presentations, timeout=20.0, what="presentation mode")
+        assert not session.runner.paused  # the locked viewer's space was refused
+    finally:
+        lab.stop()
