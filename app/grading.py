@@ -16,11 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from app.control.student import ControllerFile, ControllerFileError, trust
+from app.control.student import ControllerFileError
 from app.lesson import lessons_dir, load_defined
+from app.sim.controller_files import ControllerFile, trust
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
+from app.sim.supervisor import Supervision, current
 
 #: What a criterion measures: (passed, one paragraph saying what was measured and, if failed, why).
 Measure = Callable[["Runs"], tuple[bool, str]]
@@ -65,8 +67,9 @@ class Result:
 class Runs:
     """The student's file and built-in laws on the exercise's scenarios; each run once per grading."""
 
-    def __init__(self, file: ControllerFile) -> None:
+    def __init__(self, file: ControllerFile, supervision: Supervision | None = None) -> None:
         self.file = file
+        self.supervision = supervision
         self._cache: dict[tuple[str, str], Recording] = {}
 
     def student(self, scenario: Scenario) -> Recording:
@@ -81,21 +84,38 @@ class Runs:
         key = (scenario.controller, scenario.to_json())
         if key not in self._cache:
             controller = self.file if scenario.controller == str(self.file.path) else None
-            self._cache[key] = Simulation(scenario, controller=controller).run()
+            sim = Simulation(scenario, controller=controller, supervision=self.supervision)
+            try:
+                self._cache[key] = sim.run()
+            finally:
+                sim.close()  # its worker: a grade runs a dozen of them
         return self._cache[key]
 
 
-def grade(exercise: Exercise, path: str | Path) -> list[Result]:
-    """Every criterion of the exercise measured on the file (a file that does not load scores 0)."""
+#: A whole grade's time limit [s] unless told otherwise: a correct file takes 2-10 s here.
+GRADE_SECONDS = 300.0
+
+
+def grade(exercise: Exercise, path: str | Path, supervision: Supervision | None = None) -> list[Result]:
+    """Every criterion of the exercise measured on the file, under `supervision`'s limits.
+
+    Whatever the file does, every criterion gets a Result: a file that does not load scores 0 on
+    all, a criterion whose runs the file stopped (stuck, out of memory, out of the grade's time)
+    scores 0 with the reason.
+    """
+    limits = supervision or current().until(GRADE_SECONDS, f"the grade's time limit of {GRADE_SECONDS:g} s")
     file = trust(path)
     try:
         file.loaded()
     except ControllerFileError as exc:
         return [Result(c.name, 0.0, float(c.points), f"the file does not load: {exc}") for c in exercise.criteria]
-    runs = Runs(file)
+    runs = Runs(file, limits)
     results = []
     for c in exercise.criteria:
-        passed, output = c.measure(runs)
+        try:
+            passed, output = c.measure(runs)
+        except Exception as exc:  # a criterion that cannot be measured on this file scores 0, with why
+            passed, output = False, f"could not be measured: {type(exc).__name__}: {exc}"
         results.append(Result(c.name, float(c.points) if passed else 0.0, float(c.points), output))
     return results
 

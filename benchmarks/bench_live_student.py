@@ -45,7 +45,7 @@ def main() -> int:
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
-    from app.control import student
+    from app.sim import controller_files as student
     from app.sim.scenario import Scenario
     from app.ui.panels import COMPARE_OFF, set_value
     from app.ui.server import AppServer

@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from app.control import student
-from app.control.observation import Observation
+from app.control.observation import ControllerModel, Observation
+from app.sim import controller_files
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
+from app.sim.student_loop import StudentLoop
 
 SOLUTIONS = Path(__file__).resolve().parents[1] / "lessons" / "exercises" / "solutions"
 FILES = {"Theorem 3 (15 lines)": "07_parameter_estimation.py", "Theorem 2 (10 lines)": "05_force_estimation.py"}
@@ -36,14 +38,15 @@ def per_call(fn: Callable[[], object], n: int = 5000, repeats: int = 7) -> float
 
 
 def pieces(path: Path) -> None:
-    """µs per piece of one RK4 stage at the paper's initial state."""
-    sim = Simulation(Scenario(controller=str(path), duration=1.0))
-    loop = sim.student
-    assert loop is not None
+    """µs per piece of one RK4 stage at the paper's initial state (in this process, as a worker runs them)."""
+    sim = Simulation(Scenario(controller="none", duration=1.0))
+    law = sim.law
+    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+    loop = StudentLoop(student.load(path), model, law, sim.plant, sim.limits)
     ref = np.array(sim.reference.sample(np.array([0.0]))).reshape(3, 4)
     ref.flags.writeable = False
     F_sensor = np.zeros(2)
-    w, model = sim.w, loop.model
+    w = loop.initial_state(sim.y[:7], sim.scenario)
     obs = Observation(0.0, w[:11], ref, F_sensor, w[11:], model)
     X, F = np.ones(4), np.zeros(2)
     rows: dict[str, Callable[[], object]] = {
@@ -80,7 +83,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for label, name in FILES.items():
         path = SOLUTIONS / name
-        student.trust(path)
+        controller_files.trust(path)
         print(f"-- {label}: {path.name}")
         pieces(path)
         x_file = realtime(str(path), args.duration, args.repeats)

@@ -15,7 +15,7 @@ import pytest
 from chromium import launch_chromium, require_chromium
 from live_app import shared
 
-from app.control import student
+from app.sim import controller_files as student
 from app.sim.scenario import Scenario
 from app.ui.server import AppServer, Rates
 

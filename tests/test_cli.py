@@ -202,7 +202,7 @@ SCENARIO_ARGS: dict[str, list[str]] = {
 
 def test_scenario_args_cover_every_scenario_flag_of_serve(capsys: pytest.CaptureFixture[str]) -> None:
     text = _help("serve", capsys)
-    group = text.split("scenario (defaults: the paper's section 5):")[1]
+    group = text.split("scenario (defaults: the paper's section 5):")[1].split("controller files run supervised")[0]
     flags = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", group)) - {"--urdf"}
     assert flags == set(SCENARIO_ARGS)
 

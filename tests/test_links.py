@@ -15,8 +15,8 @@ import polling
 from live_app import lab_mode, presenter, shared
 from viser_wire import WireClient, WireSwarm
 
-from app.control import student
 from app.lesson import discover_lessons
+from app.sim import controller_files as student
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices
 from app.ui.link_panel import COPIED, HELD_NOTICE, LINK_LABEL, NOT_COPIED

@@ -21,7 +21,7 @@ from live_app import lab_mode, panel, shared
 from viser_wire import WireClient, WireSwarm
 
 from app.cli import main
-from app.control import student
+from app.sim import controller_files as student
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
@@ -180,13 +180,15 @@ def test_the_sliders_gains_reach_obs_live(ctrl: Path, swarm: WireSwarm) -> None:
         swarm.connect(app.urls()[0])
         session, p = shared(app), panel(app).panels
         wait_for(lambda: session.runner.snapshot.row[C["f_x_hat"]] == 100.0, what="obs.K = 100 (the default)")
+        generation = session.runner.snapshot.generation
         set_value(p.K.handle, 2.3)  # log10 K
         set_value(p.lam.handle, 0.5)  # log10 Lambda
         wait_for(
             lambda: np.allclose(session.runner.snapshot.row[[C["f_x_hat"], C["f_y_hat"]]], [10**2.3, 10**0.5]),
             what="the new K and Lambda in obs",
         )
-        assert session.runner.snapshot.stop is None and t_now(session) > 0.1  # live: no restart
+        snapshot = session.runner.snapshot
+        assert snapshot.stop is None and snapshot.generation == generation  # live: no restart
     finally:
         app.stop()
 

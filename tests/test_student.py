@@ -19,6 +19,7 @@ from app.model import task_space
 from app.model.dynamics import controller_model
 from app.model.parameters import psi_from_model, psi_to_beta
 from app.model.robot import load_robot
+from app.sim import controller_files
 from app.sim.claims import convergence
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
@@ -36,7 +37,7 @@ def write(tmp_path: Path, source: str, name: str = "ctrl.py") -> Path:
 
 
 def run_file(path: Path, **fields: object) -> Simulation:
-    student.trust(path)
+    controller_files.trust(path)
     return Simulation(Scenario(controller=str(path), **fields))  # type: ignore[arg-type]
 
 
@@ -129,15 +130,18 @@ def test_a_returned_object_works_and_the_claim_follows_what_it_returns(tmp_path:
 
 
 def test_gain_changes_reach_obs(tmp_path: Path) -> None:
+    seen = tmp_path / "seen.txt"
     path = write(
-        tmp_path, "SEEN = []\ndef control(obs):\n    SEEN.append(obs.K[0])\n    return {'tau': [0, 0, 0, 0]}\n"
+        tmp_path,
+        f"SEEN = []\ndef control(obs):\n    SEEN.append(obs.K[0])\n"
+        f"    open({str(seen)!r}, 'w').write(repr(SEEN))\n    return {{'tau': [0, 0, 0, 0]}}\n",
     )
     sim = run_file(path, duration=1.0, force="none")
     sim.advance(2)
     sim.update(sim.scenario.replace(K=(37.0,)))
     sim.advance(2)
-    module = sys.modules[sim.student.controller.control.__module__]  # type: ignore[union-attr]
-    assert module.SEEN[0] == 100.0 and module.SEEN[-1] == 37.0
+    values = eval(seen.read_text())  # the file's own list: its globals live on across a live change
+    assert values[0] == 100.0 and values[-1] == 37.0 and len(values) > 8
 
 
 def _failing(tmp_path: Path, body: str) -> Path:
@@ -204,7 +208,7 @@ def test_a_file_that_cannot_be_loaded_names_file_and_line(tmp_path: Path, source
 
 def test_reload_reports_errors_and_keeps_nothing_broken_running(tmp_path: Path) -> None:
     path = write(tmp_path, "name = 'v1'\ndef control(obs):\n    return {'tau': [0, 0, 0, 0]}\n")
-    file = student.ControllerFile(path)
+    file = controller_files.ControllerFile(path)
     assert file.current is not None and file.current.name == "v1" and not file.changed()
     path.write_text("def control(obs)\n")
     import os

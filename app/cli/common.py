@@ -27,14 +27,46 @@ def warn_if_compiling(quiet: bool = False) -> None:
         print("mm-lab: compiling the simulation kernels (first run after install only, 10-30 s)…", file=sys.stderr)
 
 
+def add_supervision_options(parser: argparse.ArgumentParser) -> None:
+    """--call-limit and --memory-limit: the limits a controller file runs under (app.sim.supervisor)."""
+    from app.sim.supervisor import Supervision
+
+    d = Supervision()
+    g = parser.add_argument_group("controller files run supervised (a worker process per run)")
+    g.add_argument(
+        "--call-limit",
+        type=float,
+        default=d.call_seconds,
+        metavar="S",
+        help="longest one call of control(obs) may take before its run is stopped; default %(default)g s",
+    )
+    g.add_argument(
+        "--memory-limit",
+        type=float,
+        default=d.memory_mb,
+        metavar="MB",
+        help="memory a controller file's run may use; default %(default)g MB",
+    )
+
+
+def apply_supervision(args: argparse.Namespace) -> None:
+    """The limits of --call-limit and --memory-limit for every controller file run from now on."""
+    from app.sim.supervisor import Supervision, configure
+
+    for flag, value, unit in (("--call-limit", args.call_limit, "s"), ("--memory-limit", args.memory_limit, "MB")):
+        if not (math.isfinite(value) and value > 0):
+            raise MMLabError(f"{flag} must be a positive number ({unit}), got {value:g}")
+    configure(Supervision(call_seconds=args.call_limit, memory_mb=args.memory_limit))
+
+
 def trust_controller_file(controller: str) -> Any:
     """Load the controller file the command line named (None for a built-in); one-line error if it cannot."""
     from app.control.controllers import is_controller_file
-    from app.control.student import trust
+    from app.sim.controller_files import trust
 
     if not is_controller_file(controller):
         return None
-    file = trust(controller)
+    file = trust(controller)  # loaded in a supervised worker, never in this process
     file.loaded()  # raises the ControllerFileError (an MMLabError: exit 2) of a file that does not load
     return file
 

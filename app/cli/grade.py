@@ -1,17 +1,21 @@
 """`mm-lab grade FILE.py --lesson LESSON [--results results.json]`: an exercise's graded criteria.
 
 Prints a table, writes Gradescope's results JSON with --results, exits 0 only with full marks (1
-otherwise, also when the file does not load: the results then say why, with 0 points).
+otherwise, also when the file does not load: the results then say why, with 0 points). The file runs
+supervised (app.sim.supervisor) and the whole grade within --time-limit, so the results JSON is
+written whatever the file does.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import check_writable, warn_if_compiling
+from app.cli.common import add_supervision_options, apply_supervision, check_writable, warn_if_compiling
 from app.errors import MMLabError
 
 
@@ -22,13 +26,30 @@ def register(sub: Any) -> None:
     gr.add_argument("--lesson", required=True, metavar="LESSON", help="lesson number, slug or file name")
     gr.add_argument("--results", metavar="FILE.json", help="write Gradescope's results.json here")
     gr.add_argument("--quiet", action="store_true", help="print only the score")
+    gr.add_argument(
+        "--time-limit",
+        type=float,
+        default=300.0,
+        metavar="S",
+        help="the whole grade's time limit; criteria not measured by then score 0; default %(default)g s",
+    )
+    add_supervision_options(gr)
     gr.set_defaults(func=cmd_grade)
+
+
+def write_results(path: Path, results: dict[str, Any]) -> None:
+    """Gradescope's results JSON, written whole or not at all (a temporary file, then renamed)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(results, indent=2))
+    os.replace(tmp, path)
 
 
 def cmd_grade(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab grade."""
     from app.cli.exercise import find_exercise
-    from app.grading import grade, gradescope, table
+    from app.control.student import describe
+    from app.grading import Result, grade, gradescope, table
+    from app.sim.supervisor import current
 
     try:
         ex = find_exercise(args.lesson)
@@ -37,12 +58,22 @@ def cmd_grade(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             raise MMLabError(f"{path}: no such controller file (a .py file)")
         if args.results:
             check_writable(Path(args.results))
+        if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+            raise MMLabError(f"--time-limit must be a positive number of seconds, got {args.time_limit:g}")
+        apply_supervision(args)
     except MMLabError as exc:
         parser.error(str(exc))
     warn_if_compiling(args.quiet)
-    results = grade(ex, path)
+    limits = current().until(args.time_limit, f"the grade's time limit of {args.time_limit:g} s")
+    try:
+        results = grade(ex, path, limits)
+    except BaseException as exc:  # never a grade without results: every criterion 0, with why
+        results = [Result(c.name, 0.0, float(c.points), f"not graded: {describe(exc)}") for c in ex.criteria]
+        if args.results:
+            write_results(Path(args.results), gradescope(results))
+        raise
     if args.results:
-        Path(args.results).write_text(json.dumps(gradescope(results), indent=2))
+        write_results(Path(args.results), gradescope(results))
     report = table(results)
     if args.quiet:
         print(report.splitlines()[-1])

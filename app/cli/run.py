@@ -9,7 +9,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import check_writable, json_default, progress_bar, trust_controller_file, warn_if_compiling
+from app.cli.common import (
+    add_supervision_options,
+    apply_supervision,
+    check_writable,
+    json_default,
+    progress_bar,
+    trust_controller_file,
+    warn_if_compiling,
+)
 from app.cli.scenario_options import add_scenario_options, scenario_from_args
 from app.errors import MMLabError
 from app.sim.claims import Tolerances
@@ -51,6 +59,7 @@ def register(sub: Any) -> None:
             help=f"{what}; default %(default)g",
         )
     out.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_supervision_options(run)
     run.set_defaults(func=cmd_run)
 
 
@@ -93,6 +102,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     try:
         scenario = scenario_from_args(args)
+        apply_supervision(args)
         controller = trust_controller_file(scenario.controller)
         robot = load_robot(args.urdf)
         for out_path in (args.out, args.summary):

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.cli.common import trust_controller_file, warn_if_compiling
+from app.cli.common import add_supervision_options, apply_supervision, trust_controller_file, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options, scenario_flags_given, scenario_from_args
 from app.errors import MMLabError
 
@@ -54,6 +54,7 @@ def register(sub: Any) -> None:
     cls.add_argument("--passcode", metavar="CODE", help="presenter mode's passcode (default: random, printed)")
     cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
     add_scenario_options(srv)
+    add_supervision_options(srv)
     srv.set_defaults(func=cmd_serve)
 
 
@@ -124,6 +125,7 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 )
             args.lesson = resolve_lesson(args.lesson)
         scenario = scenario_from_args(args) if replay is None else replay.scenario
+        apply_supervision(args)
         if replay is None or args.controller is not None:
             trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
         robot = load_robot(args.urdf)

@@ -6,8 +6,9 @@ The contract (README, "Write your own controller"; types in `app.student`): a Py
 `ControllerFileError` when the file cannot be loaded (the CLI exits 2), `ControllerError` when a
 call raises or returns something wrong (the run stops with status `controller_error`).
 
-Security: a file is executed only when the command line names it (`trust`); `trusted` refuses
-any other path, so a path arriving in a CSV, a JSON or a websocket message is never run.
+Security: a file is executed only when the command line names it (`app.sim.controller_files.
+trust`), and only in a supervised worker process (`app.sim.supervisor`): this module's `load` and
+`LoadedController` run there, never in the server. The server knows a file by its `ControllerInfo`.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import inspect
 import itertools
 import math
 import sys
-import threading
+import time
 import traceback
 import types
 from collections.abc import Callable
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from app.control.controllers import ControllerSpec, ForceSource
-from app.errors import ConfigError, MMLabError
+from app.errors import MMLabError
 
 _module_ids = itertools.count()
 
@@ -39,6 +40,74 @@ class ControllerFileError(MMLabError):
 
 class ControllerError(MMLabError):
     """A call of the controller raised, or returned a wrong shape or a non-finite value."""
+
+    def __init__(self, message: str, kind: str = "") -> None:
+        super().__init__(message)
+        self.kind = kind  #: the exception's class name when the file raised, else ""
+
+
+#: What a call of the file is doing, written where the supervisor reads it (`app.sim.supervisor`):
+#: [monotonic time the call started (0: none), which call (CALL_*)]. None outside a worker.
+CALL_CLOCK: Any = None
+#: The memory limit of the worker [MB], named when the file runs out of it (0: none known).
+MEMORY_MB = 0.0
+CALL_NONE, CALL_CONTROL, CALL_INITIAL_STATE, CALL_LOAD = 0.0, 1.0, 2.0, 3.0
+CALL_NAMES = {
+    CALL_CONTROL: "control(obs)",
+    CALL_INITIAL_STATE: "initial_state(scenario)",
+    CALL_LOAD: "loading the file",
+}
+
+
+def set_call_clock(clock: Any, memory_mb: float = 0.0) -> None:
+    """Where calls of the file stamp their start (a worker's shared array; None: nowhere), and its memory limit."""
+    global CALL_CLOCK, MEMORY_MB
+    CALL_CLOCK, MEMORY_MB = clock, memory_mb
+
+
+class _Stamped:
+    """A context that stamps one call of the file's code on CALL_CLOCK (cheap: two float writes)."""
+
+    __slots__ = ("kind",)
+
+    def __init__(self, kind: float) -> None:
+        self.kind = kind
+
+    def __enter__(self) -> None:
+        clock = CALL_CLOCK
+        if clock is not None:
+            clock[1] = self.kind
+            clock[0] = time.monotonic()
+
+    def __exit__(self, *exc: object) -> None:
+        clock = CALL_CLOCK
+        if clock is not None:
+            clock[0] = 0.0
+
+
+_STAMP = {kind: _Stamped(kind) for kind in (CALL_CONTROL, CALL_INITIAL_STATE, CALL_LOAD)}
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    """What the server knows of one load of a controller file (picklable: the load itself is in a worker)."""
+
+    path: Path
+    name: str
+    n_states: int
+    has_initial_state: bool
+    mtime: float
+
+    def spec(self, returns_force: bool, returns_psi: bool) -> ControllerSpec:
+        """The ControllerSpec the simulator and the claims read (what the file's returns show)."""
+        return ControllerSpec(
+            name=str(self.path),
+            force_source=ForceSource.ESTIMATE if returns_force else ForceSource.NONE,
+            adapts_parameters=returns_psi,
+            title=self.name,
+            equations=f"your file {self.path.name}",
+            from_file=True,
+        )
 
 
 @dataclass(frozen=True)
@@ -62,30 +131,33 @@ class LoadedController:
     initial_state_fn: Callable[[Any], Any] | None
     mtime: float
 
+    def info(self) -> ControllerInfo:
+        """This load as the server knows it."""
+        return ControllerInfo(self.path, self.name, self.n_states, self.initial_state_fn is not None, self.mtime)
+
     def spec(self, returns_force: bool, returns_psi: bool) -> ControllerSpec:
         """The ControllerSpec the simulator and the claims read (what the file's returns show)."""
-        return ControllerSpec(
-            name=str(self.path),
-            force_source=ForceSource.ESTIMATE if returns_force else ForceSource.NONE,
-            adapts_parameters=returns_psi,
-            title=self.name,
-            equations=f"your file {self.path.name}",
-            from_file=True,
-        )
+        return self.info().spec(returns_force, returns_psi)
 
     def initial_state(self, scenario: Any) -> np.ndarray:
         """initial_state(scenario) checked, or zeros(n_states)."""
         if self.initial_state_fn is None:
             return np.zeros(self.n_states)
-        value = self.call(self.initial_state_fn, scenario, "initial_state(scenario)")
+        value = self.call(self.initial_state_fn, scenario, "initial_state(scenario)", CALL_INITIAL_STATE)
         return self._array(value, (self.n_states,), "a state", self.initial_state_fn)
 
-    def call(self, fn: Callable[[Any], Any], arg: Any, what: str) -> Any:
-        """fn(arg); an exception becomes a one-line ControllerError naming the file and line."""
+    def call(self, fn: Callable[[Any], Any], arg: Any, what: str, kind: float = CALL_CONTROL) -> Any:
+        """fn(arg); any exception (KeyboardInterrupt and SystemExit too) becomes a one-line
+        ControllerError naming the file and line."""
         try:
-            return fn(arg)
-        except (Exception, SystemExit) as exc:  # sys.exit() in a controller must not end the sim thread
-            raise ControllerError(f"{where(exc, self.path, fn)}: {what} raised {describe(exc)}") from None
+            with _STAMP[kind]:
+                return fn(arg)
+        except BaseException as exc:  # whatever the file raises ends its run, never the process
+            if isinstance(exc, MemoryError) and MEMORY_MB:
+                text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
+            else:
+                text = f"raised {describe(exc)}"
+            raise ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__) from None
 
     def command(self, obs: Any) -> Command:
         """control(obs), checked against the contract."""
@@ -194,8 +266,9 @@ def load(path: str | Path) -> LoadedController:
     module.__file__ = str(path)
     sys.modules[module.__name__] = module  # dataclasses and pickling look modules up by name
     try:
-        exec(code, module.__dict__)
-    except (Exception, SystemExit) as exc:
+        with _STAMP[CALL_LOAD]:
+            exec(code, module.__dict__)
+    except BaseException as exc:
         sys.modules.pop(module.__name__, None)
         raise ControllerFileError(f"{where(exc, path)}: loading the file raised {describe(exc)}") from None
     return _checked(module, path, tree, mtime)
@@ -224,94 +297,3 @@ def _checked(module: types.ModuleType, path: Path, tree: ast.Module, mtime: floa
             "function of one argument, scenario"
         )
     return LoadedController(path, name.strip(), int(n_states), control, init, mtime)
-
-
-class ControllerFile:
-    """A controller file that can be re-loaded (the live app reloads it on save); thread-safe.
-
-    `current` is the last good load, or None while the file does not load; `error` says why;
-    `version` counts the load attempts, so a simulation can tell that the file changed.
-    """
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        self.current: LoadedController | None = None
-        self.error: ControllerFileError | None = None
-        self.mtime: float | None = None
-        self.version = 0  #: +1 at every load attempt
-        self._signature: tuple[int, int] | None = None  #: (mtime_ns, size) when last loaded
-        self._lock = threading.Lock()
-        self._name = self.path.stem
-        self.reload()
-
-    @property
-    def name(self) -> str:
-        """The controller's `name`: of the current load, else of the last good one, else the file's stem."""
-        return self._name
-
-    def _stat(self) -> tuple[int, int] | None:
-        try:
-            st = self.path.stat()
-        except OSError:
-            return None
-        return st.st_mtime_ns, st.st_size
-
-    def changed(self) -> bool:
-        """Whether the file's modification time (or size) differs from the last load attempt."""
-        return self._stat() != self._signature
-
-    def refresh(self) -> bool:
-        """Reload the file if it changed since the last attempt; returns whether it did."""
-        with self._lock:
-            if self._stat() == self._signature:
-                return False
-        self.reload()
-        return True
-
-    def reload(self) -> ControllerFileError | None:
-        """Load the file again; returns the error (also kept in `error`), None when it loaded."""
-        with self._lock:
-            self._signature = self._stat()
-            self.mtime = None if self._signature is None else self._signature[0] / 1e9
-            previous = self.current
-            try:
-                self.current, self.error = load(self.path), None
-                self._name = self.current.name
-            except ControllerFileError as exc:
-                self.current, self.error = None, exc
-            if previous is not None and previous is not self.current:
-                sys.modules.pop(previous.control.__module__, None)  # its functions keep their globals
-            self.version += 1
-            return self.error
-
-    def loaded(self) -> LoadedController:
-        """The current load, or the load error."""
-        with self._lock:
-            current, error = self.current, self.error
-        if current is None:
-            raise error or ControllerFileError(f"{self.path}: not loaded")
-        return current
-
-
-_TRUSTED: dict[Path, ControllerFile] = {}
-
-
-def trust(path: str | Path) -> ControllerFile:
-    """Load a file the user named on the command line and allow simulations to run it."""
-    key = Path(path).resolve()
-    if key not in _TRUSTED:
-        _TRUSTED[key] = ControllerFile(path)
-    else:
-        _TRUSTED[key].refresh()
-    return _TRUSTED[key]
-
-
-def trusted(path: str | Path) -> ControllerFile:
-    """The file `trust` loaded, or a ConfigError: paths from anywhere else are never executed."""
-    found = _TRUSTED.get(Path(path).resolve())
-    if found is None:
-        raise ConfigError(
-            f"controller file {path} was not named on the command line: mm-lab runs a controller file only "
-            f"when you name it with --controller {path}"
-        )
-    return found

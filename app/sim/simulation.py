@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,11 +13,12 @@ import numpy as np
 from app.control.controllers import ControllerSpec, controller_spec, is_controller_file
 from app.control.laws import LawParams
 from app.control.references import Reference, make_reference
-from app.control.student import ControllerError, ControllerFile, ControllerFileError, LoadedController, trusted
+from app.control.student import ControllerError, ControllerFileError, ControllerInfo
 from app.errors import ConfigError
 from app.model.parameters import PlantModification, beta_from_model, psi_from_model, psi_to_beta
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
+from app.sim.controller_files import ControllerFile, trusted
 from app.sim.divergence import JUMP_MEMORY, REFERENCE_JUMP, ReferenceJump, divergence_cause, reference_jump
 from app.sim.forces import DragForce, ForceProfile, make_force
 from app.sim.history import FrozenPsi
@@ -26,16 +28,19 @@ from app.sim.student_loop import (
     CONTROLLER_STATUS_NAME,
     N_PLANT,
     STATUS_CONTROLLER,
-    StudentLoop,
-    student_loop,
     unloaded_spec,
 )
+from app.sim.supervised_loop import SupervisedLoop, supervised_loop
+from app.sim.supervisor import Supervision, Worker
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
 #: the step's own side of an edge (the step is split at any edge strictly inside it).
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
+#: Steps per request to a controller file's worker: a worker that has to be stopped loses at most
+#: this many steps of rows (0.1 s at dt = 1 ms), at ~1 % of the run's time in messages.
+_FILE_CHUNK = 100
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,8 @@ class Simulation:
 
     A scenario whose controller is a .py path runs that student's file (`app.control.student`):
     the `controller` given here, or the file the command line trusted; the Python RK4 path
-    (`app.sim.student_loop`) then replaces the compiled loop, with the same API and outputs.
+    (`app.sim.student_loop`) then replaces the compiled loop, with the same API and outputs, in a
+    supervised worker process (`app.sim.supervisor`, under `supervision`'s limits).
     """
 
     def __init__(
@@ -62,6 +68,7 @@ class Simulation:
         force: ForceProfile | None = None,
         max_rows: int | None = None,
         controller: ControllerFile | None = None,
+        supervision: Supervision | None = None,
     ) -> None:
         self.robot = robot or load_robot()
         self.recorder = Recorder(max_rows)
@@ -69,7 +76,9 @@ class Simulation:
         self.frozen_psi = FrozenPsi()
         self._force_override = force
         self.controller_file = controller
-        self.student: StudentLoop | None = None
+        self.supervision = supervision
+        self._worker: Worker | None = None  #: the worker of the controller file, started at its first run
+        self.student: SupervisedLoop | None = None
         self.jump: ReferenceJump | None = None  #: the last live reference jump since t = 0
         self.scenario = scenario
         self.step_count = 0
@@ -113,9 +122,19 @@ class Simulation:
         self.log_every = max(1, round(sc.log_dt / sc.dt))
         self.student = None if not student else self._student_loop(sc, fresh=False)
         if self.student is None:
-            self._w_for: LoadedController | None = None  # w is stale once a built-in law runs
+            self._w_for: ControllerInfo | None = None  # w is stale once a built-in law runs
 
-    def _student_loop(self, sc: Scenario, fresh: bool) -> StudentLoop | None:
+    @property
+    def worker(self) -> Worker | None:
+        """The supervised worker process that runs the controller file (None: none started)."""
+        return self._worker
+
+    def close(self) -> None:
+        """Stop the controller file's worker, if any (it also stops when the Simulation is dropped)."""
+        if self._worker is not None:
+            self._worker.close()
+
+    def _student_loop(self, sc: Scenario, fresh: bool) -> SupervisedLoop | None:
         """The Python loop of the scenario's controller file, or None (and a stop) if it does not load.
 
         A live change (`fresh` False) keeps the version of the file the run started with; a reset
@@ -123,9 +142,12 @@ class Simulation:
         """
         if self.controller_file is None or self.controller_file.path.resolve() != Path(sc.controller).resolve():
             self.controller_file = trusted(sc.controller)
+        if self._worker is None:
+            self._worker = Worker(self.supervision)
+        file = self.controller_file
         try:
-            return student_loop(self.controller_file, self.student, fresh, self.law, self.plant, self.limits)
-        except ControllerFileError as exc:
+            return supervised_loop(self._worker, file, self.student, fresh, self.law, self.plant, self.limits)
+        except (ControllerFileError, ControllerError) as exc:  # a worker stopped while loading: the same
             self._call_at_record = False  # nothing to call: the file does not load
             self.stop = StopReason(CONTROLLER_STATUS_NAME, self.t, f"does not load: {exc}")
             return None
@@ -237,9 +259,30 @@ class Simulation:
         ends[on_grid] = steps + 1
         return nodes[:-1], np.diff(nodes), ends
 
-    def advance(self, n_steps: int) -> int:
-        """Integrate up to n_steps steps of dt, recording every log_dt; returns the steps done."""
-        n_steps = min(int(n_steps), _MAX_CHUNK) if self.stop is None else 0
+    def advance(self, n_steps: int, budget: float | None = None) -> int:
+        """Integrate up to n_steps steps of dt (at most _MAX_CHUNK), recording every log_dt; returns the steps done.
+
+        `budget` [s of wall time]: a controller file's run returns once it is spent, with fewer steps
+        done (the live app keeps a slow file answering its buttons); the compiled laws ignore it.
+        """
+        n_steps = min(int(n_steps), _MAX_CHUNK)
+        if self.student is None:
+            return self._advance_chunk(n_steps)
+        end = None if budget is None else time.perf_counter() + budget
+        done = 0
+        while done < n_steps and self.stop is None:  # a file's worker: in smaller requests (rows kept)
+            left = None if end is None else end - time.perf_counter()
+            if left is not None and left <= 0:
+                break
+            did = self._advance_chunk(min(_FILE_CHUNK, n_steps - done), left)
+            if did == 0:
+                break
+            done += did
+        return done
+
+    def _advance_chunk(self, n_steps: int, budget: float | None = None) -> int:
+        """advance() in one call of the compiled loop or one request to the file's worker."""
+        n_steps = int(n_steps) if self.stop is None else 0
         if n_steps <= 0:
             return 0
         k0 = self.step_count
@@ -251,7 +294,7 @@ class Simulation:
             return 0
         if self.student is not None:
             w, m, status, rows, n_rows, y_rejected, error = self.student.steps(
-                self.w, starts, hs, refs, forces, sensors, log_after
+                self.w, starts, hs, refs, forces, sensors, log_after, ends > 0, budget
             )
             self.w, y = w, self.y.copy()
             y[:11] = w[:11]
@@ -312,7 +355,7 @@ class Simulation:
             return row
         return cl.closed_loop_outputs(self.y, refs[0, 0], force_now, sensor_now, self.law, self.plant)
 
-    def _adopted(self, loop: StudentLoop) -> bool:
+    def _adopted(self, loop: SupervisedLoop) -> bool:
         """Whether w holds this file's states; a live switch to the file starts them at initial_state
         (the robot goes on from where it is). False, with a stop, if initial_state fails."""
         if self._w_for is not loop.controller:

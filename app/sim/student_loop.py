@@ -14,6 +14,7 @@ file returns none), the *_hat parameters = psi_hat (the nominal Psi when it retu
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import NamedTuple
 
@@ -22,7 +23,7 @@ import numpy as np
 from app.control.controllers import ControllerSpec, ForceSource
 from app.control.laws import LawParams
 from app.control.observation import ControllerModel, Observation
-from app.control.student import Command, ControllerError, ControllerFile, LoadedController
+from app.control.student import Command, ControllerError, LoadedController
 from app.model import task_space
 from app.sim import closed_loop as cl
 
@@ -114,8 +115,15 @@ class StudentLoop:
         forces: np.ndarray,
         sensors: np.ndarray,
         log_after: np.ndarray,
+        complete: np.ndarray | None = None,
+        budget: float | None = None,
     ) -> Steps:
-        """RK4 over the planned sub-steps; stops before a step that leaves a bad state or fails."""
+        """RK4 over the planned sub-steps; stops before a step that leaves a bad state or fails.
+
+        With a `budget` [s of wall time] it also stops, status OK, after the first sub-step that
+        completes a step (`complete`) once the budget is spent: a slow file answers in time.
+        """
+        end = None if budget is None else time.perf_counter() + budget
         w = w0.copy()
         rows = np.empty((int(np.count_nonzero(log_after)), len(cl.OUTPUT_COLUMNS)))
         r = 0
@@ -143,6 +151,8 @@ class StudentLoop:
                 r += 1
                 if error is not None:
                     return Steps(w, i + 1, STATUS_CONTROLLER, rows, r, w, error)
+            if end is not None and complete is not None and complete[i] and time.perf_counter() > end:
+                return Steps(w, i + 1, cl.STATUS_OK, rows, r, w, None)
         return Steps(w, hs.shape[0], cl.STATUS_OK, rows, r, w, None)
 
     def _check(self, w: np.ndarray, w_next: np.ndarray) -> int:
@@ -169,45 +179,37 @@ class StudentLoop:
                 _, cmd = self.command(t, w, ro_ref, ro_sensor)
             except ControllerError as exc:
                 error = str(exc)
-        y = np.zeros(cl.N_STATE)
-        y[:N_PLANT] = w[:N_PLANT]
-        if cmd is not None and cmd.F_hat is not None:
-            y[cl.F_HAT] = cmd.F_hat
-        if cmd is not None and cmd.psi_hat is not None:
-            y[cl.PSI_HAT] = cmd.psi_hat
-        force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
-        law = self.law._replace(
-            force_source=int(ForceSource.ESTIMATE if force else ForceSource.NONE),
-            adapts=psi,
-            tau_max=np.full(4, np.inf),
-        )
-        row = cl.closed_loop_outputs(y, ref, F, F_sensor, law, self.plant)
-        if cmd is None:
-            row[_CONTROLLER_COLUMNS] = np.nan
-        else:
-            row[_TAU] = np.minimum(np.maximum(cmd.tau, -self.law.tau_max), self.law.tau_max)
-        return row, error
+        return record_row(self.law, self.plant, w, ref, F, F_sensor, cmd), error
 
 
-def student_loop(
-    file: ControllerFile,
-    old: StudentLoop | None,
-    fresh: bool,
+def record_row(
     law: LawParams,
     plant: cl.PlantParams,
-    limits: cl.Limits,
-) -> StudentLoop:
-    """The loop of `file` with these settings: its current load (`fresh`), else the version `old` runs.
-
-    Raises the file's ControllerFileError when a load is needed and the file does not load.
-    """
-    same = old is not None and old.controller.path == file.path
-    controller = old.controller if same and not fresh and old is not None else file.loaded()
-    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
-    loop = StudentLoop(controller, model, law, plant, limits)
-    if old is not None and old.controller is controller:
-        loop.returns = old.returns  # what it returns, probed at its first call, still holds
-    return loop
+    w: np.ndarray,
+    ref: np.ndarray,
+    F: np.ndarray,
+    F_sensor: np.ndarray,
+    cmd: Command | None,
+) -> np.ndarray:
+    """The recorder row of state w under the controller's command (None: no command, its columns NaN)."""
+    y = np.zeros(cl.N_STATE)
+    y[:N_PLANT] = w[:N_PLANT]
+    if cmd is not None and cmd.F_hat is not None:
+        y[cl.F_HAT] = cmd.F_hat
+    if cmd is not None and cmd.psi_hat is not None:
+        y[cl.PSI_HAT] = cmd.psi_hat
+    force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
+    law_now = law._replace(
+        force_source=int(ForceSource.ESTIMATE if force else ForceSource.NONE),
+        adapts=psi,
+        tau_max=np.full(4, np.inf),
+    )
+    row = cl.closed_loop_outputs(y, ref, F, F_sensor, law_now, plant)
+    if cmd is None:
+        row[_CONTROLLER_COLUMNS] = np.nan
+    else:
+        row[_TAU] = np.minimum(np.maximum(cmd.tau, -law.tau_max), law.tau_max)
+    return row
 
 
 def unloaded_spec(path: str) -> ControllerSpec:

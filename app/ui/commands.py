@@ -16,8 +16,8 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.control.controllers import CONTROLLERS, is_controller_file
-from app.control.student import ControllerFile
 from app.errors import ConfigError, MMLabError
+from app.sim.controller_files import ControllerFile
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.ui.controller_choices import ControllerChoices, reload_notice

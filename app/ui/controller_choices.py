@@ -2,7 +2,7 @@
 
 A dropdown shows a file as its `name` and file name ("my force estimator (my_theorem2.py)"); the
 scenario holds the file's path. Only the labels travel to the browser and back: a label is mapped
-to a path here, among the files trusted at start-up (`app.control.student.trust`), so nothing a
+to a path here, among the files trusted at start-up (`app.sim.controller_files.trust`), so nothing a
 browser sends is ever used as a path. A file's label follows its `name` across reloads; a
 dropdown is given the new options by `refresh`.
 """
@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from app.control.controllers import CONTROLLERS, is_controller_file
-from app.control.student import ControllerFile, trusted
 from app.errors import ConfigError
+from app.sim.controller_files import ControllerFile, trusted
 from app.sim.scenario import Scenario
 from app.ui.panel_text import controller_markdown
 

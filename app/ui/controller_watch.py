@@ -16,7 +16,7 @@ import time
 import traceback
 from collections.abc import Sequence
 
-from app.control.student import ControllerFile
+from app.sim.controller_files import ControllerFile
 from app.ui.commands import Commands
 
 #: How often the files are checked [s] (a save shows within about twice this).

@@ -1,12 +1,30 @@
-"""Pacer: one thread stepping many SimThreads in turn (lab mode: a thread per student would not scale)."""
+"""Pacer: one thread stepping many SimThreads in turn (lab mode: a thread per student would not scale).
+
+A seat that runs a controller file ticks in a pool thread instead: its tick mostly waits on the
+file's worker process (`app.sim.supervisor`, GIL released), and a file that is slow or stuck must
+hold up its own seat only. Such a seat is skipped while its last tick is still running.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 import traceback
+from concurrent.futures import Future, ThreadPoolExecutor
 
 from app.ui.sim_thread import TICK, SimThread
+
+#: Pool threads for seats that run a controller file (a stuck file holds one for up to its call limit).
+FILE_SEAT_THREADS = 64
+
+
+def tick_safely(runner: SimThread) -> None:
+    """One tick; nothing it raises (a KeyboardInterrupt raised in a file included) stops the caller's thread."""
+    try:
+        runner.tick_once()
+    except BaseException:
+        traceback.print_exc()
 
 
 class Pacer:
@@ -20,6 +38,8 @@ class Pacer:
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
         self.lag = 0.0  #: how far the last round ran over its period [s] (0: on time)
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: dict[SimThread, Future[None]] = {}  #: file seats' ticks in the pool
 
     def add(self, runner: SimThread) -> None:
         """Tick `runner` from now on (starts the thread on first use)."""
@@ -36,6 +56,10 @@ class Pacer:
             self._runners = [r for r in self._runners if r is not runner]
         if self._busy.acquire(timeout=timeout):  # a tick in progress may still be on it
             self._busy.release()
+        pending = self._pending.pop(runner, None)
+        if pending is not None:
+            with contextlib.suppress(Exception):  # timed out: that tick ends within its worker's limit
+                pending.result(timeout)
 
     def __len__(self) -> int:
         return len(self._runners)
@@ -45,6 +69,8 @@ class Pacer:
         self._halt.set()
         if self._thread is not None:
             self._thread.join(timeout)
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
 
     def _run(self) -> None:
         while not self._halt.is_set():
@@ -57,10 +83,15 @@ class Pacer:
     def _round(self) -> None:
         """Tick every runner once (its own function: no local keeps a removed runner alive)."""
         for runner in self._runners:
+            pending = self._pending.get(runner)
+            if pending is not None and not pending.done():
+                continue  # its last tick still waits on its file's worker
+            if runner._halt.is_set():
+                continue
+            if runner.blocking:
+                if self._pool is None:
+                    self._pool = ThreadPoolExecutor(FILE_SEAT_THREADS, thread_name_prefix="mm-lab-file-seat")
+                self._pending[runner] = self._pool.submit(tick_safely, runner)
+                continue
             with self._busy:
-                if runner._halt.is_set():
-                    continue
-                try:
-                    runner.tick_once()
-                except Exception:  # one runner must not stop the others
-                    traceback.print_exc()
+                tick_safely(runner)

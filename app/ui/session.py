@@ -263,7 +263,7 @@ class Session:
             return
         now = time.perf_counter() if now is None else now
         self.follower.poll(now)
-        live = self.runner.snapshot
+        live = self.runner.current()  # marked when it should advance and does not (honest status)
         view = self.commands.timeline.view(live)  # the instant shown: the present, or the timeline's cursor
         snap = view.snap
         if snap.generation != self._generation:

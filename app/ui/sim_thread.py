@@ -20,7 +20,8 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Mapping
 from concurrent.futures import Future
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from queue import Empty, SimpleQueue
 from typing import Any, Protocol, TypeVar
 
@@ -46,6 +47,11 @@ IDLE_TICK = 0.1
 #: time (the measured real-time factor shows it) instead of freezing the UI to catch up. Catching
 #: up 0.5 s takes ~10 ms of compute; stalls that long happen when many browsers connect at once.
 MAX_TICK_SIM = 0.5
+#: Wall time one tick may spend in a controller file's worker [s]: a slow file then still answers
+#: Pause, Reset and a change of controller within about this (a compiled law never comes close).
+TICK_BUDGET = 0.05
+#: A running simulation whose last snapshot is older than this [s] is shown as not advancing.
+STALL_SECONDS = 1.5
 #: Rolling log kept for the live plots, trails and the timeline [s] (at least this; at most twice).
 LIVE_LOG_SECONDS = 60.0
 #: Playback speeds the Run panel offers (real time x speed).
@@ -95,6 +101,8 @@ class Snapshot:
     error: str | None  #: the last command that failed, for the status line
     twin: TwinSnapshot | None = None  #: the comparison twin, when one runs
     replay: SavedRun | None = None  #: the recording these rows come from (`app.ui.replay`), or None: a live run
+    published: float = 0.0  #: time.perf_counter() when it was made
+    stall: str | None = None  #: why a run that should advance does not (`SimThread.current`), or None
 
 
 class SimThread:
@@ -225,7 +233,10 @@ class SimThread:
 
     def step(self, seconds: float) -> None:
         """Advance `seconds` of simulated time now (used while paused)."""
-        self.post(lambda: self._advance(max(1, round(seconds / self.sim.scenario.dt))))
+        def run() -> None:
+            self._advance(max(1, round(seconds / self.sim.scenario.dt)))
+
+        self.post(run)
 
     def compare(self, controller: str | None, overrides: Mapping[str, Any] | None = None) -> None:
         """Run a twin under `controller` beside this simulation, both from t = 0; None removes it.
@@ -280,19 +291,53 @@ class SimThread:
             return
         force.set(self.spring.force(p_handle, row[[_X_EE, _Y_EE]]))
 
-    def _advance(self, n_steps: int) -> None:
-        """n_steps of dt; while the handle is held, in chunks of one log period, the spring updated before each."""
+    def _advance(self, n_steps: int, budget: float | None = None) -> int:
+        """Up to n_steps of dt (fewer once `budget` [s] is spent in a file's worker); while the handle
+        is held, in chunks of one log period, the spring updated before each. Returns the steps done."""
         chunk = self.sim.log_every if self._drag is not None else n_steps
+        end = None if budget is None else time.perf_counter() + budget
         done = 0
         while done < n_steps and self.sim.running:
+            left = None if end is None else end - time.perf_counter()
+            if left is not None and left <= 0:
+                break
             self._apply_spring()
-            did = self.sim.advance(min(chunk, n_steps - done))
+            did = self.sim.advance(min(chunk, n_steps - done), left)
             if did == 0:
                 break
             twin = self.twin
             if twin is not None and twin.running:
                 twin.advance(did)  # after `sim`: a drag force set for this chunk pushes both
             done += did
+        return done
+
+    @property
+    def blocking(self) -> bool:
+        """Whether a tick may wait on a controller file's worker (lab mode ticks it off the Pacer's thread)."""
+        twin = self.twin
+        return self.sim.student is not None or (twin is not None and twin.student is not None)
+
+    def current(self) -> Snapshot:
+        """The latest snapshot, marked as not advancing when a run that should move has not for STALL_SECONDS."""
+        snap = self.snapshot
+        if snap.paused or snap.stop is not None or self.waiting or snap.replay is not None:
+            return snap
+        age = time.perf_counter() - snap.published
+        if age < STALL_SECONDS:
+            return snap
+        return replace(snap, stall=self._stall_text(age), rtf=0.0)
+
+    def _stall_text(self, age: float) -> str:
+        for sim in (self.sim, self.twin):
+            worker = None if sim is None else sim.worker
+            busy = None if worker is None else worker.busy_for()
+            if busy is not None and busy[0] >= 1.0:
+                limit = worker.supervision.call_seconds if worker is not None else 0.0
+                name = Path(sim.scenario.controller).name if sim is not None else ""
+                return f"{busy[1]} of {name} has not returned for {busy[0]:.1f} s (the limit is {limit:g} s)"
+        if self.blocking:
+            return f"one tick ({1000 * TICK:.0f} ms simulated) has taken {age:.1f} s so far: the file is slow"
+        return f"the simulation has not advanced for {age:.1f} s"
 
     def _drain_commands(self) -> None:
         while True:
@@ -305,13 +350,17 @@ class SimThread:
                 self._error = None
             except MMLabError as exc:
                 self._error = str(exc)
-            except Exception as exc:  # the thread must survive any command
+            except BaseException as exc:  # the thread must survive any command
                 traceback.print_exc()
                 self._error = f"internal error: {exc!r}"
 
     def _run(self) -> None:
         while not self._halt.is_set():
-            delay = self.tick_once()
+            try:
+                delay = self.tick_once()
+            except BaseException:  # the thread must survive anything, and say so on the status line
+                traceback.print_exc()
+                delay = IDLE_TICK
             # Idle (paused, stopped, nobody watching): tick slowly; a command wakes the thread.
             self._wake.wait(delay)
             self._wake.clear()
@@ -326,13 +375,15 @@ class SimThread:
             self._owed = min(self._owed + (now - self._last) * self._speed, MAX_TICK_SIM * max(1.0, self._speed))
             n = int(self._owed / dt + 1e-9)
             if n > 0:
+                done = n
                 try:
-                    self._advance(n)
-                except Exception as exc:
+                    done = self._advance(n, TICK_BUDGET)
+                except BaseException as exc:
                     traceback.print_exc()
                     self._error = f"internal error while stepping: {exc!r}"
                     self.paused = True
-                self._owed -= n * dt
+                # Steps a slow file did not get to stay owed (capped above): the measured rate shows it.
+                self._owed -= (done if self.sim.running else n) * dt
         else:
             self._owed = 0.0
             self._history.clear()
@@ -364,6 +415,7 @@ class SimThread:
             drag_handle=None if self._drag is None else self._drag.copy(),
             error=self._error,
             twin=self._twin_snapshot(),
+            published=time.perf_counter(),
         )
 
     def _twin_snapshot(self) -> TwinSnapshot | None:

@@ -115,6 +115,8 @@ def status_markdown(
         head = f"**■ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
     elif snapshot.paused:
         head = f"**‖ Paused** · t = {snapshot.t:.2f} s"
+    elif snapshot.stall is not None:
+        head = f"**⏳ Not advancing** · t = {snapshot.t:.2f} s · {html.escape(snapshot.stall)}"
     else:
         head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
     lines = [head]
