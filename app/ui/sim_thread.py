@@ -233,6 +233,7 @@ class SimThread:
 
     def step(self, seconds: float) -> None:
         """Advance `seconds` of simulated time now (used while paused)."""
+
         def run() -> None:
             self._advance(max(1, round(seconds / self.sim.scenario.dt)))
 
