@@ -244,7 +244,7 @@ def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSw
         end = time.monotonic() + 6.0
         while time.monotonic() < end:
             clock.append((time.monotonic(), builtin.runner.snapshot.t))
-            seen_stall = seen_stall or "Not advancing" in str(filed.seats[0].panels.status.content)
+            seen_stall = seen_stall or "Not advancing" in str(filed.seats[0].panels.status.content)  # type: ignore[attr-defined]
             time.sleep(0.05)
         wait_for(lambda: filed.runner.snapshot.stop is not None, what="the file's run stopped")
         stop = filed.runner.snapshot.stop
