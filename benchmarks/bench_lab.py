@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from chromium import launch_chromium  # noqa: E402
-from serving import cpu_percent, cpu_seconds, rss_mb, start_serve  # noqa: E402
+from serving import cpu_percent, cpu_seconds, rss_mb, start_serve, workers_cpu_seconds  # noqa: E402
 from viser_wire import WireClient, WireSwarm  # noqa: E402
 
 #: Animation frames the page draws per second, over 3 s.
@@ -62,6 +62,7 @@ class Window:
     def __init__(self, pid: int, clients: list[WireClient]) -> None:
         self.pid, self.clients = pid, clients
         self.t0, self.cpu0, self.own0 = time.monotonic(), cpu_seconds(pid), time.process_time()
+        self.workers0 = workers_cpu_seconds(pid)
         self.frames0 = [c.robot_frames for c in clients]
         self.plots0 = [c.plot_updates for c in clients]
 
@@ -69,12 +70,14 @@ class Window:
         wall = time.monotonic() - self.t0
         cpu = 100.0 * (cpu_seconds(self.pid) - self.cpu0) / wall
         own = 100.0 * (time.process_time() - self.own0) / wall
+        workers = 100.0 * (workers_cpu_seconds(self.pid) - self.workers0) / wall
         clocks = [c.rate("sim time [s]", self.t0) for c in self.clients]
         scene = [(c.robot_frames - f) / wall for c, f in zip(self.clients, self.frames0, strict=True)]
         plots = [(c.plot_updates - p) / wall / 5.0 for c, p in zip(self.clients, self.plots0, strict=True)]
         return {
             "cpu": cpu,
             "clients_cpu": own,
+            "workers_cpu": workers,
             "rss": rss_mb(self.pid),
             "clock_min": min(clocks),
             "clock_med": float(np.median(clocks)),
@@ -90,7 +93,7 @@ def ok(r: dict[str, float]) -> bool:
 
 def row(n: str, r: dict[str, float]) -> str:
     return (
-        f"{n:>9s} {r['cpu']:7.0f} {r['clients_cpu']:8.0f} {r['rss']:6.0f}"
+        f"{n:>9s} {r['cpu']:7.0f} {r['workers_cpu']:8.0f} {r['clients_cpu']:8.0f} {r['rss']:6.0f}"
         f"   {r['clock_min']:5.3f} / {r['clock_med']:5.3f}"
         f"   {r['scene_min']:5.1f} / {r['scene_med']:5.1f}   {r['plots_min']:5.1f}   {'yes' if ok(r) else 'no'}"
     )
@@ -161,7 +164,10 @@ def main() -> int:
         idle = cpu_percent(proc.pid, 3.0)
         name = "presenter" if args.presenter else "lab"
         print(f"{name} mode, {os.cpu_count()} cores; server idle (no student): {idle:.1f} % of one core")
-        print("students  CPU[%]  clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min  real time?")
+        print(
+            "students  CPU[%] workers[%] clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min"
+            "  real time?"
+        )
         for n in sorted(args.counts):
             t_build = time.monotonic()
             new = swarm.connect(url, n - len(swarm.clients)) if n > len(swarm.clients) else []

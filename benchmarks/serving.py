@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -17,6 +18,32 @@ def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a process [s]."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process below `pid` (the controller files' workers and their forkserver)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = [], list(children.get(pid, []))
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
+def workers_cpu_seconds(pid: int) -> float:
+    """CPU time of the processes below `pid` [s] (those alive now)."""
+    total = 0.0
+    for p in descendants(pid):
+        with contextlib.suppress(OSError):  # it ended meanwhile
+            total += cpu_seconds(p)
+    return total
 
 
 def cpu_percent(pid: int, seconds: float) -> float:
