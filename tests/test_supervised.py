@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import polling
 import pytest
-from live_app import lab_mode
+from live_app import lab_mode, shared
 from viser_wire import WireSwarm
 
 from app.cli import main
@@ -26,6 +26,7 @@ from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.supervisor import Supervision
 from app.ui.server import AppServer
+from app.ui.session import Session
 from app.ui.sim_thread import SimThread
 from app.ui.status import status_markdown
 
@@ -208,6 +209,11 @@ def test_the_status_says_not_advancing_while_the_file_does_not_return(tmp_path: 
         runner.sim.close()
 
 
+def status(session: Session) -> str:
+    """Every seat's status line on this session."""
+    return "\n".join(str(seat.panels.status.content) for seat in session.seats)  # type: ignore[attr-defined]
+
+
 def save(path: Path, source: str) -> None:
     before = path.stat().st_mtime_ns if path.exists() else 0
     path.write_text(source)
@@ -261,5 +267,27 @@ def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSw
         save(path, THEOREM_2)
         wait_for(lambda: filed.runner.snapshot.generation > generation, what="the restart on the fixed file")
         wait_for(lambda: filed.runner.snapshot.t > 0.5 and filed.runner.snapshot.stop is None, what="running again")
+    finally:
+        app.stop()
+
+
+def test_open_mode_a_keyboard_interrupt_stops_the_run_and_another_controller_recovers(
+    tmp_path: Path, swarm: WireSwarm
+) -> None:
+    path = hostile(tmp_path, HOSTILE["keyboard_interrupt"][0])
+    controller_files.trust(path)
+    app = AppServer(Scenario(controller=str(path)), port=0, lessons=[], wait_for_client=False).start()  # type: ignore[arg-type]
+    try:
+        (client,) = swarm.connect(app.urls()[0])
+        session = shared(app)
+        wait_for(lambda: session.runner.snapshot.stop is not None, what="the file's KeyboardInterrupt")
+        stop = session.runner.snapshot.stop
+        assert stop is not None and f"{path}:{body_line(path)}: control(obs) raised KeyboardInterrupt" in stop.message
+        wait_for(lambda: "KeyboardInterrupt" in status(session), what="the status line saying so")
+        assert "Running" not in status(session)
+        swarm.set_value(client, client.find("controller", "GuiDropdownMessage"), "adaptive")
+        wait_for(lambda: session.runner.snapshot.stop is None, what="the restart under the built-in law")
+        wait_for(lambda: session.runner.snapshot.t > 0.5, what="the built-in law running")
+        wait_for(lambda: "Running" in status(session), what="the status line saying Running")
     finally:
         app.stop()

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import multiprocessing
 import os
 import resource
+import select
 import signal
 import sys
 import tempfile
+import threading
 import traceback
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -99,9 +102,25 @@ def _answer(runs: _Runs, message: tuple[Any, ...]) -> tuple[Any, ...]:
         return ("internal", traceback.format_exc())
 
 
+def _orphan_watch() -> None:
+    """End the worker when the server that started it is gone, even while the file loops.
+
+    (Its parent process is the forkserver, which every worker keeps alive; multiprocessing's parent
+    sentinel is a pipe the server itself holds open.)
+    """
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        select.select([parent.sentinel], [], [])
+    os._exit(0)
+
+
 def main(conn: Connection, clock: Any, memory_mb: float) -> None:
     """Serve the server's requests until it closes the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's to handle (it stops the worker)
+    # A file stuck in a loop never reads the pipe's end: this thread still sees a server that died.
+    threading.Thread(target=_orphan_watch, daemon=True, name="mm-lab-orphan-watch").start()
     fd, dump_path = tempfile.mkstemp(prefix="mm-lab-stack-", suffix=".txt")
     dump = os.fdopen(fd, "w")
     faulthandler.register(signal.SIGUSR1, file=dump, all_threads=True)

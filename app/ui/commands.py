@@ -20,6 +20,7 @@ from app.errors import ConfigError, MMLabError
 from app.sim.controller_files import ControllerFile
 from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
+from app.sim.student_loop import CONTROLLER_STATUS_NAME
 from app.ui.controller_choices import ControllerChoices, reload_notice
 from app.ui.replay import READ_ONLY, ReplayThread, ReplayTimeline, replay_name
 from app.ui.sim_thread import SimThread
@@ -128,22 +129,30 @@ class Commands:
 
         A new trajectory restarts the run at t = 0: taken mid-run, its X_d(t) is metres from the
         robot (paper -> hold at 15 s: 3 m) and the controller's pull at full gain blows the run up.
+        Another controller for a run its controller file stopped restarts it too (the way out of a
+        file that hung or crashed, besides Reset and a save).
         """
         self._writable()
         with self._lock:
             scenario = self._scenario.replace(**fields)
-            restart = scenario.trajectory != self._scenario.trajectory
+            stop = self.runner.snapshot.stop
+            rescue = scenario.controller != self._scenario.controller and stop is not None
+            rescue = rescue and stop is not None and stop.status == CONTROLLER_STATUS_NAME
+            restart = scenario.trajectory != self._scenario.trajectory or rescue
             self._scenario = scenario
             self.version += 1
             # under the lock: two quick changes reach the sim in order
             (self.runner.load if restart else self.runner.update)(scenario)
         if restart:
             self.runner.paused = False
-            self.notify(
-                f"trajectory {scenario.trajectory}: the run restarted at t = 0 (a new path starts at its own "
-                "X_d(0); switched mid-run, the reference would jump by metres)",
-                warning=False,
-            )
+            if rescue:
+                self.notify("the run restarted at t = 0 under the controller you chose", warning=False)
+            else:
+                self.notify(
+                    f"trajectory {scenario.trajectory}: the run restarted at t = 0 (a new path starts at its own "
+                    "X_d(0); switched mid-run, the reference would jump by metres)",
+                    warning=False,
+                )
         return scenario
 
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
