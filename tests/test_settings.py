@@ -63,9 +63,10 @@ def test_readme_flags_are_the_generated_flags_with_their_defaults_in_help() -> N
     help_text = parser.format_help()  # type: ignore[attr-defined]
     for s in CLI_SETTINGS:
         assert s.flag in help_text
-    for flag in ("--tol-position", "--tol-force", "--tol-psi-rate", "--tol-window"):
-        line = help_text[help_text.index(flag) :].split("\n--")[0]
-        assert "default" in " ".join(help_text[help_text.index(flag) :].split()[:20]), line
+    options = help_text.split("options:")[1]  # past the usage lines, which name every flag too
+    for flag in ("--tol-position", "--tol-force", "--tol-psi-rate", "--tol-window", "--call-limit", "--memory-limit"):
+        line = options[options.index(flag) :].split("\n--")[0]
+        assert "default" in " ".join(options[options.index(flag) :].split()[:20]), line
 
 
 def test_vary_names_resolve_to_settings() -> None:

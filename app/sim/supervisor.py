@@ -234,6 +234,8 @@ class Worker:
         if not self.alive:
             if self._proc is not None:
                 self.kill()
+            if message[0] not in ("probe", "load"):  # a run's worker that is gone takes its run with it
+                raise WorkerStoppedError(f"{self._where()}: the controller's process is gone", "exit")
             self._start()
         assert self._conn is not None
         self._check_deadline()
