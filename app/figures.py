@@ -23,9 +23,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure, SubFigure
 
-from app.control.controllers import ForceSource, controller_spec
+from app.atomic import write_bytes
+from app.control.controllers import ForceSource
 from app.model.parameters import PSI_NAMES, PSI_UNITS
-from app.sim.claims import summarize
+from app.sim.claims import recorded_spec, summarize
 from app.sim.recorder import Recording
 
 DPI = 110  #: PNG resolution [dots per inch]; the committed figures use it
@@ -85,7 +86,12 @@ def force_description(scenario: dict[str, Any]) -> str:
 
 def default_title(rec: Recording) -> str:
     """'Force and parameter estimation (Theorem 3), constant force F = [50, 20] N'."""
-    return f"{controller_spec(rec.scenario['controller']).title}, {force_description(rec.scenario)}"
+    return f"{recorded_spec(rec).title}, {force_description(rec.scenario)}"
+
+
+def _no_math(text: str) -> str:
+    """Text matplotlib draws as written: a controller file's name may hold '$' (mathtext, or an error if odd)."""
+    return text.replace("$", r"\$")
 
 
 def _new_figure(height: float) -> Figure:
@@ -182,8 +188,8 @@ _FORCE_HAT_LABELS = {
 }
 
 
-def _force_hat_label(controller: str) -> str:
-    return _FORCE_HAT_LABELS[controller_spec(controller).force_source]
+def _force_hat_label(rec: Recording) -> str:
+    return _FORCE_HAT_LABELS[recorded_spec(rec).force_source]
 
 
 def plot_force(ax: Axes, rec: Recording, axis: str) -> None:
@@ -191,7 +197,7 @@ def plot_force(ax: Axes, rec: Recording, axis: str) -> None:
     t = rec.column("t")
     colour = C_X if axis == "x" else C_Y
     ax.plot(t, rec.column(f"f_{axis}"), "--", color="k", lw=1.2, label=f"$F_{axis}$ (applied)")
-    ax.plot(t, rec.column(f"f_{axis}_hat"), color=colour, label=_force_hat_label(rec.scenario["controller"]))
+    ax.plot(t, rec.column(f"f_{axis}_hat"), color=colour, label=_force_hat_label(rec))
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"$F_{axis}$ [N]")
     ax.legend(loc="best")
@@ -235,7 +241,7 @@ def figure_for_recording(rec: Recording, title: str | None = None) -> Figure:
     Returns:
         A matplotlib Figure (Agg canvas); save it with `fig.savefig(path)` or `figure_png`.
     """
-    adaptive = controller_spec(rec.scenario["controller"]).adapts_parameters
+    adaptive = recorded_spec(rec).adapts_parameters
     with mpl.rc_context(STYLE):
         fig = _new_figure(14.6 if adaptive else 10.2)
         rows = (2.6, 5.6, 4.4) if adaptive else (2.6, 5.6)
@@ -251,7 +257,7 @@ def figure_for_recording(rec: Recording, title: str | None = None) -> Figure:
                 r"(j) estimated parameters $\hat\Psi$ (solid) vs true $\Psi$ (dashed), each on its own scale",
                 fontsize=10.5,
             )
-        fig.suptitle(title or default_title(rec), fontsize=13, fontweight="bold")
+        fig.suptitle(title or _no_math(default_title(rec)), fontsize=13, fontweight="bold")
     return fig
 
 
@@ -285,7 +291,7 @@ def comparison_figure(left: Recording, right: Recording, title: str) -> Figure:
         axes = fig.subplots(4, 2)
         for col, rec in enumerate((left, right)):
             k = col + 1
-            name = controller_spec(rec.scenario["controller"]).title
+            name = _no_math(recorded_spec(rec).title)
             plot_paths(axes[0, col], rec)
             axes[0, col].set_title(f"(a{k}) {name}: planar paths")
             plot_errors(axes[1, col], rec, "e")
@@ -323,7 +329,7 @@ def figure_png(fig: Figure, dpi: int = DPI, colors: int = 256) -> bytes:
 
 def save_png(fig: Figure, path: Path, dpi: int = DPI) -> None:
     """Write the figure as a palette PNG (see figure_png)."""
-    Path(path).write_bytes(figure_png(fig, dpi))
+    write_bytes(path, figure_png(fig, dpi))
 
 
 # -- the paper's figures and their report ------------------------------------------------------

@@ -14,6 +14,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+from app.atomic import write_text
 from app.control.controllers import controller_spec
 from app.figures import comparison_figure, figure_for_recording, force_description, save_png, true_psi
 from app.model.parameters import PSI_NAMES, PSI_UNITS
@@ -120,7 +121,7 @@ def write_paper_figures(out_dir: Path, duration: float = 30.0) -> FigureReport:
         written.append(path)
         sections.append(report_section(spec, recs))
     markdown = out_dir / "report.md"
-    markdown.write_text(_report_header(duration) + "\n".join(sections))
+    write_text(markdown, _report_header(duration) + "\n".join(sections))
     return FigureReport(figures=written, markdown=markdown)
 
 

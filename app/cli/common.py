@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
-from app.errors import MMLabError
+from app import atomic
 
 
 class Parser(argparse.ArgumentParser):
@@ -72,12 +72,8 @@ def trust_controller_file(controller: str) -> Any:
 
 
 def check_writable(path: Path) -> None:
-    """Fail before a long run, not after it, when an output file cannot be written."""
-    try:
-        with path.open("a"):
-            pass
-    except OSError as exc:
-        raise MMLabError(f"cannot write {path}: {exc.strerror}") from None
+    """Fail before a long run, not after it, when an output file cannot be written (nothing is created)."""
+    atomic.check_writable(path)
 
 
 def progress_bar(fraction: float) -> None:

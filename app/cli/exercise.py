@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from app.atomic import write_text
 from app.errors import MMLabError
 
 
@@ -42,7 +43,7 @@ def cmd_exercise(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
             if out.exists() and not args.force:
                 raise MMLabError(f"--init: {out} exists; choose another name or add --force to overwrite it")
             try:
-                out.write_text(ex.template.read_text())
+                write_text(out, ex.template.read_text())
             except OSError as exc:
                 raise MMLabError(f"--init: cannot write {out}: {exc.strerror}") from None
     except MMLabError as exc:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from app.atomic import write_bytes
 from app.cli.common import check_writable
 from app.errors import MMLabError
 
@@ -38,8 +39,10 @@ def cmd_publish(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
         parser.error(str(exc))
     from app.ui.publish import publish_html
 
-    page = publish_html(run.recording, robot, Path(args.csv).name)
-    out.write_bytes(page)
+    page = publish_html(run.recording, robot, Path(args.csv).name, run.cut)
+    write_bytes(out, page)
     if not args.quiet:
         print(f"wrote {out}: {len(page) / 1e6:.2f} MB, {run.duration:.2f} s simulated; open it in a browser")
+        if run.cut:
+            print(f"note: {Path(args.csv).name}: {run.cut}")
     return 0

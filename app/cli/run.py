@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from app.atomic import write_text
 from app.cli.common import (
     add_supervision_options,
     apply_supervision,
@@ -130,7 +131,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.out:
         rec.write_csv(args.out)
     if args.summary:
-        Path(args.summary).write_text(json.dumps(summary, indent=2, sort_keys=True, default=json_default))
+        write_text(args.summary, json.dumps(summary, indent=2, sort_keys=True, default=json_default))
     if not args.quiet:
         _print_summary(summary, criteria, tol.window)
     if stopped:  # after the outputs are written: nothing of the run is lost

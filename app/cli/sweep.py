@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from app.atomic import atomic_open
 from app.cli.common import check_writable, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options
 from app.errors import MMLabError
@@ -131,8 +132,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
             Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise MMLabError(f"--runs-dir: cannot create {args.runs_dir}: {exc.strerror}") from None
-        check_writable(Path(args.runs_dir) / ".mm-lab-write-test")
-        (Path(args.runs_dir) / ".mm-lab-write-test").unlink()
+        check_writable(Path(args.runs_dir) / "0.csv")
 
 
 def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -149,7 +149,7 @@ def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(str(exc))
     with stack:
         if args.out:
-            with Path(args.out).open("w", newline="") as fh:
+            with atomic_open(args.out, newline="") as fh:  # an interrupted sweep keeps its finished rows
                 result, counts, wall = _execute(args, plan, engine, fh)
         else:
             result, counts, wall = _execute(args, plan, engine, sys.stdout)

@@ -76,8 +76,8 @@ def _norms_diff(rec: Recording) -> np.ndarray:
     return np.hypot(rec.column("f_x") - rec.column("f_x_hat"), rec.column("f_y") - rec.column("f_y_hat"))
 
 
-def _spec(rec: Recording) -> ControllerSpec:
-    """The recording's controller; a file's read back from a CSV claims tracking only."""
+def recorded_spec(rec: Recording) -> ControllerSpec:
+    """The recording's controller; a file's read back from a CSV claims tracking only (it is never loaded)."""
     if rec.spec is not None:
         return rec.spec
     name = str(rec.scenario["controller"])
@@ -105,7 +105,7 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     out = [
         Criterion("run completed (status ok)", 0.0 if rec.status == "ok" else 1.0, 0.0, rec.status == "ok", yes_no=True)
     ]
-    spec = _spec(rec)
+    spec = recorded_spec(rec)
     estimates = spec.force_source == ForceSource.ESTIMATE
     steady = sc["force"] in ("none", "constant")
     exact_force = (

@@ -10,11 +10,18 @@ from typing import Any
 
 import numpy as np
 
+from app.atomic import atomic_open
 from app.control.controllers import ControllerSpec
 from app.sim.closed_loop import OUTPUT_COLUMNS
 
 COLUMNS: tuple[str, ...] = ("t", *OUTPUT_COLUMNS)
 COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(COLUMNS)}
+#: What the robot and its paths are drawn from (pose, points, the desired paths the camera follows):
+#: a row with any of these not finite (a diverged run's last rows) cannot be shown.
+DRAWN_COLUMNS: tuple[str, ...] = (
+    *("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2"),
+    *("x_ee", "y_ee", "x_p", "y_p", "x_ee_d", "y_ee_d", "x_p_d", "y_p_d"),
+)
 #: Row times are step counts x dt; a time within this of a row's [s] is that row's.
 TIME_TOL = 1e-9
 
@@ -168,7 +175,7 @@ class Recording:
             comments.insert(2, "# plant: " + json.dumps({"psi": list(self.psi_true)}))
         if self.spec is not None and self.spec.from_file:
             comments.insert(2, f"# controller: {json.dumps(self.spec.title)} from {self.spec.name}")
-        with path.open("w") as fh:
+        with atomic_open(path) as fh:
             fh.write("\n".join(comments) + "\n" + header + "\n")
             np.savetxt(fh, self.data, delimiter=",", fmt="%.10g")
 

@@ -4,6 +4,8 @@ The file is `Recording.write_csv`'s: comment lines (`# scenario: {json}` require
 optional), the header `COLUMNS`, then one row of len(COLUMNS) numbers per log step, every row
 ending in a newline. Anything else is refused with one `RecordingFileError` that says what is
 wrong and where (a truncated download, an edited header, a file that is not a recording).
+A diverged run's last rows may hold nan or inf where the robot's pose is: the rows from the first
+such one on are dropped (`SavedRun.cut` says so), since nothing can be drawn from them.
 """
 
 from __future__ import annotations
@@ -14,15 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
+from app.control.controllers import ControllerSpec, ForceSource, is_controller_file
 from app.errors import MMLabError
-from app.sim.recorder import COLUMNS, Recording
+from app.sim.recorder import COLUMN_INDEX, COLUMNS, DRAWN_COLUMNS, Recording
 from app.sim.scenario import Scenario
 
 #: Refuse files larger than this before reading them (a 60 s app download is ~3 MB) [bytes].
 MAX_BYTES = 200_000_000
 #: Comment lines allowed above the header (write_csv writes 3).
 MAX_COMMENT_LINES = 50
-_SCENARIO, _STATUS, _PLANT = "# scenario: ", "# status: ", "# plant: "
+_SCENARIO, _STATUS, _PLANT, _CONTROLLER = "# scenario: ", "# status: ", "# plant: ", "# controller: "
+_DRAWN = np.array([COLUMN_INDEX[c] for c in DRAWN_COLUMNS])
 
 
 class RecordingFileError(MMLabError):
@@ -36,6 +40,7 @@ class SavedRun:
     recording: Recording
     scenario: Scenario
     name: str  #: the file it came from (for titles and messages)
+    cut: str | None = None  #: why the file's last rows were dropped (not finite), or None
 
     @property
     def duration(self) -> float:
@@ -86,7 +91,38 @@ def parse_recording(data: bytes, name: str) -> SavedRun:
     except MMLabError as exc:
         raise RecordingFileError(f"{name}: its '# scenario:' line is not a valid scenario: {exc}") from None
     _check_complete(rows, scenario, status, name)
-    return SavedRun(Recording(rows, scenario_dict, status, message, _plant_psi(comments, name)), scenario, name)
+    rows, cut = _finite_rows(rows, name, first_line=n_comments + 2)
+    spec = _file_spec(comments, scenario.controller)
+    recording = Recording(rows, scenario_dict, status, message, _plant_psi(comments, name), spec)
+    return SavedRun(recording, scenario, name, cut)
+
+
+def _finite_rows(rows: np.ndarray, name: str, first_line: int) -> tuple[np.ndarray, str | None]:
+    """The rows up to the first one whose pose is not finite, and why the rest went (None: all kept)."""
+    bad = ~np.isfinite(rows[:, _DRAWN])
+    if not bad.any():
+        return rows, None
+    i = int(np.argmax(bad.any(axis=1)))
+    column = DRAWN_COLUMNS[int(np.argmax(bad[i]))]
+    what = f"line {first_line + i}: {column} = {rows[i, COLUMN_INDEX[column]]:g}"
+    if i == 0:
+        raise RecordingFileError(f"{name} {what} in its first row: nothing in it can be drawn")
+    return rows[:i], f"its rows from t = {rows[i, 0]:.3f} s on are not finite ({what}) and are not shown"
+
+
+def _file_spec(comments: list[str], controller: str) -> ControllerSpec | None:
+    """A controller file's recorded `name` from its '# controller: "name" from path' line (never loaded)."""
+    line = next((c for c in comments if c.startswith(_CONTROLLER)), None)
+    if line is None or not is_controller_file(controller):
+        return None
+    try:
+        title, _ = json.JSONDecoder().raw_decode(line[len(_CONTROLLER) :])
+    except json.JSONDecodeError:
+        return None  # a hand-edited line: the scenario still names the file
+    if not isinstance(title, str):
+        return None
+    shown = Path(controller).name
+    return ControllerSpec(controller, ForceSource.NONE, False, title, f"a controller file, {shown}", from_file=True)
 
 
 def _check_complete(rows: np.ndarray, scenario: Scenario, status: str, name: str) -> None:

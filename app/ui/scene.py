@@ -23,6 +23,7 @@ from viser.extras import ViserUrdf
 from app.control.references import make_reference
 from app.model.robot import PAPER_JOINTS, RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
+from app.sim.recorder import DRAWN_COLUMNS
 from app.ui.camera import FollowCamera
 from app.ui.sim_thread import Snapshot, TwinSnapshot
 
@@ -50,6 +51,7 @@ TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
 
 _Q_COLUMNS = [C[name] for name in ("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")]
+_DRAWN = [C[name] for name in DRAWN_COLUMNS]  #: what a pose, its arrows' origin and the camera are drawn from
 
 #: Where the scene lives: the server (shared by every browser) or one client.
 Target = viser.ViserServer | viser.ClientHandle
@@ -310,6 +312,8 @@ class RobotScene:
         """Robot pose, force arrows, drag handle and spring, and the cameras (if `follow`)."""
         row = snap.row
         q = row[_Q_COLUMNS]
+        if not np.isfinite(row[_DRAWN]).all():
+            return  # a diverged row (nan or inf): the robot stays where it was last drawn
         if not np.array_equal(q, self._q):
             self._q = q
             self.joints.update(q[self._cfg_order])

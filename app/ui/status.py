@@ -26,6 +26,8 @@ def warnings_for(snapshot: Snapshot, arm_limits: np.ndarray) -> list[str]:
     """Plain-text warnings for the current state (empty when all is well)."""
     row = snapshot.row
     out: list[str] = []
+    if not np.isfinite(row[[COLUMN_INDEX["theta_1"], COLUMN_INDEX["theta_2"]]]).all():
+        return out  # a diverged row: no pose to warn about (and math.sin(inf) raises)
     theta_2 = float(row[COLUMN_INDEX["theta_2"]])
     if abs(math.sin(theta_2)) < NEAR_SINGULAR_SIN:
         det = float(row[COLUMN_INDEX["det_J_e"]])

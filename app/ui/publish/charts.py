@@ -12,10 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from app.control.controllers import controller_spec
+from app.control.controllers import ControllerSpec
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import COLUMN_INDEX as C
-from app.sim.scenario import Scenario
 from app.ui import palette
 from app.ui.palette import Series
 
@@ -75,10 +74,9 @@ TORQUES = PageChart(
 )
 
 
-def page_charts(scenario: Scenario) -> tuple[PageChart, ...]:
+def page_charts(spec: ControllerSpec) -> tuple[PageChart, ...]:
     """The charts of a run: Ψ̂/Ψ only when its controller adapts Ψ (Theorem 3)."""
-    adapts = controller_spec(scenario.controller).adapts_parameters
-    return (ERRORS, FORCE, *((PSI,) if adapts else ()), TORQUES)
+    return (ERRORS, FORCE, *((PSI,) if spec.adapts_parameters else ()), TORQUES)
 
 
 def thin(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
@@ -94,12 +92,12 @@ def _rounded(values: np.ndarray) -> list[float | None]:
     return [float(f"{v:.{DIGITS}g}") if np.isfinite(v) else None for v in values.tolist()]
 
 
-def chart_payload(rows: np.ndarray, scenario: Scenario, psi_true: np.ndarray) -> dict[str, Any]:
+def chart_payload(rows: np.ndarray, spec: ControllerSpec, psi_true: np.ndarray) -> dict[str, Any]:
     """{'t': times, 'charts': [{title, unit, series: [{label, color, dash, y}], ...}]} for page.js."""
     keep = thin(rows.shape[0])
     picked = rows[keep]
     charts = []
-    for chart in page_charts(scenario):
+    for chart in page_charts(spec):
         ys = chart.values(picked, psi_true)
         charts.append(
             {

@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from app.control.controllers import controller_spec
+from app.control.controllers import ControllerSpec, ForceSource
 from app.figures import default_title, force_description
 from app.model.parameters import psi_from_model
 from app.model.robot import RobotModel
-from app.sim.claims import summarize
+from app.sim.claims import recorded_spec, summarize
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.ui.publish.charts import chart_payload
@@ -40,17 +40,23 @@ def _gain(values: tuple[float, ...]) -> str:
     return ", ".join(f"{v:g}" for v in values) if len(values) > 1 else f"{values[0]:g}"
 
 
-def scenario_rows(sc: Scenario) -> list[tuple[str, str]]:
+def controller_row(spec: ControllerSpec) -> str:
+    """The controller as the page names it; a file by its recorded `name` and file name (it is never loaded)."""
+    if spec.from_file:
+        return f"{spec.title}: the controller file {PurePath(spec.name).name} (as recorded; not loaded)"
+    return f"{spec.name}: {spec.title}"
+
+
+def scenario_rows(sc: Scenario, spec: ControllerSpec) -> list[tuple[str, str]]:
     """The scenario as (label, value) lines, in the app's words."""
-    spec = controller_spec(sc.controller)
     rows = [
-        ("controller", f"{sc.controller}: {spec.title}"),
+        ("controller", controller_row(spec)),
         ("trajectory", sc.trajectory),
         ("force", force_description(sc.to_dict())),
         ("gains", f"Λ = {_gain(sc.lam)}, K = {_gain(sc.K)}, K_f = {_gain(sc.Kf)}, K_u = {_gain(sc.Ku)}"),
         ("plant", f"payload {sc.payload:g} kg, masses and inertias × {sc.param_scale:g}"),
     ]
-    if sc.controller == "measured":
+    if spec.force_source == ForceSource.SENSOR:
         rows.append(("force sensor", f"noise σ = {sc.sensor_noise:g} N, bias {list(sc.sensor_bias)} N"))
     if math.isfinite(sc.torque_limit):
         rows.append(("torque limit", f"{sc.torque_limit:g} N m"))
@@ -58,10 +64,10 @@ def scenario_rows(sc: Scenario) -> list[tuple[str, str]]:
     return rows
 
 
-def status_text(rec: Recording) -> str:
-    """The run's status line: how it ended and which times its rows cover."""
+def status_text(rec: Recording, cut: str | None = None) -> str:
+    """The run's status line: how it ended and which times its rows cover (and why the last were dropped)."""
     t = rec.data[:, 0]
-    span = f"rows t = {t[0]:.2f} to {t[-1]:.2f} s"
+    span = f"rows t = {t[0]:.2f} to {t[-1]:.2f} s" + (f"; {cut}" if cut else "")
     message = f": {rec.message}" if rec.message else ""
     if rec.status == "ok" and LIVE_MARK in rec.message:  # the live app's Download page: still running
         return f"● Live run, running when downloaded{message} · {span}"
@@ -82,17 +88,20 @@ def summary_rows(rec: Recording) -> list[tuple[str, str]]:
     ]
 
 
-def page_data(rec: Recording, sc: Scenario, psi_true: np.ndarray, file_name: str) -> dict[str, Any]:
+def page_data(
+    rec: Recording, sc: Scenario, psi_true: np.ndarray, file_name: str, cut: str | None = None
+) -> dict[str, Any]:
     """Everything page.js shows, JSON-ready."""
+    spec = recorded_spec(rec)
     return {
         "title": default_title(rec),
-        "status": status_text(rec),
+        "status": status_text(rec, cut),
         "hint": HINT,
-        "scenario": scenario_rows(sc),
+        "scenario": scenario_rows(sc, spec),
         "summary": summary_rows(rec),
         "reproduce": f"mm-lab run --from {file_name} --out again.csv",
         "scenario_json": json.dumps(rec.scenario, indent=1, sort_keys=True),
-        **chart_payload(rec.data, sc, psi_true),
+        **chart_payload(rec.data, spec, psi_true),
     }
 
 
@@ -101,8 +110,12 @@ def _script_json(data: dict[str, Any]) -> str:
     return json.dumps(data, ensure_ascii=False, separators=(",", ":")).replace("<", "\\u003c")
 
 
-def publish_html(rec: Recording, robot: RobotModel, file_name: str = "run.csv") -> bytes:
-    """The run as one self-contained HTML page: 3D replay, charts with a time cursor, scenario, status."""
+def publish_html(rec: Recording, robot: RobotModel, file_name: str = "run.csv", cut: str | None = None) -> bytes:
+    """The run as one self-contained HTML page: 3D replay, charts with a time cursor, scenario, status.
+
+    A controller file's run is shown from its rows and recorded name: the file is never loaded. `cut` is
+    `SavedRun.cut` (why the file's last rows, not finite, are not drawn).
+    """
     sc = Scenario.from_dict(rec.scenario)
     # the plant's Psi the recording carries; older files: the drawn robot's, as Simulation builds it
     psi_true = (
@@ -111,7 +124,7 @@ def publish_html(rec: Recording, robot: RobotModel, file_name: str = "run.csv") 
         else psi_from_model(robot.model) * sc.param_scale
     )
     page = replay_html(rec, sc, robot)
-    data = page_data(rec, sc, psi_true, PurePath(file_name).name)
+    data = page_data(rec, sc, psi_true, PurePath(file_name).name, cut)
     head = f"<style>{_asset('page.css')}</style>"
     body = (
         '<aside id="mmlab-side"></aside>'
