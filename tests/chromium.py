@@ -60,12 +60,18 @@ def project_to_page(page: Any, cam: Any, p_world: Any) -> Any:
 
 @contextlib.contextmanager
 def app_page(
-    lab: Any, viewport: dict[str, int], timeout: float, scale: float = 1.0, close_notice: bool = False
+    lab: Any,
+    viewport: dict[str, int],
+    timeout: float,
+    scale: float = 1.0,
+    close_notice: bool = False,
+    requests: list[str] | None = None,
 ) -> Iterator[tuple[Any, list[str]]]:
     """A chromium page on a started AppServer's URL, once its panel and camera are up: (page, errors).
 
     `errors` collects the page's uncaught exceptions and console errors; `close_notice` dismisses
-    the first notification (SwiftShader's "software WebGL" warning covers part of the view).
+    the first notification (SwiftShader's "software WebGL" warning covers part of the view);
+    `requests`, if given, collects the URL of every request the page makes, from the first one on.
     """
     from playwright.sync_api import sync_playwright
     from polling import wait_for
@@ -77,6 +83,8 @@ def app_page(
         errors: list[str] = []
         page.on("pageerror", lambda exc: errors.append(f"pageerror: {exc}"))
         page.on("console", lambda msg: errors.append(f"console: {msg.text}") if msg.type == "error" else None)
+        if requests is not None:
+            page.on("request", lambda request: requests.append(request.url))
         try:
             page.goto(lab.urls()[0], timeout=timeout * 1000)
             wait_for(lambda: lab.clients(), timeout=timeout, what="the page to connect")

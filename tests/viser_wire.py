@@ -21,6 +21,8 @@ one connection (asyncio); `WireSwarm` runs many of them on a background event lo
 from __future__ import annotations
 
 import asyncio
+import html
+import re
 import threading
 import time
 from collections import Counter
@@ -52,6 +54,15 @@ CAMERA: dict[str, Any] = {
     "look_at": (0.0, 0.0, 0.15),
     "up_direction": (0.0, 0.0, 1.0),
 }
+
+
+#: A backslash escape of markdown (app.ui.literal escapes every ASCII punctuation character).
+_ESCAPED = re.compile(r"\\([!-/:-@\[-`{-~])")
+
+
+def shown(markdown: str) -> str:
+    """Markdown's characters as a reader sees them: `app.ui.literal`'s escapes, references and <wbr> undone."""
+    return html.unescape(_ESCAPED.sub(r"\1", markdown.replace("<wbr>", "")))
 
 
 def decode_frame(frame: bytes) -> list[dict[str, Any]]:
@@ -194,6 +205,10 @@ class WireClient:
     def markdown_text(self) -> str:
         """Every markdown element's current content, joined."""
         return "\n".join(self.markdown.values())
+
+    def shown_text(self) -> str:
+        """Every markdown element's text as the page shows its characters (markup such as ** stays)."""
+        return shown(self.markdown_text())
 
     async def send(self, message: dict[str, Any]) -> None:
         await self._ws.send(msgspec.msgpack.encode(message))

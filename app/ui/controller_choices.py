@@ -9,7 +9,6 @@ dropdown is given the new options by `refresh`.
 
 from __future__ import annotations
 
-import html
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ from app.control.controllers import CONTROLLERS, is_controller_file
 from app.errors import ConfigError
 from app.sim.controller_files import ControllerFile, trusted
 from app.sim.scenario import Scenario
+from app.ui.literal import literal, literal_code
 from app.ui.panel_text import controller_markdown
 
 
@@ -75,14 +75,14 @@ class ControllerChoices:
         file = self.file_for(value)
         if file is None and value in self.shown:
             return (
-                f"**a controller file**, `{html.escape(value)}`: the recording ran it. It is shown, not loaded: "
+                f"**a controller file**, {literal_code(value)}: the recording ran it. It is shown, not loaded: "
                 "mm-lab runs a controller file only when its command line names it (`--controller`)."
             )
         if file is None:
             return controller_markdown(value)
         state = "loaded" if file.current is not None else "**does not load** (see the status line)"
         return (
-            f"**{html.escape(file.name)}** — your file `{html.escape(str(file.path))}`, {state}  \n"
+            f"**{literal(file.name)}** — your file {literal_code(str(file.path))}, {state}  \n"
             "Saving the file reloads it and restarts the run at t = 0; the sliders' gains reach obs live."
         )
 

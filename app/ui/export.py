@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.control.controllers import ControllerSpec
 from app.model.robot import RobotModel
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
@@ -30,7 +31,12 @@ _FIGURE_LOCK = threading.Lock()
 
 
 def _recording(
-    rows: np.ndarray, scenario: Scenario, stop: StopReason | None, what: str, psi_true: np.ndarray
+    rows: np.ndarray,
+    scenario: Scenario,
+    stop: StopReason | None,
+    what: str,
+    psi_true: np.ndarray,
+    spec: ControllerSpec | None = None,
 ) -> Recording:
     """Rows of a rolling log as a Recording whose scenario replays the current settings from t = 0."""
     t_end = float(rows[-1, 0]) if rows.shape[0] else 0.0
@@ -43,7 +49,8 @@ def _recording(
         status, message = "ok", "; ".join(notes)
     else:
         status, message = stop.status, f"{stop.message}; " + "; ".join(notes)
-    return Recording(rows, replay.to_dict(), status, message, tuple(np.asarray(psi_true, dtype=float).tolist()))
+    psi = tuple(np.asarray(psi_true, dtype=float).tolist())
+    return Recording(rows, replay.to_dict(), status, message, psi, spec)
 
 
 def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
@@ -53,7 +60,10 @@ def live_recording(runner: SimThread, scenario: Scenario) -> Recording:
         return runner.run.recording
     snap = runner.snapshot
     rows = runner.sim.recorder.window(LIVE_LOG_SECONDS)  # the log holds up to twice that (app.sim.recorder)
-    return _recording(rows, scenario, snap.stop, "live run", snap.psi_true)
+    spec = runner.sim.controller_spec  # a controller file's: its `name` goes into the CSV and the page
+    return _recording(
+        rows, scenario, snap.stop, "live run", snap.psi_true, spec if spec.name == scenario.controller else None
+    )
 
 
 def twin_recording(runner: SimThread, scenario: Scenario) -> Recording | None:

@@ -11,7 +11,6 @@ scenario live* runs it from t = 0 instead, `Commands.run_live`).
 
 from __future__ import annotations
 
-import html
 import threading
 import time
 from pathlib import Path
@@ -24,16 +23,17 @@ from app.model.robot import RobotModel
 from app.sim.recorder import TIME_TOL, Recorder
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
+from app.ui.literal import literal
 from app.ui.sim_thread import IDLE_TICK, TICK, SimThread, Snapshot, Ticker
 from app.ui.timeline import Timeline, View
 
 #: Why a replay's settings cannot be changed (the refusal's notice).
 READ_ONLY = (
-    "this is a replay: its settings are the recording's and read only; press *Run this scenario live* "
+    "this is a replay: its settings are the recording's and read only; press 'Run this scenario live' "
     "to run them and change them"
 )
 #: Why a replay's timeline cannot branch.
-NO_BRANCH = "a recording holds no state to resume from: press *Run this scenario live* to run its scenario from t = 0"
+NO_BRANCH = "a recording holds no state to resume from: press 'Run this scenario live' to run its scenario from t = 0"
 
 
 def replay_name(run: SavedRun) -> str:
@@ -204,7 +204,7 @@ class ReplayTimeline(Timeline):
 
     def readout(self, span: tuple[float, float]) -> str:
         """What the timeline shows: the playhead in the file."""
-        name = html.escape(replay_name(self.replay.run))
+        name = literal(replay_name(self.replay.run))
         return (
             f"**replay** of {name}: t = {self.replay.shown:.2f} s of {span[1]:.2f} s · "
             f"drag to scrub · ← → one row ({self.log_dt:g} s) · space play / pause"

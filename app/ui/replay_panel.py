@@ -7,15 +7,15 @@ stays enabled in the read-only panel. Once the session runs live, the box hides.
 
 from __future__ import annotations
 
-import html
 from pathlib import Path
 from typing import Any
 
 import viser
 
 from app.control.controllers import is_controller_file
-from app.sim.scenario import Scenario
+from app.sim.recording_io import SavedRun
 from app.ui.commands import Commands, untrusted_file
+from app.ui.literal import literal
 from app.ui.panels import Panels, guarded
 from app.ui.replay import replay_name
 
@@ -25,9 +25,12 @@ LIVE_HINT = (
 )
 
 
-def _summary(sc: Scenario) -> str:
-    """'adaptive controller, square force, paper path'."""
+def _summary(run: SavedRun) -> str:
+    """'adaptive controller, square force, paper path'; a file's: 'my estimator (my_file.py), ...'."""
+    sc, spec = run.scenario, run.recording.spec
     controller = Path(sc.controller).name if is_controller_file(sc.controller) else sc.controller
+    if spec is not None and spec.from_file:
+        controller = f"{spec.title} ({controller})"  # the file's recorded name: shown, never loaded
     return f"{controller} controller, {sc.force} force, {sc.trajectory} path"
 
 
@@ -45,14 +48,16 @@ def banner(commands: Commands) -> str:
     replay = commands.replay
     if replay is None:
         return ""
-    run, name = replay.run, html.escape(replay_name(replay.run))
+    run, name = replay.run, literal(replay_name(replay.run))
     text = (
-        f"**Replay of {name}** ({html.escape(_summary(run.scenario))}, {run.duration:.2f} s): the robot, "
+        f"**Replay of {name}** ({literal(_summary(run))}, {run.duration:.2f} s): the robot, "
         "arrows, trails and charts are the file's rows, and no simulation runs. The settings in the tabs are "
         "the recording's, **read only**: a recorded run cannot be changed."
     )
+    if run.cut:
+        text += f"  \n⚠️ {literal(run.cut)}."
     if not runnable(commands):
-        return f"{text}  \n{html.escape(untrusted_file(run.scenario.controller, replay_name(run)))}."
+        return f"{text}  \n{literal(untrusted_file(run.scenario.controller, replay_name(run)))}."
     return f"{text} *Run this scenario live* simulates them from t = 0 (the recording as the translucent twin)."
 
 

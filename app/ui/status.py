@@ -5,7 +5,6 @@ Pure functions of a Snapshot, so they are tested without a browser.
 
 from __future__ import annotations
 
-import html
 import math
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from app.sim.divergence import NEAR_SINGULAR_SIN
 from app.sim.recorder import COLUMN_INDEX
 from app.sim.settings import SETTING
 from app.sim.student_loop import CONTROLLER_STATUS_NAME
+from app.ui.literal import literal
 from app.ui.sim_thread import Snapshot
 
 #: Warn when an arm joint comes this close to its URDF limit [rad].
@@ -72,14 +72,14 @@ def twin_line(snapshot: Snapshot) -> str:
     """The comparison twin against this run: |e_ee| of each (or why the twin stopped)."""
     twin = snapshot.twin
     assert twin is not None
-    cell = "".join(f", {html.escape(_label(k))} = {_value(v)}" for k, v in twin.overrides.items())
-    label = f"Twin ({html.escape(_shown(twin.controller))}{cell}, translucent orange)"
+    cell = "".join(f", {literal(_label(k))} = {_value(v)}" for k, v in twin.overrides.items())
+    label = f"Twin ({literal(_shown(twin.controller))}{cell}, translucent orange)"
     if twin.stop is not None:
-        return f"{label} stopped at t = {twin.stop.t:.2f} s: {html.escape(twin.stop.message)}"
+        return f"{label} stopped at t = {twin.stop.t:.2f} s: {literal(twin.stop.message)}"
     frozen = " (frozen with the stopped run)" if snapshot.stop is not None else ""
     return (
         f"{label}{frozen}: |e_ee| = {_metres(_ee_error(twin.row))} · this run "
-        f"({html.escape(_shown(snapshot.scenario.controller))}): {_metres(_ee_error(snapshot.row))}"
+        f"({literal(_shown(snapshot.scenario.controller))}): {_metres(_ee_error(snapshot.row))}"
     )
 
 
@@ -89,7 +89,7 @@ def replay_head(snapshot: Snapshot) -> str:
     assert run is not None
     t_end = float(run.recording.data[-1, 0])
     where = f"t = {snapshot.t:.2f} s of {t_end:.2f} s"
-    name = html.escape(Path(run.name).name)
+    name = literal(Path(run.name).name)
     if not snapshot.paused:
         head = f"**▶ Replaying** {name} · {where} · {snapshot.rtf:.2f}× real time"
     elif snapshot.t >= t_end - 1e-9:
@@ -98,7 +98,7 @@ def replay_head(snapshot: Snapshot) -> str:
         head = f"**‖ Replay paused** {name} · {where} · Play (space) plays the file"
     status = run.recording.status
     if status not in ("ok", "unknown"):
-        head += f"  \n⚠️ the recorded run stopped ({html.escape(status)}): {html.escape(run.recording.message)}"
+        head += f"  \n⚠️ the recorded run stopped ({literal(status)}): {literal(run.recording.message)}"
     return head
 
 
@@ -110,11 +110,11 @@ def status_markdown(
         head = replay_head(snapshot)
     elif snapshot.stop is not None and snapshot.stop.status == CONTROLLER_STATUS_NAME:
         head = (
-            f"**‖ Paused**, your controller {html.escape(snapshot.stop.message)}  \n"
+            f"**‖ Paused**, your controller {literal(snapshot.stop.message)}  \n"
             "**Fix the file and save it**: mm-lab reloads it and restarts at t = 0."
         )
     elif snapshot.stop is not None:
-        head = f"**■ Stopped** at t = {snapshot.stop.t:.2f} s: {html.escape(snapshot.stop.message)}. **Press Reset.**"
+        head = f"**■ Stopped** at t = {snapshot.stop.t:.2f} s: {literal(snapshot.stop.message)}. **Press Reset.**"
     elif snapshot.paused:
         head = f"**‖ Paused** · t = {snapshot.t:.2f} s"
     elif snapshot.stall is not None:
@@ -126,7 +126,7 @@ def status_markdown(
         lines.append(twin_line(snapshot))
     lines += [f"⚠️ {w}" for w in warnings_for(snapshot, arm_limits)]
     if snapshot.error:
-        lines.append(f"⚠️ {html.escape(snapshot.error)}")
+        lines.append(f"⚠️ {literal(snapshot.error)}")
     if notice:
-        lines.append(f"{notice_icon} {html.escape(notice)}")
+        lines.append(f"{notice_icon} {literal(notice)}")
     return "  \n".join(lines)

@@ -20,6 +20,7 @@ import viser
 from app.errors import ConfigError
 from app.sim.settings import Setting
 from app.ui.commands import Commands
+from app.ui.literal import literal
 from app.ui.sweep_desk import (
     AXIS_SETTINGS,
     DURATION_RANGE,
@@ -170,7 +171,7 @@ class SweepTab:
         try:
             runs = len(self.x.axis().values) * len(self.y.axis().values)
         except ConfigError as exc:
-            self.count.content = f"⚠️ {exc}"
+            self.count.content = f"⚠️ {literal(str(exc))}"  # it may echo what was typed
             return
         over = f" — more than {MAX_RUNS}: use fewer points" if runs > MAX_RUNS else ""
         self.count.content = f"{runs} runs of {float(self.duration.value):g} s{over}"
@@ -216,7 +217,7 @@ class SweepTab:
             self.progress.visible = running or total > 0
             set_value(self.progress, 100.0 * done / total if total else 0.0)
             self.progress.animated = running
-            self.message.content = desk.message
+            self.message.content = literal(desk.message)
             if running or desk.image is None:
                 self.image.visible = False
                 self._show_cells([])
