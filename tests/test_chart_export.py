@@ -100,7 +100,7 @@ def test_download_chart_through_the_server(swarm: WireSwarm, mode: str) -> None:
         svg = _chart(swarm, c, CHARTS[2].title, "SVG")
         assert svg.filename.startswith("mm-lab_chart_Tracking_errors") and svg.filename.endswith(".svg")
         assert ET.fromstring(svg.content).tag.endswith("svg")
-        wait_for(lambda: f"sent {svg.filename}" in c.markdown_text(), what="the 'sent' notice")
+        wait_for(lambda: f"sent {svg.filename}" in c.shown_text(), what="the 'sent' notice")
         assert lab.render_loop.errors == 0
     finally:
         lab.stop()

@@ -109,16 +109,16 @@ def test_presenter_viewers_are_locked_and_the_teacher_unlocks(swarm: WireSwarm) 
         wait_for(lambda: viewer.disabled(fx_v) and teacher.disabled(fx_t), what="both panels locked")
         assert not viewer.disabled(viewer.find("follow robot"))  # the camera stays theirs
         assert not viewer.disabled(viewer.find("Download CSV"))
-        assert "Watching the teacher" in viewer.markdown_text()
+        assert "Watching the teacher" in viewer.shown_text()
         # a locked browser's change (a hand-made message: the widget is disabled) is refused ...
         swarm.set_value(viewer, fx_v, 120.0)
         swarm.set_value(viewer, viewer.find("Reset"), True)
-        wait_for(lambda: "locked" in viewer.markdown_text() and viewer.values[fx_v] == 50.0, what="refusal")
+        wait_for(lambda: "locked" in viewer.shown_text() and viewer.values[fx_v] == 50.0, what="refusal")
         assert shared(lab).commands.scenario.force_x == 50.0 and shared(lab).runner.snapshot.generation == 0
         # ... a wrong passcode too, and what was typed never appears in the page
         swarm.set_value(teacher, teacher.find("passcode"), "hunter2")
         swarm.set_value(teacher, teacher.find("Unlock"), True)
-        wait_for(lambda: "wrong passcode" in teacher.markdown_text(), what="wrong passcode notice")
+        wait_for(lambda: "wrong passcode" in teacher.shown_text(), what="wrong passcode notice")
         assert teacher.disabled(fx_t)
         swarm.set_value(teacher, teacher.find("passcode"), "4321")
         swarm.set_value(teacher, teacher.find("Unlock"), True)
@@ -247,7 +247,7 @@ def test_lab_mode_gives_each_browser_its_own_simulation(swarm: WireSwarm) -> Non
         wait_for(lambda: len(sessions) == 2, what="two sessions")
         mine, theirs = (sessions[cid] for cid in sorted(sessions))
         assert mine.runner is not theirs.runner and mine.scene is not theirs.scene
-        assert "Your own simulation" in a.markdown_text()
+        assert "Your own simulation" in a.shown_text()
         assert a.types["GlbMessage"] > 0 and a.types["GuiUplotMessage"] == CHARTS_SENT  # its own robot and plots
         # which client is which session: change F_x from a, see it in exactly one simulation
         swarm.set_value(a, a.find("F_x [N]"), -40.0)
@@ -259,7 +259,7 @@ def test_lab_mode_gives_each_browser_its_own_simulation(swarm: WireSwarm) -> Non
         # a's simulation diverges (gains far too stiff for the step): only a stops
         session_a.commands.load(Scenario(dt=0.02, log_dt=0.02, K=(1000.0,), lam=(20.0,)))
         wait_for(lambda: session_a.runner.snapshot.stop is not None, what="a's run to stop")
-        wait_for(lambda: "Stopped" in a.markdown_text(), what="a's status line to say so")
+        wait_for(lambda: "Stopped" in a.shown_text(), what="a's status line to say so")
         t_b = session_b.runner.snapshot.t
         t_a = session_a.runner.snapshot.t
         wait_for(lambda: session_b.runner.snapshot.t > t_b + 0.8, what="b's simulation to go on")  # simulated time
@@ -276,8 +276,8 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
     try:
         a, b = connected(lab, swarm, 2)
         (c,) = swarm.connect(lab.urls()[0], 1)
-        wait_for(lambda: "The lab is full" in c.markdown_text(), what="the lab-full message")
-        assert "at most **2**" in c.markdown_text() and "number 1" in c.markdown_text()
+        wait_for(lambda: "The lab is full" in c.shown_text(), what="the lab-full message")
+        assert "at most **2**" in c.shown_text() and "number 1" in c.shown_text()
         # lab mode steps every simulation from one pacer thread: count the simulations it ticks
         mode = lab_mode(lab)
         assert len(mode.by_client) == 2 and len(mode.pacer) == 2 and sim_threads() == threads0

@@ -7,7 +7,6 @@ whose page reported it, with raw websocket clients writing what the page script 
 from __future__ import annotations
 
 import functools
-import html
 import re
 from pathlib import Path
 
@@ -158,7 +157,7 @@ def test_open_mode_applies_a_link_to_the_shared_run_and_copies_it(swarm: WireSwa
         wait_for(lambda: commands.lesson is five and commands.scenario.Kf == (0.001,), what="the link applied")
         assert commands.scenario == five.scenario.replace(Kf=(0.001,))
         wait_for(lambda: shared(lab).runner.query(lambda s: s.scenario.Kf) == (0.001,), what="K_f in the simulation")
-        text = wait_for(lambda: "ignored" in page.markdown_text() and html.unescape(page.markdown_text()), what="it")
+        text = wait_for(lambda: "ignored" in page.shown_text() and page.shown_text(), what="it")
         assert "link: lesson 5, K_f = 0.001; ignored unknown parameter 'gain'; force-x='999'" in text
         swarm.set_value(page, page.find("Copy link"), True)
         field = page.find(LINK_LABEL)
@@ -167,15 +166,15 @@ def test_open_mode_applies_a_link_to_the_shared_run_and_copies_it(swarm: WireSwa
         swarm.set_value(page, field, "http://evil/")  # the field shows the server's link only
         wait_for(lambda: page.values[field] == f"{lab.urls()[0]}/?lesson=5&kf=0.001", what="the link put back")
         swarm.set_value(page, page.find("page"), "copy:no|9")
-        wait_for(lambda: NOT_COPIED[:40] in page.markdown_text(), what="the select-it-by-hand notice")
+        wait_for(lambda: NOT_COPIED[:40] in page.shown_text(), what="the select-it-by-hand notice")
         swarm.set_value(page, page.find("page"), "copy:ok|10")
-        wait_for(lambda: COPIED in page.markdown_text(), what="the copied notice")
+        wait_for(lambda: COPIED in page.shown_text(), what="the copied notice")
         # a second browser's link without a lesson: the lesson closes, its settings on the served ones from t = 0
         generation = shared(lab).runner.snapshot.generation
         open_page(swarm, lab, "?controller=none")
         wait_for(lambda: commands.lesson is None and commands.scenario == Scenario(controller="none"), what="no lesson")
         wait_for(lambda: shared(lab).runner.snapshot.generation > generation, what="the restart")
-        wait_for(lambda: "lesson 5 closed" in page.markdown_text(), what="the notice saying so")
+        wait_for(lambda: "lesson 5 closed" in page.shown_text(), what="the notice saying so")
     finally:
         lab.stop()
 
@@ -185,8 +184,8 @@ def test_presenter_mode_applies_only_the_unlocked_teachers_link(swarm: WireSwarm
     try:
         commands = shared(lab).commands
         viewer, teacher = open_page(swarm, lab, "?lesson=4&controller=none", n=2)
-        wait_for(lambda: HELD_NOTICE[:40] in viewer.markdown_text(), what="the viewer told the link is not applied")
-        wait_for(lambda: HELD_NOTICE[:40] in teacher.markdown_text(), what="the locked teacher's page too")
+        wait_for(lambda: HELD_NOTICE[:40] in viewer.shown_text(), what="the viewer told the link is not applied")
+        wait_for(lambda: HELD_NOTICE[:40] in teacher.shown_text(), what="the locked teacher's page too")
         assert commands.lesson is None and commands.scenario == Scenario()
         swarm.set_value(teacher, teacher.find("passcode"), "4321")
         swarm.set_value(teacher, teacher.find("Unlock"), True)
@@ -195,7 +194,7 @@ def test_presenter_mode_applies_only_the_unlocked_teachers_link(swarm: WireSwarm
             lambda: commands.lesson is four and commands.scenario == four.scenario.replace(controller="none"),
             what="the teacher's link applied on unlock",
         )
-        wait_for(lambda: "link: lesson 4, controller = none" in teacher.markdown_text(), what="the teacher's notice")
+        wait_for(lambda: "link: lesson 4, controller = none" in teacher.shown_text(), what="the teacher's notice")
         version = commands.version
         swarm.set_value(teacher, teacher.find("Lock again"), True)
         swarm.set_value(teacher, teacher.find("passcode"), "4321")
@@ -217,8 +216,8 @@ def test_lab_mode_applies_a_link_to_that_students_simulation_only(swarm: WireSwa
             lambda: sorted(s.commands.scenario.controller for s in sessions.values()) == ["adaptive", "measured"],
             what="the linked seat on measured, the other one on the default",
         )
-        wait_for(lambda: "link: controller = measured, K_f = 0.002" in linked.markdown_text(), what="its notice")
-        assert "link:" not in plain.markdown_text()
+        wait_for(lambda: "link: controller = measured, K_f = 0.002" in linked.shown_text(), what="its notice")
+        assert "link:" not in plain.shown_text()
     finally:
         lab.stop()
 

@@ -18,7 +18,7 @@ import numpy as np
 import polling
 import pytest
 from live_app import lab_mode, panel, shared
-from viser_wire import WireClient, WireSwarm
+from viser_wire import WireClient, WireSwarm, shown
 
 from app.cli import main
 from app.sim import controller_files as student
@@ -86,7 +86,7 @@ def restarted(session: Session, generation: int) -> bool:
 
 def status(session: Session) -> str:
     """Every seat's status line on this session."""
-    return "\n".join(str(seat.panels.status.content) for seat in session.seats)  # type: ignore[attr-defined]
+    return "\n".join(shown(str(seat.panels.status.content)) for seat in session.seats)  # type: ignore[attr-defined]
 
 
 def t_now(session: Session) -> float:
@@ -143,7 +143,7 @@ def test_save_reloads_and_restarts_a_broken_save_pauses_until_fixed(ctrl: Path, 
         assert session.runner.query(lambda s: s.student) is None
         with urllib.request.urlopen(app.urls()[0], timeout=10) as response:  # the server still serves
             assert response.status == 200
-        wait_for(lambda: f"ctrl.py:{line}: syntax error" in client.markdown_text(), what="the error in the page")
+        wait_for(lambda: f"ctrl.py:{line}: syntax error" in client.shown_text(), what="the error in the page")
         swarm.set_value(client, client.find("speed ×", "GuiSliderMessage"), 2.0)  # and it still listens
         wait_for(lambda: session.runner.speed == 2.0, what="a change sent while stopped")
 

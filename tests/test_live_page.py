@@ -79,7 +79,7 @@ def test_download_page_holds_the_rows_of_the_live_run(swarm: WireSwarm, tmp_path
         f_x = np.round(force["series"][0]["y"], 6)  # 50 N (the paper's) until the panel's 30 N arrived
         assert set(f_x) == {50.0, 30.0} and f_x[-1] == 30.0
         assert data["status"].startswith("● Live run") and dict(data["scenario"])["controller"].startswith("adaptive")
-        assert "download failed" not in c.markdown_text()
+        assert "download failed" not in c.shown_text()
         assert lab.render_loop.errors == 0
     finally:
         lab.stop()
@@ -97,6 +97,6 @@ def test_a_locked_presenter_viewer_downloads_the_page(swarm: WireSwarm) -> None:
         data = _page_data(page.content.decode("utf-8"))
         t = np.array(data["t"])
         assert t.shape[0] > 50 and np.allclose(np.diff(t), 0.01)
-        wait_for(lambda: f"sent {page.filename}" in viewer.markdown_text(), what="the viewer's 'sent' notice")
+        wait_for(lambda: f"sent {page.filename}" in viewer.shown_text(), what="the viewer's 'sent' notice")
     finally:
         lab.stop()

@@ -65,7 +65,7 @@ def test_presenter_viewers_get_no_shared_run_notice(swarm: WireSwarm) -> None:
         _connected(lab, swarm)
         wait_for(lambda: shared(lab).runner.snapshot.t > 1.5, what="1.5 s of simulation")
         viewer = _connected(lab, swarm)
-        wait_for(lambda: "Watching the teacher" in viewer.markdown_text(), what="the viewer's banner")
+        wait_for(lambda: "Watching the teacher" in viewer.shown_text(), what="the viewer's banner")
         time.sleep(0.5)
         assert _shared(viewer) == []  # presenter viewers are told by their locked banner instead
     finally:

@@ -18,7 +18,7 @@ import polling
 import pytest
 from live_app import capture, lab_mode, panel, presenter, shared
 from viser.extras import ViserUrdf
-from viser_wire import WireSwarm
+from viser_wire import WireSwarm, shown
 
 from app.cli import main
 from app.sim.recorder import COLUMN_INDEX as C
@@ -183,7 +183,7 @@ def test_a_recorded_controller_file_is_shown_but_never_run(tmp_path: Path) -> No
     try:
         session, seat = shared(server), panel(server)
         assert "(recorded, not loaded)" in seat.panels.controller.value
-        assert not _box(seat).button.visible and "--controller" in _box(seat).text.content
+        assert not _box(seat).button.visible and "--controller" in shown(_box(seat).text.content)
         with pytest.raises(Exception, match="only when its command line names it"):
             session.commands.run_live()
         assert isinstance(session.runner, ReplayThread)

@@ -240,10 +240,10 @@ def test_an_unreachable_scheduler_exits_2_with_one_line(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
-    out = tmp_path / "cut.csv"
+    out, runs = tmp_path / "cut.csv", tmp_path / "runs"
     argv = ["-m", "app", "sweep", "--vary", "k=50,60,70,80,90,100,110,120", "--duration", "20", "--workers", "2"]
     proc = subprocess.Popen(
-        [sys.executable, *argv, "--out", str(out)],
+        [sys.executable, *argv, "--out", str(out), "--runs-dir", str(runs)],
         env=ENV,
         start_new_session=True,
         stderr=subprocess.PIPE,
@@ -251,8 +251,8 @@ def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
     )
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and len(out.read_text().splitlines() if out.exists() else []) < 5:
-            time.sleep(0.2)  # until the first row is in
+        while time.monotonic() < deadline and not list(runs.glob("*.csv")):
+            time.sleep(0.2)  # until the first run is done (--out appears whole when the sweep ends)
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
         _, err = proc.communicate(timeout=30)
     finally:
@@ -261,6 +261,7 @@ def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
     rows = read_sweep(out).rows
     assert proc.returncode == 130 and "interrupted" in err
     assert 1 <= len(rows) < 8 and all(r["status"] == "ok" for r in rows)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.csv", "runs"]  # no temporary file left
 
 
 # -- engines: the same rows on every engine ----------------------------------------------------------

@@ -132,19 +132,19 @@ def test_presenter_mode_only_the_unlocked_teacher_starts_a_sweep(swarm: WireSwar
         desk = shared(app).commands.sweeps
         wait_for(lambda: viewer.disabled(viewer.find("Start sweep")), what="the viewer's Start disabled")
         swarm.set_value(viewer, viewer.find("Start sweep"), True)  # a hand-made click on a disabled button
-        wait_for(lambda: "the teacher drives this simulation" in viewer.markdown_text(), what="the refusal")
+        wait_for(lambda: "the teacher drives this simulation" in viewer.shown_text(), what="the refusal")
         assert not desk.running and desk.progress() == (0, 0)
         swarm.set_value(teacher, teacher.find("passcode"), "1357")
         swarm.set_value(teacher, teacher.find("Unlock"), True)
         wait_for(lambda: not teacher.disabled(teacher.find("Start sweep")), what="the teacher's panel unlocked")
         for label, value in (("x points", 2), ("y points", 2), ("run [s]", 1.0)):
             swarm.set_value(teacher, teacher.find(label), value)
-        wait_for(lambda: "4 runs of 1 s" in teacher.markdown_text(), what="the teacher's tab to count 4 runs")
+        wait_for(lambda: "4 runs of 1 s" in teacher.shown_text(), what="the teacher's tab to count 4 runs")
         swarm.set_value(teacher, teacher.find("Start sweep"), True)
         wait_for(lambda: desk.running, what="the sweep to start")
         wait_for(lambda: not desk.running, what="the sweep to end")
         assert desk.progress() == (4, 4) and len(desk.cells) == 4
-        wait_for(lambda: "4 runs done" in viewer.markdown_text(), what="the viewer to see the result too")
+        wait_for(lambda: "4 runs done" in viewer.shown_text(), what="the viewer to see the result too")
     finally:
         app.stop()
 
@@ -153,7 +153,7 @@ def test_lab_mode_has_no_sweeps(swarm: WireSwarm) -> None:
     app = AppServer(Scenario(), port=0, lessons=[], mode="lab", rates=RATES).start()
     try:
         (student,) = swarm.connect(app.urls()[0], 1)
-        wait_for(lambda: "Sweeps are off in lab mode" in student.markdown_text(), what="the lab-mode note")
+        wait_for(lambda: "Sweeps are off in lab mode" in student.shown_text(), what="the lab-mode note")
         with pytest.raises(KeyError):
             student.find("Start sweep")
     finally:
