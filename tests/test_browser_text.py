@@ -98,14 +98,14 @@ def test_the_payloads_are_shown_as_written(page: tuple[Any, list[str]]) -> None:
 
 def test_no_payload_became_markup(page: tuple[Any, list[str]]) -> None:
     p, _ = page
-    read_page(lambda: TITLE in _text(p), what="the replay box")
+    read_page(lambda: "Replay paused" in _text(p) and "Replay of" in _text(p), what="the status line and replay box")
     made = p.evaluate(MADE_FROM_PAYLOAD_JS, [MARKUP, list(PAYLOADS)])
     assert made == [], made
 
 
 def test_the_page_asks_nothing_of_any_other_host(page: tuple[Any, list[str]]) -> None:
     p, requested = page
-    read_page(lambda: STATUS in _text(p), what="the payloads on screen")
+    read_page(lambda: "Replay paused" in _text(p) and "Replay of" in _text(p), what="the status line and replay box")
     p.wait_for_timeout(1500)  # an image or a prefetch would be asked for by now
     outside = [url for url in requested if (urlsplit(url).hostname or "localhost") not in LOCAL]  # data: has none
     assert requested and outside == [], outside
