@@ -10,6 +10,7 @@ import numpy as np
 import polling
 import pytest
 from live_app import panel, shared
+from viser_wire import shown
 
 from app.control.references import make_reference
 from app.sim.divergence import REFERENCE_JUMP, reference_jump
@@ -60,7 +61,7 @@ def test_choosing_a_trajectory_in_the_app_restarts_at_t0_and_says_so() -> None:
         snap = shared(lab).runner.snapshot
         assert snap.t < 1.0 and snap.scenario.trajectory == "hold"
         lab.render_loop.round(time.monotonic())
-        assert "restarted at t = 0" in panel(lab).panels.status.content
+        assert "restarted at t = 0" in shown(panel(lab).panels.status.content)
         wait_for(lambda: shared(lab).runner.snapshot.t > 2.0, what="2 s on the new trajectory")
         assert shared(lab).runner.snapshot.stop is None
     finally:
