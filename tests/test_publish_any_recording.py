@@ -18,7 +18,7 @@ import polling
 from viser_wire import WireSwarm
 
 from app.cli import main
-from app.control import student
+from app.sim import controller_files
 from app.sim.scenario import Scenario
 from app.ui.server import AppServer, Rates
 
@@ -70,7 +70,7 @@ def test_a_recording_naming_a_file_without_its_name_line_still_publishes(tmp_pat
 def test_download_page_under_serve_controller(tmp_path: Path, swarm: WireSwarm) -> None:
     ctrl = tmp_path / "ctrl.py"
     shutil.copy(SOLUTION, ctrl)
-    student.trust(ctrl)  # what `mm-lab serve --controller ctrl.py` does first
+    controller_files.trust(ctrl)  # what `mm-lab serve --controller ctrl.py` does first
     rates = Rates(scene=10.0, camera=5.0, plots=2.0, paths=1.0, status=4.0)
     lab = AppServer(Scenario(controller=str(ctrl)), port=0, lessons=[], rates=rates).start()
     try:

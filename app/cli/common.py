@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from app import atomic
+from app.errors import MMLabError
 
 
 class Parser(argparse.ArgumentParser):

@@ -118,7 +118,7 @@ def status_markdown(
     elif snapshot.paused:
         head = f"**‖ Paused** · t = {snapshot.t:.2f} s"
     elif snapshot.stall is not None:
-        head = f"**⏳ Not advancing** · t = {snapshot.t:.2f} s · {html.escape(snapshot.stall)}"
+        head = f"**⏳ Not advancing** · t = {snapshot.t:.2f} s · {literal(snapshot.stall)}"
     else:
         head = f"**▶ Running** · t = {snapshot.t:.2f} s · {snapshot.rtf:.2f}× real time"
     lines = [head]
