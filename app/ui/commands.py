@@ -22,6 +22,7 @@ from app.sim.forces import DragSpring
 from app.sim.scenario import Scenario
 from app.sim.student_loop import CONTROLLER_STATUS_NAME
 from app.ui.controller_choices import ControllerChoices, reload_notice
+from app.ui.fair_share import STEP, Allowance, FairShare
 from app.ui.replay import READ_ONLY, ReplayThread, ReplayTimeline, replay_name
 from app.ui.sim_thread import SimThread
 from app.ui.sweep_desk import SweepDesk
@@ -36,6 +37,10 @@ F = TypeVar("F", bound=Callable[..., Any])
 NOTICE_SECONDS = 8.0
 #: Why the Sweep tab is off during a replay.
 REPLAY_SWEEPS = "A replay runs no simulation: press *Run this scenario live* first, then sweep around it."
+#: Commands waiting for the simulation beyond which new ones are refused (a flood of clicks is
+#: refused here, where the callbacks post, instead of queueing for seconds of simulation time).
+MAX_BACKLOG = 64
+BACKLOG_NOTICE = "too many changes at once: this one was ignored while the simulation catches up"
 
 
 class Commands:
@@ -63,6 +68,7 @@ class Commands:
         #: Where the views look in the history; branching (app.ui.timeline); a replay's: the playhead.
         self.timeline: Timeline = ReplayTimeline(runner) if isinstance(runner, ReplayThread) else Timeline(runner)
         self.sweeps = SweepDesk()  #: the Sweep tab's background sweep on this simulation
+        self.shares = FairShare()  #: what each browser's input may cost (app.ui.fair_share)
         if replay:
             self.sweeps.disabled = REPLAY_SWEEPS
 
@@ -78,6 +84,17 @@ class Commands:
             with self._lock:
                 self.version += 1  # every panel re-reads the settings: a refused value does not stay shown
             raise ConfigError(READ_ONLY)
+
+    def afford(self, client: Any, allowance: Allowance, cost: float = 1.0) -> None:
+        """Refuse (a ConfigError: `guard` makes it a notice) an input `client` cannot pay for now."""
+        if not self.shares.spend(client, allowance, cost):
+            raise ConfigError(allowance.refusal)
+
+    def _room(self) -> None:
+        """Refuse a command while the simulation has a backlog of them (a flood of clicks)."""
+        if self.runner.backlog >= MAX_BACKLOG:
+            self.shares.refused += 1
+            raise ConfigError(BACKLOG_NOTICE)
 
     @property
     def scenario(self) -> Scenario:
@@ -133,6 +150,7 @@ class Commands:
         file that hung or crashed, besides Reset and a save).
         """
         self._writable()
+        self._room()
         with self._lock:
             scenario = self._scenario.replace(**fields)
             stop = self.runner.snapshot.stop
@@ -158,6 +176,7 @@ class Commands:
     def load(self, scenario: Scenario, lesson: Lesson | None = None) -> None:
         """A whole new scenario from its initial state (a lesson, or the paper defaults)."""
         self._writable()
+        self._room()
         with self._lock:
             self._scenario = scenario
             self.lesson = lesson
@@ -181,6 +200,7 @@ class Commands:
             raise ConfigError(f"unknown controller {controller!r} to compare with; choose one of {list(CONTROLLERS)}")
         if overrides:
             self._scenario.replace(**overrides)  # a bad value is refused here, not in the sim thread
+        self._room()
         with self._lock:
             self._compare = controller
             self.version += 1
@@ -192,7 +212,7 @@ class Commands:
         if self.replay is not None:  # nothing runs the file yet: a live run will take the new version
             self.touch()
             return
-        self.reset()
+        self._restart()
         self.notify(*reload_notice(files))
         self.touch()
 
@@ -204,6 +224,11 @@ class Commands:
     # -- run control -----------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0 (running; the views show the present)."""
+        self._room()
+        self._restart()
+
+    def _restart(self) -> None:
+        """`reset`, whatever the backlog (a reloaded controller file must take effect)."""
         self.timeline.live()
         self.runner.reset()
         self.runner.paused = False
@@ -217,8 +242,13 @@ class Commands:
             return
         self.runner.paused = paused
 
-    def step(self, seconds: float = 0.1) -> None:
-        """Pause and advance `seconds` of simulated time (the views show the present again)."""
+    def step(self, seconds: float = 0.1, client: Any = None) -> None:
+        """Pause and advance `seconds` of simulated time (the views show the present again).
+
+        `client`, the browser that asked, pays for it from its STEP allowance (refused past it).
+        """
+        self._room()
+        self.afford(client, STEP, seconds)
         self.timeline.live()
         self.runner.paused = True
         self.runner.step(seconds)

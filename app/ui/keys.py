@@ -27,29 +27,29 @@ STEP_SECONDS = 0.1
 def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
     """space play/pause, → step (scrubbed: one log step on), ← one log step back (paused), r reset, f follow."""
 
-    def gated(fn: Callable[[], object]) -> KeyHandler:
+    def gated(fn: Callable[[Any], object]) -> KeyHandler:
         safe = commands.guard(fn)
 
-        def call(_client: Any) -> None:
+        def call(client: Any) -> None:
             if not panels.gate.allowed():
                 panels.gate.refused()
                 return
-            safe()
+            safe(client)
 
         return call
 
-    def play() -> None:
+    def play(_client: Any) -> None:
         commands.set_paused(not commands.runner.paused)
 
-    def forward() -> None:  # the runner and the timeline are read at each press: a replay may have gone live
+    def forward(client: Any) -> None:  # the runner and the timeline are read at each press: a replay may have gone live
         timeline = commands.timeline
         cursor, span = timeline.cursor, timeline.span()
         if cursor is not None and span is not None and cursor < span[1] - TIME_TOL:
             timeline.nudge(+1)
         else:
-            commands.step(STEP_SECONDS)
+            commands.step(STEP_SECONDS, client)  # the browser pays (app.ui.fair_share)
 
-    def back() -> None:
+    def back(_client: Any) -> None:
         runner = commands.runner
         if runner.paused or runner.snapshot.stop is not None:
             commands.timeline.nudge(-1)
@@ -61,7 +61,7 @@ def seat_keys(commands: Commands, panels: Panels) -> dict[str, KeyHandler]:
         "space": gated(play),
         "right": gated(forward),
         "left": gated(back),
-        "r": gated(commands.reset),
+        "r": gated(lambda _client: commands.reset()),
         "f": follow,
     }
 

@@ -358,7 +358,7 @@ def _wire(p: Panels, commands: Commands) -> None:
     for button in (p.reset, p.reset_now):
         button.on_click(live(lambda _: commands.reset()))
     p.play.on_click(live(on_play))
-    p.step.on_click(live(lambda _: commands.step(0.1)))
+    p.step.on_click(live(lambda event: commands.step(0.1, event.client)))  # the browser pays (app.ui.fair_share)
     p.compare.on_update(
         live(
             lambda _: commands.set_compare(None if p.compare.value == COMPARE_OFF else p.choices.value(p.compare.value))

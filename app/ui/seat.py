@@ -22,6 +22,7 @@ from app.lesson import Lesson
 from app.ui import export
 from app.ui.chart_export import ChartDownload, chart_download
 from app.ui.commands import Commands
+from app.ui.fair_share import EXPORT, INPUT, LINK, Allowance
 from app.ui.keys import HelpOverlay, KeyHandler, seat_keys
 from app.ui.lessons_view import LessonsView
 from app.ui.link_panel import LinkDesk
@@ -133,9 +134,16 @@ class Seat:
         self.sync(force=True)
 
     # -- keys and the page's URL ------------------------------------------------------------------
+    def _afford(self, client: Any, allowance: Allowance, cost: float = 1.0) -> bool:
+        """Whether this browser may have this input now; if not, it is told why (app.ui.fair_share)."""
+        if self.commands.shares.spend(client, allowance, cost):
+            return True
+        self.notify(allowance.refusal)
+        return False
+
     def _on_key(self, token: str, client: Any) -> None:
         handler = self.keys.get(token)
-        if handler is not None and not self.closed:
+        if handler is not None and not self.closed and self._afford(client, INPUT):
             handler(client)
 
     def _on_page_size(self, width: int, height: int, client: Any) -> None:
@@ -155,7 +163,7 @@ class Seat:
         return self.page_sizes.get(client_id)
 
     def _on_page_url(self, href: str, client: Any) -> None:
-        if self.closed:
+        if self.closed or not self._afford(client, LINK):
             return
         self.links.page_reported(href, client, locked=self.locked)
         if self.on_url is not None:
@@ -278,7 +286,7 @@ class Seat:
     def _download_client(self, event: Any) -> Any:
         """The browser a download goes to, holding this seat's one download at a time (None: busy or unknown)."""
         client = getattr(event, "client", None) or self.client
-        if client is None:
+        if client is None or not self._afford(client, EXPORT, 0.0):
             return None
         if not self._exporting.acquire(blocking=False):
             self.notify("still preparing your previous download", warning=False)
@@ -290,6 +298,7 @@ class Seat:
         client = self._download_client(event)
         if client is None:
             return
+        start = time.monotonic()
         try:
             rec = export.live_recording(self.commands.runner, self.commands.scenario)
             if rec.data.shape[0] < 2:
@@ -308,13 +317,19 @@ class Seat:
         except Exception as exc:  # a failed export must not take the server down
             self.notify(f"download failed: {exc!r}")
         finally:
-            self._exporting.release()
+            self._done_exporting(client, start)
+
+    def _done_exporting(self, client: Any, start: float) -> None:
+        """Release this seat's download slot; the browser pays the server time it took."""
+        self.commands.shares.charge(client, EXPORT, time.monotonic() - start)
+        self._exporting.release()
 
     def _download_chart(self, event: Any, title: str, fmt: str) -> None:
         """Send this browser one live chart as a slide-sized PNG or SVG (app.ui.chart_export)."""
         client = self._download_client(event)
         if client is None:
             return
+        start = time.monotonic()
         try:
             if self.commands.runner.sim.recorder.array().shape[0] < 2:
                 self.notify("nothing to download yet: let the simulation run first", warning=False)
@@ -327,7 +342,7 @@ class Seat:
         except Exception as exc:  # a failed export must not take the server down
             self.notify(f"download failed: {exc!r}")
         finally:
-            self._exporting.release()
+            self._done_exporting(client, start)
 
     def close(self) -> None:
         """The browser left: ignore anything still in flight."""

@@ -52,6 +52,10 @@ MAX_TICK_SIM = 0.5
 TICK_BUDGET = 0.05
 #: A running simulation whose last snapshot is older than this [s] is shown as not advancing.
 STALL_SECONDS = 1.5
+#: Longest a tick spends applying posted commands [s] (at least one is applied): a flood of commands
+#: from one browser (5000 Steps, Resets) lags that browser's own run, not the other seats' (lab mode's
+#: Pacer ticks every seat in turn). The rest wait for the next tick, in order.
+DRAIN_BUDGET = 0.004
 #: Rolling log kept for the live plots, trails and the timeline [s] (at least this; at most twice).
 LIVE_LOG_SECONDS = 60.0
 #: Playback speeds the Run panel offers (real time x speed).
@@ -201,6 +205,11 @@ class SimThread:
         self._commands.put(command)
         self._wake.set()
 
+    @property
+    def backlog(self) -> int:
+        """Commands posted and not applied yet (app.ui.commands refuses new ones past a limit)."""
+        return self._commands.qsize()
+
     def query(self, fn: Callable[[Simulation], T], timeout: float = 5.0) -> T:
         """fn(simulation) evaluated in the sim thread; blocks the caller (tests, never callbacks)."""
         future: Future[T] = Future()
@@ -340,8 +349,9 @@ class SimThread:
             return f"one tick ({1000 * TICK:.0f} ms simulated) has taken {age:.1f} s so far: the file is slow"
         return f"the simulation has not advanced for {age:.1f} s"
 
-    def _drain_commands(self) -> None:
-        while True:
+    def _drain_commands(self, budget: float = DRAIN_BUDGET) -> None:
+        deadline = time.perf_counter() + budget
+        while time.perf_counter() < deadline:
             try:
                 command = self._commands.get_nowait()
             except Empty:
@@ -392,6 +402,8 @@ class SimThread:
         self._history.append((now, self.sim.t))
         self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
         spent = time.perf_counter() - now
+        if self.backlog:  # commands left over by the drain budget: the next tick soon, even while idle
+            return max(0.0, self.tick - spent)
         return max(0.0, (self.tick if active else IDLE_TICK) - spent)
 
     def _measured_rtf(self) -> float:

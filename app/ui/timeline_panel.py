@@ -15,6 +15,7 @@ import viser
 
 from app.sim.recorder import TIME_TOL
 from app.ui.commands import Commands
+from app.ui.fair_share import INPUT
 from app.ui.panels import Panels, guarded, set_value
 from app.ui.sim_thread import LIVE_LOG_SECONDS
 from app.ui.timeline import LIVE_TEXT, Timeline
@@ -54,14 +55,16 @@ class TimelineControls:
         """The session's timeline now (a replay's, or the live run's once it runs live)."""
         return self.commands.timeline
 
-    def _on_slider(self, _: Any) -> None:
+    def _on_slider(self, event: Any) -> None:
         value = self.slider.value
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             self.commands.notify("refused a timeline position that is not a number")
             return
+        self.commands.afford(getattr(event, "client", None), INPUT)  # the browser pays (app.ui.fair_share)
         self.timeline.scrub(float(value))
 
-    def _on_resume(self, _: Any) -> None:
+    def _on_resume(self, event: Any) -> None:
+        self.commands.afford(getattr(event, "client", None), INPUT)
         t = self.timeline.cursor
         self.timeline.branch()
         self.commands.notify(
