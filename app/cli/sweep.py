@@ -11,11 +11,16 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from app.cli.common import check_writable, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options
 from app.errors import MMLabError
+
+if TYPE_CHECKING:
+    from app.cli.vary import ScenarioOptions
+    from app.sim.sweep import PlannedTasks, SweepTask, TaskList
+    from app.sim.sweep_space import Axis
 
 #: Columns --metric may map (converged as 0/1).
 FIGURE_METRICS: tuple[str, ...] = ("e_ee_final", "e_ee_rms", "e_ee_max_tail", "f_err_final", "f_settle", "converged")
@@ -55,9 +60,9 @@ def register(sub: Any) -> None:
 
 @dataclass(frozen=True)
 class Plan:
-    """A checked sweep: its tasks, the varied names, the `# sweep:` record, figure marks and labels."""
+    """A checked sweep: its tasks (made as they run), varied names, `# sweep:` record, figure marks and labels."""
 
-    tasks: list[Any]
+    tasks: TaskList
     names: tuple[str, ...]
     record: dict[str, Any]
     marks: dict[str, float | str | None]
@@ -65,27 +70,22 @@ class Plan:
 
 
 def _plan(args: argparse.Namespace) -> Plan:
+    """Check the sweep and plan its runs without making them (their number first: too many is refused at once)."""
     from app.cli.vary import ScenarioOptions, namespace_of
-    from app.model.robot import load_robot
     from app.sim.sweep import SweepTask
     from app.sim.sweep_metrics import Tolerances
-    from app.sim.sweep_space import GridAxis, parse_axis, sweep_points
+    from app.sim.sweep_space import GridAxis, check_plan, parse_axis
 
+    parsed = [parse_axis(spec) for spec in args.vary]
+    runs = check_plan(parsed, args.samples)  # before any value is parsed or drawn
     options = ScenarioOptions()
-    axes = [options.check_axis(parse_axis(spec)) for spec in args.vary]
-    seed = args.seed or 0
-    points = sweep_points(axes, args.samples, seed)
+    axes = [options.check_axis(axis) for axis in parsed]
     tol = Tolerances(args.tol_position, args.tol_force, args.tol_psi_rate, args.tol_window)
     if min(tol.position, tol.force, tol.psi_rate, tol.window) <= 0:
         raise MMLabError("tolerances must be > 0")
     base_ns = namespace_of(args, options)
     base, _ = options.run(base_ns, {})
-    tasks = []
-    for i, point in enumerate(points):
-        scenario, urdf = options.run(base_ns, point)
-        tasks.append(SweepTask(i, point, scenario, urdf, tol, keep_recording=bool(args.runs_dir)))
-    for urdf in {t.urdf for t in tasks}:
-        load_robot(urdf)  # an unreadable description: exit 2 now, not a column of failed runs
+    tasks = _tasks(args, options, base_ns, axes, runs, SweepTask(-1, {}, base, None, tol, bool(args.runs_dir)))
     names = tuple(a.name for a in axes)
     if args.figure and len(names) > 2:
         raise MMLabError(f"--figure maps one or two varied options, not {len(names)}")
@@ -97,11 +97,63 @@ def _plan(args: argparse.Namespace) -> Plan:
         "urdf": args.urdf,
         "vary": list(args.vary),
         "samples": args.samples,
-        "seed": seed,
+        "seed": args.seed or 0,
         "tolerances": dataclasses.asdict(tol),
-        "runs": len(tasks),
+        "runs": runs,
     }
     return Plan(tasks, names, record, marks, {n: options.label(n) for n in names})
+
+
+def _check_unmade(
+    options: ScenarioOptions, base_ns: argparse.Namespace, axes: list[Axis], first: dict[str, str]
+) -> None:
+    """What can be checked without making every run: each range's ends, the first point, every robot description.
+
+    (Every grid value was checked by `check_axis`; an unreadable description: exit 2 now, not a
+    column of failed runs.)
+    """
+    from app.model.robot import load_robot
+    from app.sim.sweep_space import GridAxis, RangeAxis
+
+    for axis in axes:
+        if isinstance(axis, RangeAxis):
+            for end in (axis.value(0.0), str(int(axis.hi)) if axis.integer else repr(float(axis.hi))):
+                options.run(base_ns, {axis.name: end})
+    options.run(base_ns, first)
+    urdfs = {getattr(base_ns, "urdf", None)}
+    for axis in axes:
+        if isinstance(axis, GridAxis):
+            urdfs |= {getattr(options.namespace(base_ns, {axis.name: v}), "urdf", None) for v in axis.values}
+    for urdf in urdfs:
+        load_robot(urdf)
+
+
+def _tasks(
+    args: argparse.Namespace,
+    options: ScenarioOptions,
+    base_ns: argparse.Namespace,
+    axes: list[Axis],
+    runs: int,
+    template: SweepTask,
+) -> PlannedTasks:
+    """The runs, each made as the engine takes it (planning 100 000 runs makes none); checked as far as can be first.
+
+    A point whose values are valid alone but not together makes an error row; the others run.
+    """
+    from app.sim.sweep import PlannedTasks
+    from app.sim.sweep_space import iter_points
+
+    seed = args.seed or 0
+    _check_unmade(options, base_ns, axes, next(iter(iter_points(axes, args.samples, seed))))
+
+    def make(index: int, point: dict[str, str]) -> SweepTask:
+        try:
+            scenario, urdf = options.run(base_ns, point)
+        except MMLabError as exc:  # values valid alone, not together: this row is an error, the others run
+            return dataclasses.replace(template, index=index, point=point, refused=str(exc))
+        return dataclasses.replace(template, index=index, point=point, scenario=scenario, urdf=urdf)
+
+    return PlannedTasks(runs, lambda: iter_points(axes, args.samples, seed), make)
 
 
 def _engine(args: argparse.Namespace, n_tasks: int) -> Any:
@@ -113,7 +165,13 @@ def _engine(args: argparse.Namespace, n_tasks: int) -> Any:
         return DaskEngine(args.dask)
     if args.workers is not None and args.workers < 1:
         raise MMLabError(f"--workers must be >= 1, got {args.workers}")
-    workers = min(args.workers or available_cores(), max(1, n_tasks))
+    cores = available_cores()
+    if args.workers is not None and args.workers > cores:  # more processes than cores only share them, in more memory
+        print(
+            f"mm-lab sweep: --workers {args.workers} is more than the {cores} cores here; using {cores}",
+            file=sys.stderr,
+        )
+    workers = min(args.workers or cores, cores, max(1, n_tasks))
     return SerialEngine() if workers == 1 else LocalEngine(workers)
 
 

@@ -14,10 +14,11 @@ import functools
 import os
 import socket
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from app.errors import ConfigError
 from app.model.robot import RobotModel, load_robot
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
@@ -36,6 +37,34 @@ class SweepTask:
     urdf: str | None = None  #: robot description (None: the paper's robot)
     tol: Tolerances = field(default_factory=Tolerances)
     keep_recording: bool = False  #: send the whole recording back (--runs-dir)
+    refused: str | None = None  #: why the point's values make no valid scenario (the row is an error; nothing runs)
+
+
+class TaskList(Protocol):
+    """What a sweep runs: tasks in point order, and how many (a list, or a `PlannedTasks`)."""
+
+    def __len__(self) -> int: ...
+
+    def __iter__(self) -> Iterator[SweepTask]: ...
+
+
+@dataclass(frozen=True)
+class PlannedTasks:
+    """A sweep's tasks, each made when an engine takes it: a plan of 100 000 runs holds none of them.
+
+    `points()` yields the points in order (app.sim.sweep_space.iter_points), `make(index, point)`
+    turns one into its task; `size` is their number, counted without making them.
+    """
+
+    size: int
+    points: Callable[[], Iterable[Point]]
+    make: Callable[[int, Point], SweepTask]
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __iter__(self) -> Iterator[SweepTask]:
+        return (self.make(i, point) for i, point in enumerate(self.points()))
 
 
 @dataclass(frozen=True)
@@ -69,7 +98,7 @@ class Engine(Protocol):
 
     def __exit__(self, *exc: object) -> None: ...
 
-    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]: ...
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]: ...
 
     def stop(self) -> None: ...
 
@@ -87,6 +116,8 @@ def _robot(urdf: str | None) -> RobotModel:
 def run_task(task: SweepTask) -> SweepRow:
     """Simulate one task and measure it (runs in whichever process the engine chose)."""
     t0 = time.perf_counter()
+    if task.refused is not None:
+        return failed_row(task, ConfigError(task.refused))
     try:
         rec = Simulation(task.scenario, _robot(task.urdf)).run()
         metrics = run_metrics(rec, task.tol)
@@ -116,7 +147,7 @@ def warm_up() -> None:
 
 
 def run_sweep(
-    tasks: Iterable[SweepTask],
+    tasks: TaskList,
     engine: Engine,
     on_row: Callable[[SweepRow], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
@@ -128,21 +159,21 @@ def run_sweep(
     Ctrl-C (KeyboardInterrupt) or should_stop() returning True stops the engine and returns the
     rows done so far, with interrupted=True.
     """
-    todo = list(tasks)
+    total = len(tasks)  # a PlannedTasks makes each task as the engine takes it
     rows: list[SweepRow] = []
     interrupted = False
     try:
-        for task, outcome in engine.imap(run_task, todo):
+        for task, outcome in engine.imap(run_task, tasks):
             row = outcome if isinstance(outcome, SweepRow) else failed_row(task, outcome, worker=engine.name)
             rows.append(row)
             if on_row is not None:
                 on_row(row)
             if should_stop is not None and should_stop():
-                interrupted = len(rows) < len(todo)
+                interrupted = len(rows) < total
                 break
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        if len(rows) < len(todo):
+        if len(rows) < total:
             engine.stop()
     return SweepResult(sorted(rows, key=lambda r: r.index), interrupted)

@@ -6,11 +6,12 @@ it raised) as runs finish, and `stop()`, which drops what has not run (Ctrl-C, t
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed, wait
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 from app.errors import ConfigError
@@ -42,7 +43,7 @@ class SerialEngine:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
         """Run the items in order."""
         for item in items:
             try:
@@ -54,6 +55,9 @@ class SerialEngine:
         """Nothing runs in the background."""
 
 
+#: Runs handed to the local workers ahead of those running, per worker: enough to keep each busy,
+#: few enough that a plan of 100 000 runs is never in memory at once (tasks are made as they go).
+AHEAD_PER_WORKER = 4
 #: Seconds the workers wait for each other at start-up (a first run after install compiles for ~30 s).
 MEET_TIMEOUT = 120.0
 _peers: Any = None  # this worker's start-up barrier (set by its initializer)
@@ -101,13 +105,24 @@ class LocalEngine:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
-    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
-        """Submit every item; yield each as it finishes."""
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """Submit the items a few per worker ahead; yield each as it finishes."""
         assert self._pool is not None, "use the engine in a with block"
-        futures: dict[Future[Any], Any] = {self._pool.submit(fn, item): item for item in items}
-        for future in as_completed(futures):
-            exc = future.exception()
-            yield futures[future], future.result() if exc is None else exc
+        source = iter(items)
+        pending: dict[Future[Any], Any] = {}
+        while True:
+            pool = self._pool
+            if pool is None:  # stopped
+                return
+            for item in itertools.islice(source, AHEAD_PER_WORKER * self.workers - len(pending)):
+                pending[pool.submit(fn, item)] = item
+            if not pending:
+                return
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                item = pending.pop(future)
+                exc = future.exception()
+                yield item, future.result() if exc is None else exc
 
     def stop(self) -> None:
         """Cancel what has not started and end the workers now (a run in progress is dropped)."""
@@ -161,10 +176,11 @@ class DaskEngine:
             self._client.close(timeout=self._timeout)
             self._client = None
 
-    def imap(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
         """Submit every item (not cached by key: each run is wanted); yield each as it finishes."""
         from distributed import as_completed as dask_completed
 
+        items = list(items)  # the scheduler takes the whole plan at once
         futures = self._client.map(fn, items, pure=False)
         self._futures = futures
         of = {f.key: item for f, item in zip(futures, items, strict=True)}

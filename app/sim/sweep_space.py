@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +19,9 @@ from app.errors import ConfigError
 
 #: A sweep point: varied name -> value as text, in the order the axes were given.
 Point = dict[str, str]
+#: Most runs one sweep may have (README 'Sweeps'): a plan over it is refused before anything runs
+#: (a typo such as --samples 1000000 would otherwise run for days and hold every row in memory).
+MAX_RUNS = 100_000
 
 
 @dataclass(frozen=True)
@@ -83,19 +86,19 @@ def parse_axis(spec: str) -> Axis:
     return GridAxis(name, grid)
 
 
-def sweep_points(axes: Sequence[Axis], samples: int | None = None, seed: int = 0) -> list[Point]:
-    """The grid axes crossed (first axis slowest), each grid point with the same `samples` draws.
+def count_runs(axes: Sequence[Axis], samples: int | None = None) -> int:
+    """How many points the axes make: the grid sizes multiplied, times the draws (nothing is built)."""
+    return math.prod(len(a.values) for a in axes if isinstance(a, GridAxis)) * (samples or 1)
 
-    Every grid point sees the same random draws (common random numbers), so a difference between
-    grid points is never a difference of luck; the draws depend on `seed` only.
-    """
+
+def check_plan(axes: Sequence[Axis], samples: int | None = None, limit: int = MAX_RUNS) -> int:
+    """The number of runs of a valid plan; a ConfigError names what is wrong (too many runs included)."""
     names = [a.name for a in axes]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise ConfigError(f"--vary {duplicates[0]} is given twice; give every value in one --vary")
     if not axes:
         raise ConfigError("nothing to sweep: give at least one --vary NAME=V1,V2,...")
-    grid = [a for a in axes if isinstance(a, GridAxis)]
     ranges = [a for a in axes if isinstance(a, RangeAxis)]
     if ranges and samples is None:
         raise ConfigError(f"--vary {ranges[0].name} samples a range: give --samples N")
@@ -103,14 +106,33 @@ def sweep_points(axes: Sequence[Axis], samples: int | None = None, seed: int = 0
         raise ConfigError("--samples needs a range to sample: --vary NAME=LO:HI[:log]")
     if samples is not None and samples < 1:
         raise ConfigError(f"--samples must be >= 1, got {samples}")
-    draws: list[Point] = [{}]
-    if ranges:
-        u = np.random.default_rng(seed).random((int(samples or 0), len(ranges)))
-        draws = [{a.name: a.value(float(ui)) for a, ui in zip(ranges, row, strict=True)} for row in u]
-    points = []
+    runs = count_runs(axes, samples)
+    if runs > limit:
+        raise ConfigError(
+            f"this sweep would be {runs:,} runs, more than the limit of {limit:,}; vary fewer values or split it"
+        )
+    return runs
+
+
+def iter_points(axes: Sequence[Axis], samples: int | None = None, seed: int = 0) -> Iterator[Point]:
+    """The points of `sweep_points`, one at a time (a plan is checked by `check_plan` first)."""
+    names = [a.name for a in axes]
+    grid = [a for a in axes if isinstance(a, GridAxis)]
+    ranges = [a for a in axes if isinstance(a, RangeAxis)]
+    u = np.random.default_rng(seed).random((int(samples or 0), len(ranges))) if ranges else np.empty((1, 0))
     for combo in itertools.product(*(a.values for a in grid)):
         fixed = dict(zip((a.name for a in grid), combo, strict=True))
-        for draw in draws:
-            merged = {**fixed, **draw}
-            points.append({n: merged[n] for n in names})
-    return points
+        for row in u:
+            merged = {**fixed, **{a.name: a.value(float(ui)) for a, ui in zip(ranges, row, strict=True)}}
+            yield {n: merged[n] for n in names}
+
+
+def sweep_points(axes: Sequence[Axis], samples: int | None = None, seed: int = 0, limit: int = MAX_RUNS) -> list[Point]:
+    """The grid axes crossed (first axis slowest), each grid point with the same `samples` draws.
+
+    Every grid point sees the same random draws (common random numbers), so a difference between
+    grid points is never a difference of luck; the draws depend on `seed` only. A plan of more than
+    `limit` points is refused before any is made.
+    """
+    check_plan(axes, samples, limit)
+    return list(iter_points(axes, samples, seed))
