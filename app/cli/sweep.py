@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import itertools
 import re
 import sys
 import time
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -22,6 +24,9 @@ if TYPE_CHECKING:
     from app.sim.sweep import PlannedTasks, SweepTask, TaskList
     from app.sim.sweep_space import Axis
 
+#: Points made at planning time to check them (a bad combination of values: exit 2 before anything
+#: runs); the others are made as they run, and one that is bad after all is an error row.
+CHECKED_POINTS = 200
 #: Columns --metric may map (converged as 0/1).
 FIGURE_METRICS: tuple[str, ...] = ("e_ee_final", "e_ee_rms", "e_ee_max_tail", "f_err_final", "f_settle", "converged")
 
@@ -105,9 +110,9 @@ def _plan(args: argparse.Namespace) -> Plan:
 
 
 def _check_unmade(
-    options: ScenarioOptions, base_ns: argparse.Namespace, axes: list[Axis], first: dict[str, str]
+    options: ScenarioOptions, base_ns: argparse.Namespace, axes: list[Axis], first: Iterable[dict[str, str]]
 ) -> None:
-    """What can be checked without making every run: each range's ends, the first point, every robot description.
+    """What can be checked without making every run: each range's ends, the first points, every robot description.
 
     (Every grid value was checked by `check_axis`; an unreadable description: exit 2 now, not a
     column of failed runs.)
@@ -119,7 +124,8 @@ def _check_unmade(
         if isinstance(axis, RangeAxis):
             for end in (axis.value(0.0), str(int(axis.hi)) if axis.integer else repr(float(axis.hi))):
                 options.run(base_ns, {axis.name: end})
-    options.run(base_ns, first)
+    for point in first:
+        options.run(base_ns, point)
     urdfs = {getattr(base_ns, "urdf", None)}
     for axis in axes:
         if isinstance(axis, GridAxis):
@@ -144,7 +150,7 @@ def _tasks(
     from app.sim.sweep_space import iter_points
 
     seed = args.seed or 0
-    _check_unmade(options, base_ns, axes, next(iter(iter_points(axes, args.samples, seed))))
+    _check_unmade(options, base_ns, axes, itertools.islice(iter_points(axes, args.samples, seed), CHECKED_POINTS))
 
     def make(index: int, point: dict[str, str]) -> SweepTask:
         try:
