@@ -41,10 +41,16 @@ Forge = Callable[[int], tuple[str, Any]]
 FLOODS: dict[str, Forge] = {
     "step clicks": lambda i: ("Step 0.1 s", True),
     "→ keys": lambda i: ("page", f"key:right|{i}"),
-    "resets, timeline moves and F_x": lambda i: [("Reset", True), ("timeline", float(i % 7)), ("F_x [N]", i % 90)][
-        i % 3
-    ],
+    "resets, timeline, F_x, links, downloads": lambda i: MIXED[i % len(MIXED)](i),
 }
+#: A flood of every other kind of input, in turn.
+MIXED: list[Forge] = [
+    lambda i: ("Reset", True),
+    lambda i: ("timeline", float(i % 7)),
+    lambda i: ("F_x [N]", i % 90),
+    lambda i: ("page", f"url:http://127.0.0.1:8080/?fx={i % 90}&kf=0.001|{i}"),
+    lambda i: ("Download CSV", True),
+]
 
 
 def serving(mode: str) -> AppServer:
@@ -69,15 +75,17 @@ def flood(swarm: WireSwarm, client: WireClient, forge: Forge, seconds: float = F
     return asyncio.run_coroutine_threadsafe(send(), swarm.loop)
 
 
-def clock(session: Session, seconds: float) -> tuple[list[float], float]:
-    """(the status line's real-time factor every 0.1 s, simulated s per wall s overall) over `seconds`."""
+def clock(session: Session, seconds: float, told: WireClient | None = None) -> tuple[list[float], float, bool]:
+    """(the status line's real-time factor every 0.1 s, simulated s per wall s overall, whether `told`'s
+    page said "too many" at some point) over `seconds`."""
     runner = session.runner
-    start, t0 = time.monotonic(), runner.snapshot.t
+    start, t0, said = time.monotonic(), runner.snapshot.t, False
     rtfs: list[float] = []
     while time.monotonic() - start < seconds:
         time.sleep(0.1)
         rtfs.append(runner.snapshot.rtf)
-    return rtfs, (runner.snapshot.t - t0) / (time.monotonic() - start)
+        said = said or (told is not None and "too many" in told.markdown_text())
+    return rtfs, (runner.snapshot.t - t0) / (time.monotonic() - start), said
 
 
 def lab_pair(lab: AppServer, swarm: WireSwarm) -> tuple[WireClient, Session, WireClient, Session]:
@@ -98,9 +106,9 @@ def test_a_flooding_student_leaves_the_others_at_real_time(swarm: WireSwarm, wha
     try:
         a, a_session, b, b_session = lab_pair(lab, swarm)
         wait_for(lambda: b_session.runner.snapshot.rtf > FAIR_RTF, what="the victim running at real time")
-        baseline, _ = clock(b_session, 1.0)
+        baseline, _, _ = clock(b_session, 1.0)
         sending = flood(swarm, a, FLOODS[what])
-        rtfs, overall = clock(b_session, FLOOD_SECONDS)
+        rtfs, overall, told = clock(b_session, FLOOD_SECONDS, told=a)
         sent = sending.result(30.0)
         summary = (
             f"{what}: {sent} messages in {FLOOD_SECONDS:g} s; the other student at {min(rtfs):.2f}x at worst "
@@ -108,7 +116,7 @@ def test_a_flooding_student_leaves_the_others_at_real_time(swarm: WireSwarm, wha
         )
         assert min(rtfs) >= FAIR_RTF and overall >= FAIR_RTF, summary
         # the flooder is told, on its own status line, and carries on; the other student hears nothing
-        wait_for(lambda: "too many" in a.markdown_text(), what="the flooder's notice")
+        assert told, "the flooder's status line never said 'too many'"
         assert "too many" not in b.markdown_text()
         assert a.closed is None and b.closed is None and a_session.runner.snapshot.stop is None
         assert lab.render_loop.errors == 0
