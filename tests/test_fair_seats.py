@@ -22,7 +22,7 @@ from live_app import lab_mode, shared
 from viser_wire import WireClient, WireSwarm
 
 from app.sim.scenario import Scenario
-from app.ui.fair_share import STEP, Allowance, FairShare
+from app.ui.fair_share import STEP, TELL_GAP, Allowance, FairShare
 from app.ui.server import AppServer, Rates
 from app.ui.session import Session
 
@@ -138,7 +138,10 @@ def test_open_mode_one_browser_steps_no_more_than_its_share(swarm: WireSwarm) ->
         flood(swarm, a, FLOODS["step clicks"], seconds=0.5).result(30.0)  # ~2500 clicks: 250 s asked for
         stepped = runner.query(lambda sim: sim.t, timeout=120.0) - t0  # after every step the flood had queued
         assert stepped <= STEP.burst + 1.0 * STEP.rate + 0.15, f"{stepped:.2f} s simulated for one browser's flood"
-        wait_for(lambda: "too many steps" in a.markdown_text(), what="the notice")
+        wait_for(lambda: "too many steps" in a.markdown_text(), what="the notice on the (shared) status line")
+        # and, as that status line is everyone's, a notification in the flooding browser only
+        wait_for(lambda: any("too many steps" in str(n.get("body")) for n in a.notifications), what="a's notification")
+        assert not any("too many" in str(n.get("body")) for n in b.notifications)
         # the other browser's step is its own to pay: taken at once, 0.1 s more
         t1 = runner.snapshot.t
         swarm.set_value(b, b.find("Step 0.1 s"), True)
@@ -182,3 +185,16 @@ def test_buckets_refill_at_their_rate_per_browser() -> None:
     tick.now = 105.0
     assert shares.spend(Browser(7), allowance, 0.0)
     assert shares.refused == 6
+
+
+def test_a_browser_is_told_of_its_refusals_at_most_every_few_seconds() -> None:
+    tick = Clock()
+    shares = FairShare(clock=tick)
+    told: list[tuple[Any, str]] = []
+    shares.on_refused = lambda client, allowance: told.append((client, allowance.kind))
+    allowance = Allowance("x", burst=1.0, rate=0.0, refusal="no")
+    assert shares.spend(None, allowance) and not shares.spend(None, allowance) and not shares.spend(None, allowance)
+    assert told == [(None, "x")]  # two refusals, one notification
+    tick.now = TELL_GAP
+    assert not shares.spend(None, allowance)
+    assert told == [(None, "x")] * 2

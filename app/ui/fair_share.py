@@ -20,6 +20,8 @@ from typing import Any
 
 #: Browsers whose buckets are kept per session (the oldest is forgotten first: a full bucket again).
 MAX_BROWSERS = 256
+#: A browser is told of its refused inputs at most this often through `FairShare.on_refused` [s].
+TELL_GAP = 8.0
 
 
 @dataclass(frozen=True)
@@ -106,7 +108,11 @@ class FairShare:
         self._clock = clock
         self._lock = threading.Lock()
         self._buckets: OrderedDict[tuple[int, str], Bucket] = OrderedDict()
+        self._told: OrderedDict[int, float] = OrderedDict()  #: browser -> when `on_refused` last told it
         self.refused = 0  #: inputs refused so far (all browsers)
+        #: Also told (browser, allowance) of a refusal, at most every TELL_GAP s per browser: open mode's
+        #: one panel is every browser's, so the one that floods gets a notification of its own.
+        self.on_refused: Callable[[Any, Allowance], None] | None = None
 
     def _bucket(self, client: Any, allowance: Allowance, now: float) -> Bucket:
         key = (browser_id(client), allowance.kind)
@@ -124,7 +130,20 @@ class FairShare:
             now = self._clock()
             paid = self._bucket(client, allowance, now).spend(cost, now)
             self.refused += not paid
-            return paid
+            tell = not paid and self.on_refused is not None and self._due(browser_id(client), now)
+        if tell and self.on_refused is not None:
+            self.on_refused(client, allowance)
+        return paid
+
+    def _due(self, who: int, now: float) -> bool:
+        """Whether browser `who` may be told again (and note that it is)."""
+        if now - self._told.get(who, -TELL_GAP) < TELL_GAP:
+            return False
+        self._told[who] = now
+        self._told.move_to_end(who)
+        while len(self._told) > MAX_BROWSERS:
+            self._told.popitem(last=False)
+        return True
 
     def charge(self, client: Any, allowance: Allowance, cost: float) -> None:
         """Charge `client` a cost measured after the fact (a download's wall time)."""

@@ -61,6 +61,14 @@ class LockBox:
             self.lock = gui.add_button("Lock again", icon=viser.Icon.LOCK, visible=False)
 
 
+def tell_browser(client: Any, allowance: Allowance) -> None:
+    """A notification in that browser only: some of its input was refused (app.ui.fair_share)."""
+    if hasattr(client, "add_notification"):
+        client.add_notification(
+            "Too much at once", allowance.refusal, with_close_button=True, auto_close_seconds=8.0, color="yellow"
+        )
+
+
 class Seat:
     """One control panel on a session's `commands`; `client` is None for the server's shared panel."""
 
@@ -131,6 +139,8 @@ class Seat:
             self.box.unlock.on_click(self._unlock)
             self.box.lock.on_click(lambda _: self.set_locked(True))
         self.panels.set_locked(self.locked)
+        if client is None:  # open mode's shared panel: its status line is everyone's
+            commands.shares.on_refused = tell_browser
         self.sync(force=True)
 
     # -- keys and the page's URL ------------------------------------------------------------------
