@@ -18,7 +18,7 @@ import numpy as np
 import polling
 import pytest
 from live_app import lab_mode, shared
-from viser_wire import WireSwarm
+from viser_wire import WireSwarm, shown
 
 from app.cli import main
 from app.sim import controller_files, supervisor
@@ -198,7 +198,7 @@ def test_the_status_says_not_advancing_while_the_file_does_not_return(tmp_path: 
         wait_for(lambda: runner.current().stall is not None, what="the stall shown")
         snap = runner.current()
         assert 0.25 < snap.t < 0.32 and snap.rtf == 0.0
-        text = status_markdown(snap, np.array([[-3.0, 3.0], [-3.0, 3.0]]))
+        text = shown(status_markdown(snap, np.array([[-3.0, 3.0], [-3.0, 3.0]])))
         assert "Not advancing" in text and "control(obs) of ctrl.py has not returned for" in text
         assert "Running" not in text
         wait_for(lambda: runner.snapshot.stop is not None, what="the stop at the call limit")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -19,7 +20,7 @@ from app.cli import build_parser, main
 from app.cli import sweep as sweep_cli
 from app.cli.vary import ScenarioOptions
 from app.sim.sweep import run_sweep
-from app.sim.sweep_engines import LocalEngine, SerialEngine, available_cores
+from app.sim.sweep_engines import AHEAD_PER_WORKER, LocalEngine, SerialEngine, available_cores
 from app.sim.sweep_space import MAX_RUNS, count_runs, parse_axis, sweep_points
 
 #: Scenarios a plan may make before its first run: the checked points and each range's two ends.
@@ -129,3 +130,34 @@ def test_workers_above_the_cores_are_clamped_with_a_notice(capsys: pytest.Captur
     args = build_parser().parse_args(["sweep", "--vary", "k=1,2", "--workers", str(cores)])
     sweep_cli._engine(args, 10_000)
     assert capsys.readouterr().err == ""  # as many as the cores: nothing to say
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _die_at_3(x: int) -> int:
+    if x == 3:
+        os._exit(1)  # the worker process dies mid-sweep
+    return x * x
+
+
+def test_local_workers_take_runs_a_few_ahead_and_a_dead_worker_makes_error_rows() -> None:
+    taken: list[int] = []
+
+    def items() -> Iterator[int]:
+        for i in range(40):
+            taken.append(i)
+            yield i
+
+    with LocalEngine(2) as engine:
+        results = engine.imap(_square, items())
+        first = next(results)
+        assert len(taken) <= AHEAD_PER_WORKER * 2  # not the whole plan at once
+        done = [first, *results]
+    assert sorted(done) == [(i, i * i) for i in range(40)]
+    taken.clear()
+    with LocalEngine(2) as engine:
+        done = list(engine.imap(_die_at_3, items()))
+    assert sorted(i for i, _ in done) == list(range(40))  # every run has its row, failed or not
+    assert any(isinstance(r, Exception) for _, r in done)

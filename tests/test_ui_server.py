@@ -363,6 +363,17 @@ def test_render_once_without_a_browser(session: Session, seat: Seat) -> None:
     assert len(data) == 5 and len(data[0]) > 10 and np.all(np.diff(data[0]) > 0)
 
 
+def test_a_run_back_at_t0_clears_the_previous_runs_charts(session: Session, seat: Seat) -> None:
+    """A file stopped at its first call after a reload has one row: the charts must not keep the old window."""
+    wait_for(lambda: session.runner.snapshot.t > 0.3, what="t > 0.3 s")
+    session.render()
+    rows, _ = session.commands.timeline.view(session.runner.current()).windows(10.0)
+    assert len(session.plots.handles[0].data[0]) > 10
+    session.plots.update(rows[:1], session.runner.current().psi_true)
+    for handle in session.plots.handles:
+        assert not np.any(np.asarray(handle.data))
+
+
 def test_spring_clips_to_F_max() -> None:
     spring = DragSpring(k_s=100.0, F_max=50.0)
     assert np.allclose(spring.force(np.array([0.1, 0.0]), np.zeros(2)), [10.0, 0.0])

@@ -114,10 +114,17 @@ class LocalEngine:
             pool = self._pool
             if pool is None:  # stopped
                 return
+            taken = 0
             for item in itertools.islice(source, AHEAD_PER_WORKER * self.workers - len(pending)):
-                pending[pool.submit(fn, item)] = item
-            if not pending:
+                taken += 1
+                try:
+                    pending[pool.submit(fn, item)] = item
+                except Exception as broken:  # a worker died (BrokenProcessPool): this run is an error row too
+                    yield item, broken
+            if not pending and not taken:
                 return
+            if not pending:
+                continue
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 item = pending.pop(future)

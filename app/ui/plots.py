@@ -215,13 +215,24 @@ class Plots:
                 )
             )
         self.updates = 0  #: how many times data was sent (tests)
+        self._cleared = True  # the charts hold no run's data
+
+    def _clear(self) -> None:
+        """Empty every chart: a run restarted at t = 0 must not leave the previous run's window up."""
+        empty = np.zeros(2)
+        for chart, handle in zip(CHARTS, self.handles, strict=True):
+            handle.data = (empty, *[empty for _ in chart.series])
+        self._cleared = True
 
     def update(self, rows: np.ndarray, psi_true: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
         """Show the last WINDOW seconds of `rows` (recorder rows), and of the twin's rows while one runs."""
         if twin_rows is None and self.compare.visible:
             self.compare.visible = False
         if rows.shape[0] < 2:
+            if not self._cleared:
+                self._clear()
             return
+        self._cleared = False
         rows = decimate(rows[rows[:, 0] >= rows[-1, 0] - WINDOW])
         for chart, handle in zip(CHARTS, self.handles, strict=True):
             handle.data = chart_data(chart, rows, psi_true)
