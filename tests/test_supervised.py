@@ -25,6 +25,7 @@ from app.sim import controller_files, supervisor
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.supervisor import Supervision
+from app.sim.sweep_table import read_sweep
 from app.ui.server import AppServer
 from app.ui.session import Session
 from app.ui.sim_thread import SimThread
@@ -148,6 +149,22 @@ def test_run_exits_1_and_keeps_the_csv_of_a_file_that_hangs(tmp_path: Path, caps
     assert "did not return within 1 s" in err and f"{path}:" in err
     rows = out.read_text().splitlines()
     assert len([r for r in rows if not r.startswith("#")]) > 20
+
+
+def test_sweep_runs_the_files_its_command_line_names_and_a_failing_one_is_its_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good, bad = tmp_path / "good.py", hostile(tmp_path, "raise KeyboardInterrupt", name="bad.py")
+    good.write_text(THEOREM_2)
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", "--duration", "0.5", "--vary", f"controller={good},{bad}", "--out", str(out), "--workers", "2"]
+    assert main(argv) == 0  # a sweep that ran: its rows say which runs were not ok
+    status = {Path(r["controller"]).name: r["status"] for r in read_sweep(out).rows}
+    assert status == {"good.py": "ok", "bad.py": "controller_error"}
+    with pytest.raises(SystemExit) as refused:
+        main(["sweep", "--controller", str(tmp_path / "gone.py"), "--vary", "k=1,2", "--out", str(out)])
+    assert refused.value.code == 2
+    assert "gone.py: cannot read the controller file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("kind", ["loop", "keyboard_interrupt", "memory"])

@@ -91,7 +91,9 @@ def _plan(args: argparse.Namespace) -> Plan:
         raise MMLabError("tolerances must be > 0")
     base_ns = namespace_of(args, options)
     base, _ = options.run(base_ns, {})
-    tasks = _tasks(args, options, base_ns, axes, runs, SweepTask(-1, {}, base, None, tol, bool(args.runs_dir)))
+    files = _controller_files(base.controller, axes)
+    template = SweepTask(-1, {}, base, None, tol, bool(args.runs_dir), files=files)
+    tasks = _tasks(args, options, base_ns, axes, runs, template)
     names = tuple(a.name for a in axes)
     if args.figure and len(names) > 2:
         raise MMLabError(f"--figure maps one or two varied options, not {len(names)}")
@@ -161,6 +163,19 @@ def _tasks(
         return dataclasses.replace(template, index=index, point=point, scenario=scenario, urdf=urdf)
 
     return PlannedTasks(runs, lambda: iter_points(axes, args.samples, seed), make)
+
+
+def _controller_files(base: str, axes: list[Any]) -> tuple[str, ...]:
+    """The controller files this command line names (base and --vary controller=...), each checked to load."""
+    from app.cli.common import trust_controller_file
+    from app.control.controllers import is_controller_file
+    from app.sim.sweep_space import GridAxis
+
+    named = [base] + [v for a in axes if a.name == "controller" and isinstance(a, GridAxis) for v in a.values]
+    files = dict.fromkeys(str(Path(n).resolve()) for n in named if is_controller_file(n))
+    for path in files:
+        trust_controller_file(path)  # exit 2 now, with the file's error, rather than a sweep of error rows
+    return tuple(files)
 
 
 def _engine(args: argparse.Namespace, n_tasks: int) -> Any:

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 
 from app.errors import ConfigError
 from app.model.robot import RobotModel, load_robot
+from app.sim.controller_files import trust
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
@@ -38,6 +39,9 @@ class SweepTask:
     tol: Tolerances = field(default_factory=Tolerances)
     keep_recording: bool = False  #: send the whole recording back (--runs-dir)
     refused: str | None = None  #: why the point's values make no valid scenario (the row is an error; nothing runs)
+    #: The controller files the sweep's own command line named: the only files its runs may load
+    #: (each run's process trusts them itself; a spawned or Dask worker starts trusting none).
+    files: tuple[str, ...] = ()
 
 
 class TaskList(Protocol):
@@ -119,6 +123,8 @@ def run_task(task: SweepTask) -> SweepRow:
     if task.refused is not None:
         return failed_row(task, ConfigError(task.refused))
     try:
+        for path in task.files:
+            trust(path)
         rec = Simulation(task.scenario, _robot(task.urdf)).run()
         metrics = run_metrics(rec, task.tol)
     except Exception as exc:  # a failed run is a row, never a failed sweep
