@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from app.cli import lesson_main, main
+from app.cli.reference import expand
 from app.errors import ConfigError
 from app.lesson import Lesson, Verdict, discover_lessons, lessons_dir
 from app.sim.recorder import COLUMNS, read_csv
@@ -398,7 +399,7 @@ def test_a_lesson_file_with_a_bad_port_exits_2_at_once() -> None:
     assert out.stderr.strip() == "05_force_estimation.py: error: --port must be 0-65535 (0: any free port), got 70000"
 
 
-# -- help and README -----------------------------------------------------------------------------
+# -- help and docs -------------------------------------------------------------------------------
 def test_help_says_what_reads_the_sensor_and_how_to_name_a_lesson(capsys: pytest.CaptureFixture[str]) -> None:
     text = _help("run", capsys)
     options = text.split("scenario (defaults")[1]
@@ -409,22 +410,22 @@ def test_help_says_what_reads_the_sensor_and_how_to_name_a_lesson(capsys: pytest
 
 
 def _readme_synopsis() -> str:
-    section = (ROOT / "README.md").read_text().split("## Headless runs\n")[1].split("\n## ")[0]
-    return section.split("```\n")[1]
+    """The synopsis the docs' Headless runs page shows (generated from the parser at build time)."""
+    return expand((ROOT / "docs" / "run.md").read_text()).split("```text\n")[1].split("```")[0]
 
 
-def test_readme_synopsis_lists_every_run_flag_and_choice(capsys: pytest.CaptureFixture[str]) -> None:
+def test_docs_synopsis_lists_every_run_flag_and_choice(capsys: pytest.CaptureFixture[str]) -> None:
     text = _help("run", capsys)
     usage = text.split("options:")[0]
     flags = set(re.findall(r"\[(--[a-z][a-z0-9-]*)", usage)) - {"--help"}
     synopsis = _readme_synopsis()
     assert flags == set(re.findall(r"\[(--[a-z][a-z0-9-]*)", synopsis))
     for flag, choices in re.findall(r"\[(--[a-z-]+) \{([a-z,_]+)\}\]", usage):
-        assert f"[{flag} {choices.replace(',', '|')}]" in synopsis
+        assert f"[{flag} {{{choices}}}]" in synopsis
 
 
-def test_readme_documents_the_exit_codes() -> None:
-    section = (ROOT / "README.md").read_text().split("## Headless runs\n")[1].split("\n## ")[0]
+def test_docs_document_the_exit_codes() -> None:
+    section = (ROOT / "docs" / "run.md").read_text()
     assert "- **0**: the run completed" in section
     assert "- **1**: the run stopped early" in section and "--assert-converged` failed" in section
     assert "- **2**: bad arguments" in section

@@ -222,10 +222,10 @@ def test_lab_mode_applies_a_link_to_that_students_simulation_only(swarm: WireSwa
         lab.stop()
 
 
-def test_the_readme_links_open_what_they_say() -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    part = readme[readme.index("### Links") :]
-    links = [line.strip() for line in part[: part.index("\n#")].splitlines() if line.strip().startswith("http://")]
+def test_the_docs_links_open_what_they_say() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "classroom.md").read_text()
+    part = readme[readme.index("## Links") :].split("\n#")[0]
+    links = [line.strip() for line in part.splitlines() if line.strip().startswith("http://")]
     assert len(links) == 2
     names = set(re.findall(r"`\??([a-z-]+)(?:=[^`]*)?`", part[: part.index("Lesson 5 with")]))
     assert names == {"lesson"} | {s.flag.lstrip("-") for s in LINK_SETTINGS if s.flag}

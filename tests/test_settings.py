@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app.cli import build_parser
+from app.cli.reference import expand
 from app.errors import ConfigError
 from app.model.robot import load_robot
 from app.sim.recorder import read_csv
@@ -52,9 +53,9 @@ def test_gui_ranges_lie_inside_the_valid_ranges() -> None:
             assert lo < hi and (lo > s.lo or (lo == s.lo and not s.lo_open)) and hi <= s.hi, s.field
 
 
-def test_readme_flags_are_the_generated_flags_with_their_defaults_in_help() -> None:
-    readme = (ROOT / "README.md").read_text()
-    usage = re.search(r"```\nmm-lab run (.*?)```", readme, re.S)
+def test_docs_flags_are_the_generated_flags_with_their_defaults_in_help() -> None:
+    readme = expand((ROOT / "docs" / "run.md").read_text())
+    usage = re.search(r"```text\nmm-lab run (.*?)```", readme, re.S)
     assert usage is not None
     documented = set(re.findall(r"--[a-z][a-z0-9-]*", usage.group(1)))
     parser = _run_parser()

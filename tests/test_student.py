@@ -268,8 +268,8 @@ def test_cli_assert_converged_and_from_needs_the_file_named(tmp_path: Path, caps
     assert main(["run", "--from", str(out), "--controller", str(THEOREM_2), "--duration", "0.1", "--quiet"]) == 0
 
 
-def test_readme_shows_the_tested_theorem_2_file_verbatim() -> None:
-    section = (ROOT / "README.md").read_text().split("## Write your own controller\n")[1].split("\n## ")[0]
+def test_docs_show_the_tested_theorem_2_file_verbatim() -> None:
+    section = (ROOT / "docs" / "controller.md").read_text()
     blocks = section.split("```python\n")[1:]
     assert any(block.split("```")[0] == THEOREM_2.read_text() for block in blocks)
 

@@ -18,6 +18,7 @@ import pytest
 from dask_cluster import ENV, free_port, local_cluster
 
 from app.cli import build_parser, main
+from app.cli.reference import expand
 from app.cli.scenario_options import scenario_from_args
 from app.cli.vary import ScenarioOptions
 from app.errors import ConfigError
@@ -301,17 +302,16 @@ def test_a_dask_cluster_gives_the_same_rows(
     assert all(math.isfinite(table.number(r, "e_ee_rms")) for r in table.rows)
 
 
-def test_readme_synopsis_lists_every_sweep_flag_and_metric(capsys: pytest.CaptureFixture[str]) -> None:
+def test_docs_synopsis_lists_every_sweep_flag_and_metric(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["sweep", "--help"])
     usage = capsys.readouterr().out.split("options:")[0]
     scenario = {"--" + n for n in ScenarioOptions().actions}
     flags = set(re.findall(r"(--[a-z][a-z0-9-]*)", usage)) - {"--help"} - scenario
-    section = (ROOT / "README.md").read_text().split("## Sweeps\n")[1].split("\n## ")[0]
-    synopsis = section.split("```\n")[1]
-    assert flags == set(re.findall(r"(--[a-z][a-z0-9-]*)", synopsis))
+    synopsis = expand((ROOT / "docs" / "sweeps.md").read_text()).split("```text\n")[1].split("```")[0]
+    assert flags == set(re.findall(r"(--[a-z][a-z0-9-]*)", synopsis)) - scenario
     metrics = re.search(r"--metric \{([a-z_,]+)\}", usage)
-    assert metrics and f"[--metric {metrics.group(1).replace(',', '|')}]" in synopsis
+    assert metrics and f"[--metric {{{metrics.group(1)}}}]" in synopsis
 
 
 def test_a_background_sweep_reports_progress_and_stops_between_runs() -> None:

@@ -33,7 +33,7 @@ def _add_setting(group: Any, s: Setting, default: Any) -> None:
     if s.kind == "choice":
         kw.update(choices=list((s.cli_choices or s.choices or tuple)()), metavar=None)
         if s.field == "controller":  # or a student's controller file (app.control.student)
-            text += "; or FILE.py, your own controller (README: Write your own controller)"
+            text += "; or FILE.py, your own controller (docs: Write your own controller)"
             kw.update(type=_controller_choice, metavar="{" + ",".join(kw.pop("choices")) + ",FILE.py}")
     elif s.kind == "vector":
         kw.update(type=float, nargs="+" if len(s.sizes) > 1 else s.sizes[0])

@@ -1,6 +1,6 @@
 """A student's controller file: load it, re-load it, call it and check what it returns.
 
-The contract (README, "Write your own controller"; types in `app.student`): a Python file with
+The contract (docs/controller.md, "Write your own controller"; types in `app.student`): a Python file with
 `control(obs)` (required), and optionally `name` (str), `n_states` (int >= 0) and
 `initial_state(scenario)`. Errors name the file and the line, in one line, never a traceback:
 `ControllerFileError` when the file cannot be loaded (the CLI exits 2), `ControllerError` when a

@@ -139,7 +139,7 @@ def _gain(
 
 
 SETTINGS: tuple[Setting, ...] = (
-    # -- scenario settings, in the order of README's `mm-lab run` usage (and of --help) --------------
+    # -- scenario settings, in the order of `mm-lab run --help` (and the docs' generated usage) --------------
     Setting(
         "controller",
         "controller",

@@ -50,7 +50,7 @@ DUMP_SECONDS = 0.5
 
 @dataclass(frozen=True)
 class Supervision:
-    """The limits a controller file runs under (`--call-limit`, `--memory-limit`; README)."""
+    """The limits a controller file runs under (`--call-limit`, `--memory-limit`; docs/controller.md)."""
 
     call_seconds: float = 2.0  #: one call of control(obs) or initial_state(scenario)
     load_seconds: float = 10.0  #: executing the file's top level

@@ -19,7 +19,7 @@ from app.errors import ConfigError
 
 #: A sweep point: varied name -> value as text, in the order the axes were given.
 Point = dict[str, str]
-#: Most runs one sweep may have (README 'Sweeps'): a plan over it is refused before anything runs
+#: Most runs one sweep may have (docs/sweeps.md): a plan over it is refused before anything runs
 #: (a typo such as --samples 1000000 would otherwise run for days and hold every row in memory).
 MAX_RUNS = 100_000
 

@@ -5,7 +5,7 @@ browser watches, so every panel shows the same progress and map). `start` builds
 settings of the schema (`AXIS_SETTINGS`: the numeric ones with a command-line flag and a slider)
 around the live scenario and runs it with `BackgroundSweep` on one worker *process*: the runs never
 share the server's interpreter (and its GIL) with the live simulation and the render loop
-(measured in README's Sweeps section). A watcher thread tells the views (the Sweep tabs) about
+(measured in docs/sweeps.md). A watcher thread tells the views (the Sweep tabs) about
 progress and, at the end, draws the map once.
 """
 
@@ -44,7 +44,7 @@ MAP_METRICS: tuple[str, ...] = (*METRICS, "converged")
 WATCH_PERIOD = 0.25
 #: The map's size in the panel [in] (the figure's fonts are sized for it).
 MAP_SIZE = (4.4, 4.0)
-#: Why lab mode has no sweeps (README 'Sweeps'): its simulations fill the cores already.
+#: Why lab mode has no sweeps (docs/sweeps.md): its simulations fill the cores already.
 LAB_REASON = (
     "Sweeps are off in lab mode: every student's simulation shares this server's cores, and a sweep's "
     "worker process would take one of them from everybody's real time. Run `mm-lab sweep` on your own machine."

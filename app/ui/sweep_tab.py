@@ -35,7 +35,7 @@ from app.ui.sweep_desk import (
 from app.ui.sweep_desk import Cell as Cell
 from app.ui.widgets import set_value
 
-#: The axes a new tab proposes: README's gain map for Theorem 2, 5 × 5 (25 runs of 10 s).
+#: The axes a new tab proposes: the docs' gain map for Theorem 2 (docs/sweeps.md), 5 × 5 (25 runs of 10 s).
 DEFAULT_AXES = (("K", 20.0, 500.0, 5), ("K_f", 1e-4, 1e-2, 5))
 NO_CELL = "(no map yet)"
 INTRO = (
