@@ -27,6 +27,7 @@ from app.atomic import write_bytes
 from app.control.controllers import ForceSource
 from app.model.parameters import PSI_NAMES, PSI_UNITS
 from app.sim.claims import recorded_spec, summarize
+from app.sim.forces import recorded_force
 from app.sim.recorder import Recording
 
 DPI = 110  #: PNG resolution [dots per inch]; the committed figures use it
@@ -45,14 +46,6 @@ STYLE: dict[Any, Any] = {  # rcParams for every figure drawn here
 C_EE, C_P = "tab:blue", "tab:orange"  #: end-effector and platform colours
 C_X, C_Y = "tab:blue", "tab:red"  #: x and y components
 PSI_LABELS: tuple[tuple[str, str], ...] = tuple((n[0], n[2:]) for n in PSI_NAMES)  #: ("m", "c") for $m_c$
-FORCE_TITLES: dict[str, str] = {
-    "none": "no external force",
-    "constant": "constant force F = [{fx:g}, {fy:g}] N",
-    "sine": "sinusoidal force F = [{fx:g}, {fy:g}] sin(2πt/{p:g} s) N",
-    "square": "square force ±[{fx:g}, {fy:g}] N, period {p:g} s",
-    "drag": "force applied live (drag handle)",
-    "external": "force applied live (drag handle)",  # the name of the drag in older files
-}
 
 
 # -- helpers -----------------------------------------------------------------------------------
@@ -77,11 +70,8 @@ def true_psi(rec: Recording) -> np.ndarray:
 
 def force_description(scenario: dict[str, Any]) -> str:
     """'constant force F = [50, 20] N' and the like, from a scenario dict."""
-    kind = str(scenario.get("force", "constant"))
-    template = FORCE_TITLES.get(kind, kind)
-    return template.format(
-        fx=scenario.get("force_x", 0.0), fy=scenario.get("force_y", 0.0), p=scenario.get("force_period", 0.0)
-    )
+    profile = recorded_force(scenario)  # each profile says what it is: nothing here switches on a name
+    return profile.describe() if profile is not None else f"force {scenario.get('force')}"
 
 
 def default_title(rec: Recording) -> str:

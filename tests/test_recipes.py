@@ -1,4 +1,6 @@
-"""README's "how to add" recipes, done for real: a force profile and a controller are one entry each."""
+"""The docs' "how to add" recipes (docs/architecture.md), done for real: a force profile and a controller are one
+entry each, and what they mean (steady or not, its title, whether it reads the sensor) lives on them, never
+switched on their names elsewhere."""
 
 from __future__ import annotations
 
@@ -10,11 +12,12 @@ import pytest
 
 from app.cli import build_parser
 from app.control.controllers import CONTROLLERS, ControllerSpec, ForceSource
-from app.figures import figure_for_recording
+from app.figures import default_title, figure_for_recording
 from app.sim.claims import convergence
 from app.sim.forces import FORCE_PROFILES, ForceSettings
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
+from app.ui.publish.page import scenario_rows
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,14 @@ class RampForce:
         """None: the ramp is continuous."""
         return np.empty(0)
 
+    def steady_from(self) -> float | None:
+        """Constant once it has risen."""
+        return self.rise
+
+    def describe(self) -> str:
+        """Its title."""
+        return f"force ramping up to [{self.F0[0]:g}, {self.F0[1]:g}] N over {self.rise:g} s"
+
 
 def _ramp(s: ForceSettings) -> RampForce:
     return RampForce((s.force_x, s.force_y), s.force_period)
@@ -48,6 +59,18 @@ def test_a_new_force_profile_is_a_class_and_one_registry_entry(monkeypatch: pyte
     assert rec.status == "ok" and abs(rec.column("f_x_hat")[-1] - 50.0) < 5.0  # Theorem 2 chases it
 
 
+def test_a_ramp_is_judged_steady_after_its_rise_and_titled_by_itself(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(FORCE_PROFILES, "ramp", _ramp)
+    rec = Simulation(Scenario(controller="estimated", force="ramp", force_period=1.0, duration=8.0)).run()
+    criteria = {c.name: c for c in convergence(rec)}
+    assert "max |F - F_hat| in final window [N]" in criteria  # steady over the last 2 s: F_hat -> F is claimed
+    assert all(c.passed for c in criteria.values()), [c.describe() for c in criteria.values() if not c.passed]
+    rising = Simulation(Scenario(controller="estimated", force="ramp", force_period=30.0, duration=3.0)).run()
+    assert [c.name for c in convergence(rising)] == ["run completed (status ok)"]  # still rising: bounded only
+    assert "force ramping up to [50, 20] N over 1 s" in default_title(rec)
+    assert "ramp" in build_parser().parse_args(["sweep", "--vary", "force=ramp,constant"]).vary[0]
+
+
 def test_a_new_controller_is_one_spec(monkeypatch: pytest.MonkeyPatch) -> None:
     """A sensor-fed controller that also adapts Psi: nothing else names it, everything reads its spec."""
     spec = ControllerSpec("sensor_adaptive", ForceSource.SENSOR, True, "Sensor and parameter adaptation", "(43), (45)")
@@ -61,6 +84,12 @@ def test_a_new_controller_is_one_spec(monkeypatch: pytest.MonkeyPatch) -> None:
     measured = Simulation(Scenario(controller="measured", duration=2.0)).run()
     # the figure draws Psi panels for an adapting controller, and only for one
     assert len(figure_for_recording(rec).axes) > len(figure_for_recording(measured).axes)
+    # the published page shows its sensor row, and the help texts name both sensor readers
+    rows = dict(scenario_rows(Scenario(controller=spec.name), spec))
+    assert "force sensor" in rows
+    help_text = " ".join(build_parser()._subparsers._group_actions[0].choices["run"].format_help().split())  # type: ignore[union-attr]
+    assert help_text.count("only the measured and sensor_adaptive controllers read the sensor") == 2
+    assert "measured controller reads the sensor" not in help_text
 
 
 def test_a_new_slider_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -27,8 +27,9 @@ def _add_setting(group: Any, s: Setting, default: Any) -> None:
     text = f"{s.label}{s.unit_suffix}: {s.help}"
     if s.eq:
         text += f", {s.eq}"
-    if s.cli_help:
-        text += f"; {s.cli_help}"
+    extra = s.cli_help() if callable(s.cli_help) else s.cli_help
+    if extra:
+        text += f"; {extra}"
     kw: dict[str, Any] = {"dest": s.field, "metavar": s.metavar}
     if s.kind == "choice":
         kw.update(choices=list((s.cli_choices or s.choices or tuple)()), metavar=None)

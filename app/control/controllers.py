@@ -55,6 +55,14 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 }
 
 
+def sensor_note() -> str:
+    """Which built-in controllers read the force sensor, from their specs ('only the measured controller ...')."""
+    readers = [n for n, spec in CONTROLLERS.items() if spec.force_source == ForceSource.SENSOR]
+    if len(readers) == 1:
+        return f"only the {readers[0]} controller reads the sensor"
+    return f"only the {', '.join(readers[:-1])} and {readers[-1]} controllers read the sensor"
+
+
 def is_controller_file(name: str) -> bool:
     """Whether a controller setting names a student's file (app.control.student) rather than a built-in."""
     return name.endswith(".py")

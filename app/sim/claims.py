@@ -9,6 +9,7 @@ import numpy as np
 
 from app.control.controllers import ControllerSpec, ForceSource, controller_spec, is_controller_file
 from app.model.parameters import PSI_NAMES
+from app.sim.forces import recorded_force
 from app.sim.recorder import Recording
 
 
@@ -107,7 +108,9 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     ]
     spec = recorded_spec(rec)
     estimates = spec.force_source == ForceSource.ESTIMATE
-    steady = sc["force"] in ("none", "constant")
+    profile = recorded_force(sc)
+    since = profile.steady_from() if profile is not None else None
+    steady = since is not None and since <= t[-1] - tol.window  # constant over the whole final window
     exact_force = (
         spec.force_source == ForceSource.SENSOR
         and not any(sc.get("sensor_bias", (0, 0)))
@@ -115,7 +118,8 @@ def convergence(rec: Recording, tol: Tolerances | None = None) -> list[Criterion
     )
     # Theorem 1 needs no Assumption 3: a perfect sensor gives e -> 0 for any bounded F. Without
     # compensation tracking converges only when nothing pushes.
-    tracks = (spec.force_source == ForceSource.NONE and sc["force"] == "none") or exact_force
+    unpushed = steady and profile is not None and not np.any(profile.sample(t[last]))
+    tracks = (spec.force_source == ForceSource.NONE and unpushed) or exact_force
     if not tracks and (not (estimates or spec.from_file) or not steady):
         return out
     e_ee = float(_norms(rec, "e_x_ee", "e_y_ee")[last].max())

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from types import SimpleNamespace
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -28,6 +29,14 @@ class ForceProfile(Protocol):
         """Times in the open interval (t0, t1) where F jumps."""
         ...
 
+    def steady_from(self) -> float | None:
+        """The time from which F stays constant (Assumption 3 holds after it), or None if it never does."""
+        ...
+
+    def describe(self) -> str:
+        """What a figure's title and a page call this force ('constant force F = [50, 20] N')."""
+        ...
+
 
 _NO_BREAKS = np.empty(0)
 
@@ -46,6 +55,14 @@ class NoForce:
         """None."""
         return _NO_BREAKS
 
+    def steady_from(self) -> float | None:
+        """From the start."""
+        return 0.0
+
+    def describe(self) -> str:
+        """'no external force'."""
+        return "no external force"
+
 
 @dataclass(frozen=True)
 class ConstantForce:
@@ -61,6 +78,14 @@ class ConstantForce:
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """None."""
         return _NO_BREAKS
+
+    def steady_from(self) -> float | None:
+        """From the start."""
+        return 0.0
+
+    def describe(self) -> str:
+        """'constant force F = [50, 20] N'."""
+        return f"constant force F = [{self.F0[0]:g}, {self.F0[1]:g}] N"
 
 
 @dataclass(frozen=True)
@@ -79,6 +104,14 @@ class SineForce:
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """None: the sine is smooth."""
         return _NO_BREAKS
+
+    def steady_from(self) -> float | None:
+        """Never."""
+        return None
+
+    def describe(self) -> str:
+        """'sinusoidal force F = [50, 20] sin(2πt/10 s) N'."""
+        return f"sinusoidal force F = [{self.F0[0]:g}, {self.F0[1]:g}] sin(2πt/{self.period:g} s) N"
 
 
 @dataclass(frozen=True)
@@ -107,6 +140,14 @@ class SquareForce:
         # k * half is rounded, so the candidates are filtered on the products, not on k (3 * 0.05 == t1).
         edges = np.arange(np.floor(t0 / half), np.ceil(t1 / half) + 1) * half
         return edges[(edges > t0) & (edges < t1)]
+
+    def steady_from(self) -> float | None:
+        """Never: it flips every half period."""
+        return None
+
+    def describe(self) -> str:
+        """'square force ±[50, 20] N, period 10 s'."""
+        return f"square force ±[{self.F0[0]:g}, {self.F0[1]:g}] N, period {self.period:g} s"
 
 
 @dataclass(frozen=True)
@@ -159,6 +200,14 @@ class DragForce:
         """None within a step (changes take effect at step boundaries)."""
         return _NO_BREAKS
 
+    def steady_from(self) -> float | None:
+        """Unknown: someone moves it."""
+        return None
+
+    def describe(self) -> str:
+        """The drag handle's force."""
+        return "force applied live (drag handle)"
+
 
 @dataclass(frozen=True)
 class CallableForce:
@@ -175,6 +224,14 @@ class CallableForce:
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """Unknown: treated as continuous."""
         return _NO_BREAKS
+
+    def steady_from(self) -> float | None:
+        """Unknown."""
+        return None
+
+    def describe(self) -> str:
+        """The callable's name."""
+        return f"force F(t) = {self.name}(t)"
 
 
 class SharedForce:
@@ -198,6 +255,14 @@ class SharedForce:
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         """The source's edges."""
         return self._source().breakpoints(t0, t1)
+
+    def steady_from(self) -> float | None:
+        """The source's."""
+        return self._source().steady_from()
+
+    def describe(self) -> str:
+        """The source's."""
+        return self._source().describe()
 
 
 class ForceSettings(Protocol):
@@ -247,3 +312,21 @@ def make_force(settings: ForceSettings, kind: str | None = None) -> ForceProfile
     except KeyError:
         raise ConfigError(f"unknown force {name!r}; choose one of {list(FORCE_PROFILES)}") from None
     return build(settings)
+
+
+#: Names older recordings gave a profile that has another name now.
+_FORMER_NAMES: dict[str, str] = {"external": DragForce.name}
+
+
+def recorded_force(scenario: Mapping[str, Any]) -> ForceProfile | None:
+    """The profile a recorded scenario (a dict) names, or None when this version has no such profile."""
+    settings = SimpleNamespace(
+        force_x=float(scenario.get("force_x", 0.0)),
+        force_y=float(scenario.get("force_y", 0.0)),
+        force_period=float(scenario.get("force_period", 10.0)),
+    )
+    name = str(scenario.get("force", ConstantForce.name))
+    try:
+        return make_force(settings, _FORMER_NAMES.get(name, name))
+    except ConfigError:
+        return None

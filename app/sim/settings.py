@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from app.control.controllers import CONTROLLERS
+from app.control.controllers import CONTROLLERS, sensor_note
 from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
 from app.sim.forces import force_types
@@ -48,7 +48,7 @@ class Setting:
     cli_choices: Callable[[], Sequence[str]] | None = None  #: if the CLI offers fewer (no live drag headless)
     flag: str | None = None  #: CLI option, e.g. "--force-x"; None: not on the command line
     metavar: str | Sequence[str] | None = None
-    cli_help: str = ""  #: extra CLI help after the generated text
+    cli_help: str | Callable[[], str] = ""  #: extra CLI help after the generated text (a callable: made per parser)
     tab: str | None = None  #: GUI tab; None: not in the panel
     gui_range: tuple[float, float] | None = None  #: slider range when narrower than [lo, hi]
     step: float | None = None  #: slider step (linear sliders)
@@ -265,7 +265,7 @@ SETTINGS: tuple[Setting, ...] = (
         tab="Plant",
         gui_range=(0.0, 20.0),
         step=0.5,
-        cli_help="only the measured controller reads the sensor",
+        cli_help=sensor_note,
     ),
     Setting(
         "sensor_bias",
@@ -280,7 +280,7 @@ SETTINGS: tuple[Setting, ...] = (
         gui_range=(-20.0, 20.0),
         step=0.5,
         components=("sensor bias x [N]", "sensor bias y [N]"),
-        cli_help="only the measured controller reads the sensor",
+        cli_help=sensor_note,
     ),
     Setting(
         "torque_limit",

@@ -19,6 +19,7 @@ from typing import Any
 
 import viser
 
+from app.control.controllers import sensor_note
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
@@ -311,8 +312,7 @@ def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
     widgets = add_tab_settings(gui, "Plant", _setting_values(commands), bounds)
     gui.add_markdown(
         "payload: point mass at the end-effector · mass ×: every mass and inertia · "
-        "sensor σ and bias: noise and offset of the force sensor, which only the `measured` "
-        "controller reads."
+        "sensor σ and bias: noise and offset of the force sensor; " + sensor_note() + "."
     )
     bias_x, bias_y = widgets["sensor_bias"].handles
     return {
