@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app.cli import build_parser
+from app.cli.reference import command_help
 from app.control.controllers import CONTROLLERS, ControllerSpec, ForceSource
 from app.figures import default_title, figure_for_recording
 from app.sim.claims import convergence
@@ -87,7 +88,7 @@ def test_a_new_controller_is_one_spec(monkeypatch: pytest.MonkeyPatch) -> None:
     # the published page shows its sensor row, and the help texts name both sensor readers
     rows = dict(scenario_rows(Scenario(controller=spec.name), spec))
     assert "force sensor" in rows
-    help_text = " ".join(build_parser()._subparsers._group_actions[0].choices["run"].format_help().split())  # type: ignore[union-attr]
+    help_text = " ".join(command_help("run").split())
     assert help_text.count("only the measured and sensor_adaptive controllers read the sensor") == 2
     assert "measured controller reads the sensor" not in help_text
 
