@@ -34,6 +34,24 @@ def launch_chromium(playwright: Any) -> Any:
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
 
 
+#: Clicks each notification's close button from the page's own script (`.click()` in the page): a
+#: playwright click waits for the renderer to take a real input event, which a loaded machine's
+#: software renderer can hold off past any budget (seen here: 30 s at load average 12).
+_CLOSE_NOTICES = """(only) => {
+  let closed = 0;
+  for (const note of document.querySelectorAll('.mantine-Notification-root')) {
+    const button = note.querySelector('.mantine-Notification-closeButton');
+    if (button && (!only || note.textContent.includes(only))) { button.click(); closed += 1; }
+  }
+  return closed;
+}"""
+
+
+def close_notices(page: Any, containing: str = "") -> int:
+    """Close the page's notifications (only those whose text holds `containing`, if given); how many."""
+    return int(page.evaluate(_CLOSE_NOTICES, containing))
+
+
 def require_chromium() -> None:
     """Skip the calling test module without chromium; fail instead under CI, which installs it."""
     import pytest  # only the tests need it; the benchmarks import this module too
@@ -91,9 +109,7 @@ def app_page(
             page.get_by_role("tab", name="Controller").wait_for(timeout=timeout * 1000)
             wait_for(lambda: _camera_ready(lab), timeout=timeout, what="the client camera")
             if close_notice:
-                close = page.locator(".mantine-Notification-closeButton")
-                if close.count():
-                    close.first.click()
+                close_notices(page)
             yield page, errors
         finally:
             context.close()  # before the server stops: with the context open, stop takes seconds

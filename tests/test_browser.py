@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import app_page, project_to_page, require_chromium
+from chromium import app_page, close_notices, project_to_page, require_chromium
 from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -91,9 +91,7 @@ def _image(png: bytes) -> np.ndarray:
 def test_page_connects_and_canvas_renders(app: App) -> None:
     wait_for(lambda: shared(app.lab).runner.snapshot.t > 1.0, what="the robot moving (t > 1 s)")
     wait_for(lambda: shared(app.lab).frames > 10, what="scene frames")
-    close = app.page.locator(".mantine-Notification-closeButton")
-    if close.count():
-        close.first.click()
+    close_notices(app.page)
     img = _image(app.page.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000))
     assert img.std() > 10.0, "the 3D canvas is blank"
     blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)  # the platform's blue

@@ -17,7 +17,7 @@ from typing import Any
 
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import close_notices, launch_chromium, require_chromium
 from live_app import lab_mode, shared
 
 from app.sim.recorder import COLUMNS, read_csv
@@ -68,9 +68,7 @@ def sim_time(page: Any) -> float:
 
 
 def shot(page: Any, name: str, tmp: Path) -> Path:
-    close = page.locator(".mantine-Notification-closeButton")
-    for i in range(close.count()):
-        close.nth(i).click()
+    close_notices(page)
     path = Path(SHOTS or tmp) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(path))

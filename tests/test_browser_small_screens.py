@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, project_to_page, require_chromium
+from chromium import close_notices, launch_chromium, project_to_page, require_chromium
 from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
@@ -45,9 +45,7 @@ def _open(pw: Any, lab: AppServer, width: int, height: int) -> tuple[Any, Any]:
     page = browser.new_context(viewport={"width": width, "height": height}).new_page()
     page.goto(lab.urls()[0], timeout=TIMEOUT * 1000)
     page.get_by_role("tab", name="Controller").wait_for(timeout=TIMEOUT * 1000)
-    close = page.locator(".mantine-Notification-closeButton")
-    if close.count():
-        close.first.click()
+    close_notices(page)
     return browser, page
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import close_notices, launch_chromium, require_chromium
 from live_app import panel, shared
 
 from app.sim.scenario import Scenario
@@ -126,9 +126,7 @@ def test_rewind_to_the_flip_and_branch_with_another_kf(app: tuple[AppServer, Any
     wait_for(lambda: "branched at t = 3.50 s" in page.locator("body").inner_text(), what="the readout")
     if SCREENSHOT:  # back to 1.2 s after the flip, where the original is furthest off
         set_value(seat.timeline.slider, 5.2)
-        close = page.locator(".mantine-Notification-closeButton")
-        if close.count():
-            close.first.click()
+        close_notices(page)
         time.sleep(2.0)
         Path(SCREENSHOT).parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=SCREENSHOT)
