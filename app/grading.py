@@ -4,13 +4,15 @@ An `Exercise` (one per lesson that has one, in `lessons/exercises/NN_slug.py`) h
 the student fills in and `Graded` criteria, each worth points and measured from short runs of the
 student's file (and of the built-in law it should reproduce). `grade` runs them; `table` prints
 them; `gradescope` gives Gradescope's results JSON (`{"score", "tests": [{"name", "score",
-"max_score", "output"}]}`) so a course can drop `mm-lab grade` into its autograder.
+"max_score", "output"}]}`) so a course can drop `mm-lab grade` into its autograder. A teacher's
+criteria file (`load_criteria`: `CRITERIA = (Graded(...), ...)`) adds hidden tests, each with its
+Gradescope `visibility`; the results JSON never shows what a hidden test runs.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,9 @@ from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.supervisor import Supervision, current
 
+#: Gradescope's test visibilities: shown at once, never, after the due date, once grades are published.
+VISIBILITIES = ("visible", "hidden", "after_due_date", "after_published")
+
 #: What a criterion measures: (passed, one paragraph saying what was measured and, if failed, why).
 Measure = Callable[["Runs"], tuple[bool, str]]
 
@@ -35,6 +40,11 @@ class Graded:
     name: str
     points: float
     measure: Measure
+    visibility: str = "visible"  #: Gradescope's (VISIBILITIES); not "visible": a hidden test
+
+    def __post_init__(self) -> None:
+        if self.visibility not in VISIBILITIES:
+            raise ValueError(f"criterion {self.name!r}: visibility must be one of {', '.join(VISIBILITIES)}")
 
 
 @dataclass(frozen=True)
@@ -62,6 +72,7 @@ class Result:
     score: float
     max_score: float
     output: str
+    visibility: str = "visible"  #: the criterion's (Graded.visibility)
 
 
 class Runs:
@@ -108,7 +119,10 @@ def grade(exercise: Exercise, path: str | Path, supervision: Supervision | None 
     try:
         file.loaded()
     except ControllerFileError as exc:
-        return [Result(c.name, 0.0, float(c.points), f"the file does not load: {exc}") for c in exercise.criteria]
+        return [
+            Result(c.name, 0.0, float(c.points), f"the file does not load: {exc}", c.visibility)
+            for c in exercise.criteria
+        ]
     runs = Runs(file, limits)
     results = []
     for c in exercise.criteria:
@@ -116,7 +130,7 @@ def grade(exercise: Exercise, path: str | Path, supervision: Supervision | None 
             passed, output = c.measure(runs)
         except Exception as exc:  # a criterion that cannot be measured on this file scores 0, with why
             passed, output = False, f"could not be measured: {type(exc).__name__}: {exc}"
-        results.append(Result(c.name, float(c.points) if passed else 0.0, float(c.points), output))
+        results.append(Result(c.name, float(c.points) if passed else 0.0, float(c.points), output, c.visibility))
     return results
 
 
@@ -132,11 +146,29 @@ def table(results: Sequence[Result]) -> str:
 
 
 def gradescope(results: Sequence[Result]) -> dict[str, Any]:
-    """Gradescope's autograder results format."""
-    return {
-        "score": sum(r.score for r in results),
-        "tests": [{"name": r.name, "score": r.score, "max_score": r.max_score, "output": r.output} for r in results],
-    }
+    """Gradescope's autograder results format; a hidden test's output says only whether it passed."""
+    return {"score": sum(r.score for r in results), "tests": [_test(r) for r in results]}
+
+
+def _test(r: Result) -> dict[str, Any]:
+    if r.visibility == "visible":
+        return {"name": r.name, "score": r.score, "max_score": r.max_score, "output": r.output}
+    verdict = "passed" if r.score == r.max_score else "not passed"
+    output = f"{verdict} (a hidden test: what it runs is not shown)"
+    return {"name": r.name, "score": r.score, "max_score": r.max_score, "output": output, "visibility": r.visibility}
+
+
+def with_criteria(exercise: Exercise, extra: Sequence[Graded]) -> Exercise:
+    """The exercise with a teacher's criteria added after its own."""
+    return replace(exercise, criteria=(*exercise.criteria, *extra))
+
+
+def load_criteria(path: Path) -> tuple[Graded, ...]:
+    """The CRITERIA a teacher's criteria file defines (`CRITERIA = (Graded(...), ...)`, as in lessons/exercises)."""
+    found = load_defined(path, f"mm_lab_criteria_{path.stem}", "CRITERIA", tuple)
+    if not found or not all(isinstance(c, Graded) for c in found):
+        raise ImportError(f"{path}: CRITERIA must be a non-empty tuple of Graded(...) criteria")
+    return found
 
 
 def exercises_dir() -> Path:

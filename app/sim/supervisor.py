@@ -108,6 +108,15 @@ def prestart() -> None:
     forkserver.ensure_running()
 
 
+def start_warm() -> None:
+    """Start the forkserver and wait until it has warmed the kernels (one worker started and ended)."""
+    worker = Worker()
+    try:
+        worker._start()
+    finally:
+        worker.kill()
+
+
 def rss_bytes(pid: int) -> int:
     """Resident memory of a process [bytes] (0 if it is gone)."""
     try:

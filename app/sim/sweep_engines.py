@@ -63,11 +63,13 @@ MEET_TIMEOUT = 120.0
 _peers: Any = None  # this worker's start-up barrier (set by its initializer)
 
 
-def _init_local_worker(peers: Any) -> None:
+def _init_local_worker(peers: Any, prepare: Callable[[], None] | None = None) -> None:
     global _peers
     # Ctrl-C reaches the whole process group: only the parent handles it (it stops the pool).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm_up()
+    if prepare is not None:
+        prepare()
     _peers = peers
 
 
@@ -77,10 +79,15 @@ def _meet() -> None:
 
 
 class LocalEngine:
-    """Runs on `workers` local processes, each loading the compiled kernels once (its initializer)."""
+    """Runs on `workers` local processes, each loading the compiled kernels once (its initializer).
 
-    def __init__(self, workers: int | None = None) -> None:
+    `prepare` (a module-level function) runs in each worker after that, before the first run
+    (grading: start the supervised workers' forkserver).
+    """
+
+    def __init__(self, workers: int | None = None, prepare: Callable[[], None] | None = None) -> None:
         self.workers = workers or available_cores()
+        self._prepare = prepare
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
         self.name = f"{self.workers} local processes"
@@ -91,7 +98,7 @@ class LocalEngine:
         ctx = multiprocessing.get_context("spawn")
         peers = ctx.Barrier(self.workers)
         self._pool = ProcessPoolExecutor(
-            self.workers, mp_context=ctx, initializer=_init_local_worker, initargs=(peers,)
+            self.workers, mp_context=ctx, initializer=_init_local_worker, initargs=(peers, self._prepare)
         )
         try:  # one meeting per worker: each submit finds no idle process, so all of them start now
             wait([self._pool.submit(_meet) for _ in range(self.workers)])
@@ -147,8 +154,11 @@ class LocalEngine:
 class DaskEngine:
     """Submits the runs to a running Dask distributed scheduler (`dask scheduler`, `dask worker …`)."""
 
-    def __init__(self, address: str, timeout: float = DASK_CONNECT_TIMEOUT) -> None:
+    def __init__(
+        self, address: str, timeout: float = DASK_CONNECT_TIMEOUT, prepare: Callable[[], None] | None = None
+    ) -> None:
         self.address = address
+        self._prepare = prepare  #: run on every worker after warm_up (as LocalEngine's)
         self.name = f"dask {address}"
         self._timeout = timeout
         self._client: Any = None
@@ -170,6 +180,8 @@ class DaskEngine:
             raise ConfigError(f"--dask: the scheduler at {self.address} has no workers ({exc})") from None
         try:  # each worker loads the kernels now, so no run's wall_s includes it; and mm-lab is there
             self._client.run(warm_up)
+            if self._prepare is not None:
+                self._client.run(self._prepare)
         except Exception as exc:
             self._client.close()
             raise ConfigError(
