@@ -96,6 +96,11 @@ def save_figure(rows: Sequence[GradeRow], title: str, path: Path) -> None:
         left.set_ylabel("submissions")
         left.set_xlim(-0.5, full + 0.5)
         left.yaxis.get_major_locator().set_params(integer=True)
+        totals = [row.total for row in rows]
+        left.axvline(statistics.fmean(totals), color="#C44E52", ls="--", label=f"mean {statistics.fmean(totals):.3g}")
+        left.axvline(statistics.median(totals), color="#333333", ls=":", label=f"median {statistics.median(totals):g}")
+        left.legend(fontsize=8.5)
+        left.set_title("totals", fontsize=10)
         names = [_short(c.name) + ("" if c.visibility == "visible" else " (hidden)") for c in stats]
         rates = [100 * c.pass_rate for c in stats]
         y = list(range(len(stats)))[::-1]
@@ -103,6 +108,7 @@ def save_figure(rows: Sequence[GradeRow], title: str, path: Path) -> None:
         right.set_yticks(y, names, fontsize=8)
         right.set_xlim(0, 100)
         right.set_xlabel("pass rate [% of submissions with the criterion's points]")
+        right.set_title("each criterion", fontsize=10)
         for yi, rate in zip(y, rates, strict=True):
             right.text(min(rate + 1, 88), yi, f"{rate:.0f} %", va="center", fontsize=8)
         fig.suptitle(f"{title}\n{len(rows)} submissions", fontsize=10.5)

@@ -208,3 +208,29 @@ def test_a_submission_without_a_file_is_a_row_and_bad_arguments_exit_2(
             main(["grade", *argv, "--lesson", "5"])
         assert info.value.code == 2
         assert message in capsys.readouterr().err
+
+
+def test_grade_one_file_with_the_teachers_criteria_writes_their_visibility(class_dir: Path, tmp_path: Path) -> None:
+    results = tmp_path / "results.json"
+    argv = ["grade", str(class_dir / "submissions" / "correct.py"), "--criteria", str(class_dir / "hidden_criteria.py")]
+    assert main([*argv, "--lesson", "5", "--results", str(results), "--quiet"]) == 0
+    tests = json.loads(results.read_text())["tests"]
+    assert [t.get("visibility") for t in tests] == [None] * 4 + ["hidden", "after_due_date"]
+    assert tests[4]["output"] == "passed (a hidden test: what it runs is not shown)"
+
+
+def test_the_class_figure_and_statistics(tmp_path: Path) -> None:
+    from app.class_report import save_figure, summary
+    from app.grade_jobs import GradeRow
+    from app.grading import Result
+
+    def row(i: int, a: float, b: float) -> GradeRow:
+        results = (Result("a", a, 1.0, "why a"), Result("b", b, 2.0, "why b", "hidden"))
+        return GradeRow(i, f"s{i}", f"s{i}.py", results, 1.0)
+
+    rows = [row(0, 1, 2), row(1, 0, 2), row(2, 0, 0)]
+    text = summary(rows)
+    assert "total: mean 1.67/3, median 2/3, full marks 1/3" in text
+    assert "     33 %   0.333       0  a (1 points)" in text and "67 %" in text and "[hidden]" in text
+    save_figure(rows, "a class", tmp_path / "class.png")
+    assert (tmp_path / "class.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
