@@ -22,7 +22,16 @@ def _default_text(value: Any) -> str:
     return str(value)
 
 
-def _add_setting(group: Any, s: Setting, default: Any) -> None:
+class _EveryController(argparse.Action):
+    """--controller given again and again (serve): the first is the run's, `controllers` lists all."""
+
+    def __call__(self, parser: Any, namespace: argparse.Namespace, values: Any, option: str | None = None) -> None:
+        given = [*(getattr(namespace, "controllers", None) or []), values]
+        namespace.controllers = given
+        setattr(namespace, self.dest, given[0])
+
+
+def _add_setting(group: Any, s: Setting, default: Any, many_controllers: bool = False) -> None:
     """One flag for one Setting: type, nargs, metavar and help (with the default) from its declaration."""
     text = f"{s.label}{s.unit_suffix}: {s.help}"
     if s.eq:
@@ -35,6 +44,9 @@ def _add_setting(group: Any, s: Setting, default: Any) -> None:
         if s.field == "controller":  # or a student's controller file (app.control.student)
             text += "; or FILE.py, your own controller (README: Write your own controller)"
             kw.update(type=_controller_choice, metavar="{" + ",".join(kw.pop("choices")) + ",FILE.py}")
+            if many_controllers:
+                text += "; repeat it to offer more files in the controller and compare-with dropdowns (the first runs)"
+                kw["action"] = _EveryController
     elif s.kind == "vector":
         kw.update(type=float, nargs="+" if len(s.sizes) > 1 else s.sizes[0])
         text += f" ({' or '.join(str(n) for n in s.sizes)} values)"
@@ -45,12 +57,15 @@ def _add_setting(group: Any, s: Setting, default: Any) -> None:
     group.add_argument(s.flag, help=text.replace("%", "%%"), **kw)
 
 
-def add_scenario_options(p: argparse.ArgumentParser) -> None:
-    """The scenario flags shared by run and serve, one per Setting with a flag; None means 'scenario default'."""
+def add_scenario_options(p: argparse.ArgumentParser, many_controllers: bool = False) -> None:
+    """The scenario flags shared by run and serve, one per Setting with a flag; None means 'scenario default'.
+
+    many_controllers: --controller may be repeated (serve), all of them in `controllers`.
+    """
     defaults = Scenario()
     g = p.add_argument_group("scenario (defaults: the paper's section 5)")
     for s in CLI_SETTINGS:
-        _add_setting(g, s, getattr(defaults, s.field))
+        _add_setting(g, s, getattr(defaults, s.field), many_controllers)
     g.add_argument("--from", dest="from_file", metavar="FILE", help="start from the scenario of a CSV or JSON output")
     g.add_argument("--urdf", metavar="FILE", help="robot description (default: the paper's robot, shipped)")
 

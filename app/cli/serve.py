@@ -53,9 +53,9 @@ def register(sub: Any) -> None:
     )
     cls.add_argument("--passcode", metavar="CODE", help="presenter mode's passcode (default: random, printed)")
     cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
-    add_scenario_options(srv)
+    add_scenario_options(srv, many_controllers=True)
     add_supervision_options(srv)
-    srv.set_defaults(func=cmd_serve)
+    srv.set_defaults(func=cmd_serve, controllers=[])
 
 
 def check_serve_options(
@@ -128,6 +128,7 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         apply_supervision(args)
         if replay is None or args.controller is not None:
             trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
+        offer_controller_files(args.controllers, replay is not None)
         robot = load_robot(args.urdf)
         if replay is not None:
             warn_if_other_plant(replay, robot)
@@ -150,6 +151,19 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         replay=replay,
     )
     return 0
+
+
+def offer_controller_files(controllers: list[str], replay: bool) -> None:
+    """Every controller file of a repeated --controller in the dropdowns; exit 2 if one does not load."""
+    from app.control.controllers import is_controller_file
+    from app.sim.controller_files import offer
+
+    files = [c for c in controllers if is_controller_file(c)]
+    if len(controllers) > 1 and replay:
+        raise MMLabError("--replay takes one --controller (the controller file the recording ran)")
+    for file in files:
+        trust_controller_file(file)  # the file and the line of one that does not load
+    offer(list(dict.fromkeys(files)))
 
 
 def replay_from_args(args: argparse.Namespace) -> SavedRun:

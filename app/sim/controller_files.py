@@ -1,7 +1,8 @@
 """The controller files the command line named: trusted, probed by a supervised worker, re-loaded on save.
 
 Security: a file runs only when the command line names it (`trust`); `trusted` refuses any other
-path, so a path arriving in a CSV, a JSON or a websocket message is never run. Even a trusted file
+path, so a path arriving in a CSV, a JSON or a websocket message is never run. `offer` lists the
+files `mm-lab serve --controller a.py --controller b.py` named in the live app's dropdowns. Even a trusted file
 is executed only in a worker process (`app.sim.supervisor`): here the server keeps what a load
 found (`ControllerInfo`: its name, n_states) or why it did not load.
 """
@@ -118,3 +119,18 @@ def trusted(path: str | Path) -> ControllerFile:
             f"when you name it with --controller {path}"
         )
     return found
+
+
+_OFFERED: list[Path] = []
+
+
+def offer(paths: list[str | Path]) -> list[ControllerFile]:
+    """Trust these files and offer them (only them, in this order) in the live app's dropdowns."""
+    files = [trust(p) for p in paths]
+    _OFFERED[:] = [f.path.resolve() for f in files]
+    return files
+
+
+def offered() -> list[ControllerFile]:
+    """The files `offer` named last."""
+    return [_TRUSTED[p] for p in _OFFERED]

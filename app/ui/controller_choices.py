@@ -3,8 +3,8 @@
 A dropdown shows a file as its `name` and file name ("my force estimator (my_theorem2.py)"); the
 scenario holds the file's path. Only the labels travel to the browser and back: a label is mapped
 to a path here, among the files trusted at start-up (`app.sim.controller_files.trust`), so nothing a
-browser sends is ever used as a path. A file's label follows its `name` across reloads; a
-dropdown is given the new options by `refresh`.
+browser sends is ever used as a path. Every file `serve --controller` named is offered (`offer`).
+A file's label follows its `name` across reloads; a dropdown is given the new options by `refresh`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 from app.control.controllers import CONTROLLERS, is_controller_file
 from app.errors import ConfigError
-from app.sim.controller_files import ControllerFile, trusted
+from app.sim.controller_files import ControllerFile, offered, trusted
 from app.sim.scenario import Scenario
 from app.ui.literal import literal, literal_code
 from app.ui.panel_text import controller_markdown
@@ -30,8 +30,9 @@ class ControllerChoices:
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> ControllerChoices:
-        """The built-ins, plus the scenario's controller file if it names one (it must be trusted)."""
-        return cls([trusted(scenario.controller)] if is_controller_file(scenario.controller) else [])
+        """The built-ins, the scenario's controller file if it names one (it must be trusted), the offered files."""
+        files = [trusted(scenario.controller)] if is_controller_file(scenario.controller) else []
+        return cls([*files, *(f for f in offered() if f not in files)])
 
     @classmethod
     def for_recording(cls, scenario: Scenario) -> ControllerChoices:
