@@ -234,3 +234,37 @@ def test_the_class_figure_and_statistics(tmp_path: Path) -> None:
     assert "     33 %   0.333       0  a (1 points)" in text and "67 %" in text and "[hidden]" in text
     save_figure(rows, "a class", tmp_path / "class.png")
     assert (tmp_path / "class.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_leaderboard_ranks_theorem_3_above_no_compensation_and_a_looping_file_last(tmp_path: Path) -> None:
+    solutions = ROOT / "lessons" / "exercises" / "solutions"
+    theorem_3 = (solutions / "07_parameter_estimation.py").read_text()
+    (tmp_path / "theorem3.py").write_text(theorem_3)
+    (tmp_path / "none.py").write_text((solutions / "03_no_compensation.py").read_text())
+    looping = "\n_good = control\n\n\ndef control(obs):\n    while obs.t > 0.5:\n        pass\n    return _good(obs)\n"
+    (tmp_path / "loops.py").write_text(theorem_3 + looping)
+    out, page = tmp_path / "board.csv", tmp_path / "board.html"
+    argv = ["leaderboard", str(tmp_path / "*.py"), "--lesson", "7", "--samples", "1", "--duration", "3"]
+    argv += ["--call-limit", "0.5", "--out", str(out), "--html", str(page), "--anonymise", "--quiet"]
+    assert main(argv) == 0
+    rows = list(csv.DictReader(out.open(newline="")))
+    assert [r["id"] for r in rows] == ["theorem3", "none", "loops"]
+    assert float(rows[0]["e_ee_rms"]) < float(rows[1]["e_ee_rms"]) and rows[2]["completed"] == "0"
+    assert "loops.py:" in rows[2]["reason"] and "did not return within 0.5 s" in rows[2]["reason"]
+    text = page.read_text()
+    assert "loops" not in text and "theorem3" not in text and "submission 1" in text
+    assert "src=" not in text and "href=" not in text and "<script" not in text  # offline: nothing fetched
+
+
+def test_the_leaderboard_page_shows_ids_and_reasons_literally() -> None:
+    from app.leaderboard import Entry, ranked
+    from app.leaderboard_page import page
+
+    good = Entry(0, "<i>alice&", "a.py", ({"e_ee_rms": 0.1, "e_ee_final": 0.01},), "", 1.0)
+    early = Entry(1, "bob", "b.py", (None,), "controller_error: b.py:3: <script>alert(1)</script>", 1.0)
+    tied = Entry(2, "carol", "c.py", ({"e_ee_rms": 0.1, "e_ee_final": 0.001},), "", 1.0)
+    entries = ranked([early, good, tied], "e_ee_rms", "e_ee_final")
+    assert [e.id for e in entries] == ["carol", "<i>alice&", "bob"]  # the second metric breaks the tie
+    text = page(entries, "e_ee_rms", "e_ee_final", "a <b>class</b>", "1 scenario", anonymise=False)
+    assert "&lt;i&gt;alice&amp;" in text and "&lt;script&gt;" in text
+    assert "<i>" not in text and "<script" not in text and "<b>" not in text

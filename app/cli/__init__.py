@@ -1,4 +1,4 @@
-"""`mm-lab run | serve | figures | publish | sweep | exercise | grade`: the command line (argparse).
+"""`mm-lab run | serve | figures | publish | sweep | exercise | grade | leaderboard`: the command line (argparse).
 
 Each command is a module with `register(subparsers)`; `COMMANDS` lists them in `--help` order.
 """
@@ -10,12 +10,12 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from app.cli import exercise, figures, grade, publish, run, serve, sweep
+from app.cli import exercise, figures, grade, leaderboard, publish, run, serve, sweep
 from app.cli.common import Parser
 from app.cli.lesson import lesson_main
 from app.errors import MMLabError
 
-COMMANDS: tuple[ModuleType, ...] = (run, serve, figures, publish, sweep, exercise, grade)
+COMMANDS: tuple[ModuleType, ...] = (run, serve, figures, publish, sweep, exercise, grade, leaderboard)
 
 __all__ = ["COMMANDS", "build_parser", "lesson_main", "main"]
 

@@ -49,7 +49,7 @@ def is_class_grade(args: argparse.Namespace) -> bool:
     return Path(args.files[0]).is_dir() or bool(re.search(r"[*?\[]", args.files[0]))
 
 
-def _engine(args: argparse.Namespace, n: int) -> Any:
+def engine_for(args: argparse.Namespace, n: int) -> Any:
     from app.grade_jobs import prepare_worker
     from app.sim.sweep_engines import DaskEngine, LocalEngine, SerialEngine, available_cores
 
@@ -145,7 +145,7 @@ def cmd_grade_class(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         exercise = exercise_of_args(args)
         jobs = _jobs(args, exercise)
         _check_outputs(args)
-        engine = _engine(args, len(jobs))
+        engine = engine_for(args, len(jobs))
         if not args.dask:
             warn_if_compiling(args.quiet)
         stack.enter_context(engine)
