@@ -46,7 +46,8 @@ def measure(workers: int, jobs: list[GradeJob]) -> tuple[str, float]:
     totals = sorted({r.total for r in rows if isinstance(r, GradeRow)})
     assert totals == [1.0, 10.0], totals
     rate = 60 * len(jobs) / wall
-    return f"| {workers} | {rate:.1f} | {wall / len(jobs):.2f} | {startup:.1f} |", rate
+    load = os.getloadavg()[0]  # other work on the same cores: with load >= cores, more workers cannot help
+    return f"| {workers} | {rate:.1f} | {wall / len(jobs):.2f} | {startup:.1f} | {load:.1f} |", rate
 
 
 def main() -> None:
@@ -55,8 +56,8 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}; cores: {os.cpu_count()}")
     print(f"{args.submissions} submissions of lesson 5 (half full marks, half 1/10) per engine\n")
-    print("| workers | grades per minute | s per grade | start-up [s] |")
-    print("|---|---|---|---|")
+    print("| workers | grades per minute | s per grade | start-up [s] | load average after |")
+    print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         jobs = make_class(Path(tmp), args.submissions)
         rates = []
