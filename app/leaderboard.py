@@ -13,7 +13,10 @@ import statistics
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from app.sim.recorder import Recording
 
 #: Metrics a leaderboard ranks by, lower is better.
 RANK_METRICS = ("e_ee_rms", "e_ee_final", "e_ee_max_tail", "f_err_final", "f_settle")
@@ -30,6 +33,7 @@ class LeaderJob:
     scenarios: tuple[dict[str, Any], ...]
     call_seconds: float
     memory_mb: float
+    keep: bool = False  #: send the first scenario's recording back (the page's replays)
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,7 @@ class Entry:
     metrics: tuple[dict[str, Any] | None, ...]  #: per scenario; None: the run stopped early
     reason: str  #: the first run that stopped early, why ("" if every run completed)
     wall_s: float
+    recording: Recording | None = None  #: the first scenario's run (LeaderJob.keep)
 
     @property
     def completed(self) -> int:
@@ -73,6 +78,7 @@ def run_entry(job: LeaderJob) -> Entry:
     limits = Supervision(call_seconds=job.call_seconds, memory_mb=job.memory_mb)
     metrics: list[dict[str, Any] | None] = []
     reason = ""
+    first: Recording | None = None
     try:
         prepare_worker()
         file = trust(job.path)  # the command line named it
@@ -83,6 +89,7 @@ def run_entry(job: LeaderJob) -> Entry:
                 rec = sim.run()
             finally:
                 sim.close()
+            first = first or (rec if job.keep else None)
             if rec.status == "ok":
                 metrics.append(run_metrics(rec, Tolerances()))
             else:
@@ -93,7 +100,7 @@ def run_entry(job: LeaderJob) -> Entry:
     except Exception as exc:  # the file's failures are its runs' statuses already; this is any other
         reason = f"not run: {describe(exc)}"
     metrics += [None] * (len(job.scenarios) - len(metrics))
-    return Entry(job.index, job.id, job.path, tuple(metrics), reason, time.perf_counter() - t0)
+    return Entry(job.index, job.id, job.path, tuple(metrics), reason, time.perf_counter() - t0, first)
 
 
 def ranked(entries: Sequence[Entry], metric: str, tie: str) -> list[Entry]:

@@ -57,14 +57,24 @@ def _chart(entries: Sequence[Entry], metric: str, anonymise: bool) -> str:
     )
 
 
-def page(entries: Sequence[Entry], metric: str, tie: str, title: str, scenarios: str, anonymise: bool) -> str:
-    """The whole page (entries ranked best first)."""
+def page(
+    entries: Sequence[Entry],
+    metric: str,
+    tie: str,
+    title: str,
+    scenarios: str,
+    anonymise: bool,
+    replays: dict[int, str] | None = None,
+) -> str:
+    """The whole page (entries ranked best first); `replays`: rank -> the relative path of its published run."""
     rows = []
+    replays = replays or {}
     for rank, e in enumerate(entries, 1):
+        link = f' · <a href="{html.escape(replays[rank])}">replay</a>' if rank in replays else ""
         n = len(e.metrics)
         cls = "" if e.completed == n else ' class="early"'
         rows.append(
-            f"<tr{cls}><td class=n>{rank}</td><td>{html.escape(name_of(e, anonymise))}</td>"
+            f"<tr{cls}><td class=n>{rank}</td><td>{html.escape(name_of(e, anonymise))}{link}</td>"
             f"<td class=n>{e.completed}/{n}</td><td class=n>{_number(e.mean(metric))}</td>"
             f"<td class=n>{_number(e.mean(tie))}</td><td>{html.escape(_reason(e, anonymise))}</td></tr>"
         )

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -245,7 +246,7 @@ def test_the_leaderboard_ranks_theorem_3_above_no_compensation_and_a_looping_fil
     (tmp_path / "loops.py").write_text(theorem_3 + looping)
     out, page = tmp_path / "board.csv", tmp_path / "board.html"
     argv = ["leaderboard", str(tmp_path / "*.py"), "--lesson", "7", "--samples", "1", "--duration", "3"]
-    argv += ["--call-limit", "0.5", "--out", str(out), "--html", str(page), "--anonymise", "--quiet"]
+    argv += ["--call-limit", "0.5", "--out", str(out), "--html", str(page), "--anonymise", "--replays", "1", "--quiet"]
     assert main(argv) == 0
     rows = list(csv.DictReader(out.open(newline="")))
     assert [r["id"] for r in rows] == ["theorem3", "none", "loops"]
@@ -253,7 +254,10 @@ def test_the_leaderboard_ranks_theorem_3_above_no_compensation_and_a_looping_fil
     assert "loops.py:" in rows[2]["reason"] and "did not return within 0.5 s" in rows[2]["reason"]
     text = page.read_text()
     assert "loops" not in text and "theorem3" not in text and "submission 1" in text
-    assert "src=" not in text and "href=" not in text and "<script" not in text  # offline: nothing fetched
+    assert "src=" not in text and "<script" not in text  # offline: nothing fetched
+    assert re.findall(r'href="([^"]*)"', text) == ["board_replays/1.html"]  # the winner's run, published
+    replay = (tmp_path / "board_replays" / "1.html").read_text()
+    assert "theorem3" not in replay and "submission_3.py" in replay  # the third named (sorted glob)
 
 
 def test_the_leaderboard_page_shows_ids_and_reasons_literally() -> None:

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.atomic import atomic_open, write_text
+from app.atomic import atomic_open, write_bytes, write_text
 from app.cli.common import add_supervision_options, apply_supervision, check_writable, warn_if_compiling
 from app.cli.grade_class import engine_for
 from app.errors import MMLabError
@@ -53,6 +53,13 @@ def register(sub: Any) -> None:
     p.add_argument("--out", metavar="FILE.csv", help="the ranked table")
     p.add_argument("--html", metavar="FILE.html", help="one offline page: the table and a chart")
     p.add_argument("--anonymise", action="store_true", help="the page names submissions by number, not id")
+    p.add_argument(
+        "--replays",
+        type=int,
+        default=3,
+        metavar="N",
+        help="with --html, publish the first scenario's run of the top N as replays beside it; default %(default)s",
+    )
     engine = p.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
     engine.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on a running Dask distributed scheduler")
@@ -114,6 +121,7 @@ def _jobs(args: argparse.Namespace, scenarios: list[dict[str, Any]]) -> list[Lea
             tuple(scenarios),
             args.call_limit,
             args.memory_limit,
+            bool(args.html and args.replays > 0),
         )
         for i, s in enumerate(subs)
     ]
@@ -126,6 +134,32 @@ def _write_csv(path: str, entries: list[Entry], metric: str, tie: str) -> None:
         for rank, e in enumerate(entries, 1):
             values = [f"{e.mean(m):.6g}" if e.mean(m) != float("inf") else "" for m in (metric, tie)]
             w.writerow([rank, e.id, e.file, e.completed, len(e.metrics), *values, e.reason, f"{e.wall_s:.2f}"])
+
+
+def _publish_replays(html_path: Path, entries: list[Entry], top: int, anonymise: bool) -> dict[int, str]:
+    """The top entries' first runs as published pages in FILE_replays/ (rank -> path relative to the page)."""
+    import dataclasses
+
+    from app.model.robot import load_robot
+    from app.ui.publish import publish_html
+
+    chosen = [(rank, e) for rank, e in enumerate(entries[:top], 1) if e.recording is not None and not e.reason]
+    if not chosen:
+        return {}
+    folder = html_path.with_name(f"{html_path.stem}_replays")
+    folder.mkdir(exist_ok=True)
+    robot = load_robot()
+    links = {}
+    for rank, e in chosen:
+        rec = e.recording
+        assert rec is not None
+        if anonymise:  # no path, no `name` of the file: the page shows the rows of `submission N`
+            rec = dataclasses.replace(
+                rec, scenario={**rec.scenario, "controller": f"submission_{e.index + 1}.py"}, spec=None
+            )
+        write_bytes(folder / f"{rank}.html", publish_html(rec, robot, f"{rank}.csv"))
+        links[rank] = f"{folder.name}/{rank}.html"
+    return links
 
 
 def cmd_leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -141,6 +175,8 @@ def cmd_leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         for out in (args.out, args.html):
             if out:
                 check_writable(Path(out))
+        if args.replays < 0:
+            raise MMLabError(f"--replays must be >= 0, got {args.replays}")
         engine = engine_for(args, len(jobs))
         if not args.dask:
             warn_if_compiling(args.quiet)
@@ -161,7 +197,8 @@ def cmd_leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         _write_csv(args.out, entries, args.metric, args.tie_metric)
     if args.html:
         title = f"Leaderboard: lesson {args.lesson}"
-        write_text(args.html, page(entries, args.metric, args.tie_metric, title, what, args.anonymise))
+        replays = _publish_replays(Path(args.html), entries, args.replays, args.anonymise)
+        write_text(args.html, page(entries, args.metric, args.tie_metric, title, what, args.anonymise, replays))
     if not args.quiet:
         print(f"{what}, ranked by the mean {args.metric}:")
         for rank, e in enumerate(entries, 1):
