@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from app.grading import Exercise, Result, grade, load_criteria, with_criteria
+from app.grading import Exercise, Result, find_exercise, grade, load_criteria, with_criteria
 from app.sim.supervisor import Supervision
 
 
@@ -49,9 +49,7 @@ class GradeRow:
 
 def exercise_of(lesson: str, criteria: str | None) -> Exercise:
     """The lesson's exercise with the teacher's criteria added."""
-    from app.cli.exercise import find_exercise
-
-    ex: Exercise = find_exercise(lesson)
+    ex = find_exercise(lesson)
     return ex if criteria is None else with_criteria(ex, load_criteria(Path(criteria)))
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from app.control.student import ControllerFileError
+from app.errors import MMLabError
 from app.lesson import lessons_dir, load_defined
 from app.sim.controller_files import ControllerFile, trust
 from app.sim.recorder import Recording
@@ -179,6 +180,17 @@ def exercises_dir() -> Path:
 def load_exercise_file(path: Path) -> Exercise:
     """The EXERCISE defined by one exercise file."""
     return load_defined(path, f"lessons.exercises._{path.stem}", "EXERCISE", Exercise)
+
+
+def find_exercise(name: str) -> Exercise:
+    """The exercise of the lesson `name` names (number, slug or NN_slug); MMLabError if none."""
+    exercises = discover_exercises()
+    key = Path(name).name.removesuffix(".py")
+    for ex in exercises:
+        if (key.isdigit() and int(key) == ex.lesson) or key in (ex.slug, f"{ex.lesson:02d}_{ex.slug}"):
+            return ex
+    choices = ", ".join(f"{ex.lesson} ({ex.slug})" for ex in exercises)
+    raise MMLabError(f"no exercise for lesson {name!r}; lessons with an exercise: {choices}")
 
 
 def discover_exercises() -> list[Exercise]:

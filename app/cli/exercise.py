@@ -21,15 +21,9 @@ def register(sub: Any) -> None:
 
 def find_exercise(name: str) -> Any:
     """The exercise of the lesson a LESSON argument names (number, slug or NN_slug)."""
-    from app.grading import discover_exercises
+    from app.grading import find_exercise as find
 
-    exercises = discover_exercises()
-    key = Path(name).name.removesuffix(".py")
-    for ex in exercises:
-        if (key.isdigit() and int(key) == ex.lesson) or key in (ex.slug, f"{ex.lesson:02d}_{ex.slug}"):
-            return ex
-    choices = ", ".join(f"{ex.lesson} ({ex.slug})" for ex in exercises)
-    raise MMLabError(f"no exercise for lesson {name!r}; lessons with an exercise: {choices}")
+    return find(name)
 
 
 def cmd_exercise(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

@@ -153,7 +153,11 @@ def cmd_grade_class(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         parser.error(str(exc))
     t0 = time.perf_counter()
     with stack:
-        rows = _run(args, exercise, jobs, engine)
+        try:
+            rows = _run(args, exercise, jobs, engine)
+        except KeyboardInterrupt:  # Ctrl-C: the grades in progress are dropped, the workers end now
+            engine.stop()
+            raise
     wall = time.perf_counter() - t0
     names = [c.name for c in exercise.criteria]
     if args.out:

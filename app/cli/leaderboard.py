@@ -108,10 +108,15 @@ def scenarios_of(args: argparse.Namespace) -> list[dict[str, Any]]:
 
 
 def _jobs(args: argparse.Namespace, scenarios: list[dict[str, Any]]) -> list[LeaderJob]:
+    from app.grading import find_exercise
     from app.leaderboard import LeaderJob
     from app.submissions import find_submissions
 
-    subs = find_submissions(args.files, "controller.py")
+    try:  # a student folder's file: the one named as the lesson's template, if it has an exercise
+        template = find_exercise(args.lesson).template.name
+    except MMLabError:
+        template = "controller.py"
+    subs = find_submissions(args.files, template)
     return [
         LeaderJob(
             i,
@@ -185,12 +190,17 @@ def cmd_leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         parser.error(str(exc))
     got: list[Entry] = []
     with stack:
-        for job, entry in engine.imap(run_entry, jobs):
-            if not isinstance(entry, Entry):
-                entry = Entry(job.index, job.id, job.path or "", (None,) * len(scenarios), f"not run: {entry}", 0.0)
-            got.append(entry)
-            if not args.quiet:
-                print(f"ran {len(got)}/{len(jobs)}: {entry.id}", file=sys.stderr, flush=True)
+        try:
+            for job, entry in engine.imap(run_entry, jobs):
+                if not isinstance(entry, Entry):
+                    none = (None,) * len(scenarios)
+                    entry = Entry(job.index, job.id, job.path or "", none, f"not run: {entry}", 0.0)
+                got.append(entry)
+                if not args.quiet:
+                    print(f"ran {len(got)}/{len(jobs)}: {entry.id}", file=sys.stderr, flush=True)
+        except KeyboardInterrupt:  # Ctrl-C: the runs in progress are dropped, the workers end now
+            engine.stop()
+            raise
     entries = ranked(got, args.metric, args.tie_metric)
     what = f"{len(scenarios)} scenarios of lesson {args.lesson}"
     if args.out:
