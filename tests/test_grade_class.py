@@ -1,9 +1,10 @@
 """Grading a class: one command grades a folder of submissions on 2 local workers or a 2-worker Dask cluster.
 
 The folder mixes plain files and Gradescope's per-student `submission_ID/` folders: the Theorem 2
-solution and the usual ways a submission fails (a flipped sign, raises at 2 s, NaN, loops, a
-syntax error, no `control`, a wrong shape, a missing module). A teacher's criteria file adds a
-hidden and an after-due-date test. `--call-limit 0.5` keeps the looping file's cost low.
+solution and the usual ways a submission fails (a flipped sign, raises at 2 s, NaN, loops,
+allocates without bound, a syntax error, no `control`, a wrong shape, a missing module). A
+teacher's criteria file adds a hidden and an after-due-date test. `--call-limit 0.5` and
+`--memory-limit 300` keep the looping and allocating files' cost low.
 """
 
 from __future__ import annotations
@@ -59,6 +60,12 @@ SUBMISSIONS: dict[str, tuple[str, str, float, str]] = {
         0,
         "control(obs) did not return within 0.5 s",
     ),
+    "1004": (
+        "submission_1004/allocates.py",
+        "import numpy as np\n\nKEEP = []\n" + _with_return("    KEEP.append(np.ones(5_000_000))\n" + RETURN),
+        0,
+        "used more than 300 MB of memory",
+    ),
     "syntax": ("syntax.py", "def control(obs)\n", 0, ":1: syntax error"),
     "no_control": ("no_control.py", "name = 'nothing here'\n", 0, "defines no function control(obs)"),
     "shape": ("shape.py", _with_return('    return {"tau": tau_x[:3], "state_dot": F_hat_dot}\n'), 0, "of shape (3,)"),
@@ -83,7 +90,7 @@ CRITERIA = (
            visibility="after_due_date"),
 )
 """
-ARGS = ["--lesson", "5", "--call-limit", "0.5", "--time-limit", "60", "--quiet"]
+ARGS = ["--lesson", "5", "--call-limit", "0.5", "--memory-limit", "300", "--time-limit", "60", "--quiet"]
 
 
 @pytest.fixture(autouse=True)
