@@ -279,3 +279,22 @@ def test_the_leaderboard_page_shows_ids_and_reasons_literally() -> None:
     text = page(entries, "e_ee_rms", "e_ee_final", "a <b>class</b>", "1 scenario", anonymise=False)
     assert "&lt;i&gt;alice&amp;" in text and "&lt;script&gt;" in text
     assert "<i>" not in text and "<script" not in text and "<b>" not in text
+
+
+def _usage_flags(command: str) -> set[str]:
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    usage = sub.choices[command].format_usage()  # type: ignore[index]
+    return set(re.findall(r"\[(--[a-z][a-z0-9-]*)", usage)) - {"--help"}
+
+
+def test_readme_synopses_of_a_class_grade_and_the_leaderboard_are_the_generated_flags() -> None:
+    readme = (ROOT / "README.md").read_text()
+    grade = re.search(r"```\nmm-lab grade SUBMISSION (.*?)```", readme, re.S)
+    assert grade is not None
+    assert set(re.findall(r"\[(--[a-z][a-z0-9-]*)", grade.group(1))) | {"--results"} == _usage_flags("grade")
+    board = re.search(r"`mm-lab leaderboard SUBMISSION\.\.\. (.*?)`", readme, re.S)
+    assert board is not None
+    documented = set(re.findall(r"\[(--[a-z][a-z0-9-]*)", board.group(1)))
+    assert documented <= _usage_flags("leaderboard") and {"--metric", "--samples", "--html"} <= documented
