@@ -298,3 +298,24 @@ def test_readme_synopses_of_a_class_grade_and_the_leaderboard_are_the_generated_
     assert board is not None
     documented = set(re.findall(r"\[(--[a-z][a-z0-9-]*)", board.group(1)))
     assert documented <= _usage_flags("leaderboard") and {"--metric", "--samples", "--html"} <= documented
+
+
+def test_the_leaderboards_scenarios_are_seeded_draws_over_the_lesson_or_read_from_a_file(tmp_path: Path) -> None:
+    from app.cli import build_parser
+    from app.cli.leaderboard import scenarios_of
+    from app.errors import MMLabError
+
+    def drawn(*flags: str) -> list[dict[str, object]]:
+        return scenarios_of(build_parser().parse_args(["leaderboard", "x.py", "--lesson", "7", *flags]))
+
+    first = drawn("--samples", "3", "--seed", "4")
+    assert first == drawn("--samples", "3", "--seed", "4") != drawn("--samples", "3", "--seed", "5")
+    assert len(first) == 3 and all(s["duration"] == 4.0 for s in first)
+    assert all(20 <= float(s["force_x"]) <= 80 and -40 <= float(s["force_y"]) <= 40 for s in first)  # type: ignore[arg-type]
+    assert len({(s["force_x"], s["force_y"]) for s in first}) == 3
+    listed = tmp_path / "scenarios.json"
+    listed.write_text(json.dumps([first[0], {"scenario": first[1]}]))
+    assert drawn("--scenarios", str(listed)) == first[:2]
+    listed.write_text('{"not": "a list"}')
+    with pytest.raises(MMLabError, match="not a JSON list of scenarios"):
+        drawn("--scenarios", str(listed))
