@@ -281,23 +281,15 @@ def test_the_leaderboard_page_shows_ids_and_reasons_literally() -> None:
     assert "<i>" not in text and "<script" not in text and "<b>" not in text
 
 
-def _usage_flags(command: str) -> set[str]:
-    from app.cli import build_parser
+def test_the_grading_page_shows_the_generated_usage_of_a_class_grade_and_the_leaderboard() -> None:
+    from app.cli.reference import expand
 
-    sub = next(a for a in build_parser()._actions if a.dest == "command")
-    usage = sub.choices[command].format_usage()  # type: ignore[index]
-    return set(re.findall(r"\[(--[a-z][a-z0-9-]*)", usage)) - {"--help"}
-
-
-def test_readme_synopses_of_a_class_grade_and_the_leaderboard_are_the_generated_flags() -> None:
-    readme = (ROOT / "README.md").read_text()
-    grade = re.search(r"```\nmm-lab grade SUBMISSION (.*?)```", readme, re.S)
-    assert grade is not None
-    assert set(re.findall(r"\[(--[a-z][a-z0-9-]*)", grade.group(1))) | {"--results"} == _usage_flags("grade")
-    board = re.search(r"`mm-lab leaderboard SUBMISSION\.\.\. (.*?)`", readme, re.S)
-    assert board is not None
-    documented = set(re.findall(r"\[(--[a-z][a-z0-9-]*)", board.group(1)))
-    assert documented <= _usage_flags("leaderboard") and {"--metric", "--samples", "--html"} <= documented
+    page = expand((ROOT / "docs" / "grading.md").read_text())
+    for flag in ("--results-dir", "--criteria", "--dask tcp://HOST:PORT", "--workers N"):
+        assert flag in page.split("## Grading a class")[1].split("## Hidden tests")[0]
+    board = page.split("## Leaderboard")[1].split("## Throughput")[0]
+    assert "--anonymise" in board and "--scenarios FILE.json" in board
+    assert "--replays N" in board and "--tie-metric" in board
 
 
 def test_the_leaderboards_scenarios_are_seeded_draws_over_the_lesson_or_read_from_a_file(tmp_path: Path) -> None:

@@ -36,13 +36,14 @@ def _add_setting(group: Any, s: Setting, default: Any, many_controllers: bool = 
     text = f"{s.label}{s.unit_suffix}: {s.help}"
     if s.eq:
         text += f", {s.eq}"
-    if s.cli_help:
-        text += f"; {s.cli_help}"
+    extra = s.cli_help() if callable(s.cli_help) else s.cli_help
+    if extra:
+        text += f"; {extra}"
     kw: dict[str, Any] = {"dest": s.field, "metavar": s.metavar}
     if s.kind == "choice":
         kw.update(choices=list((s.cli_choices or s.choices or tuple)()), metavar=None)
         if s.field == "controller":  # or a student's controller file (app.control.student)
-            text += "; or FILE.py, your own controller (README: Write your own controller)"
+            text += "; or FILE.py, your own controller (docs: Write your own controller)"
             kw.update(type=_controller_choice, metavar="{" + ",".join(kw.pop("choices")) + ",FILE.py}")
             if many_controllers:
                 text += "; repeat it to offer more files in the controller and compare-with dropdowns (the first runs)"
