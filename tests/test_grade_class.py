@@ -54,9 +54,10 @@ SUBMISSIONS: dict[str, tuple[str, str, float, str]] = {
         0,
         "non-finite",
     ),
+    # The loop on one line: the stack dump of the stuck worker names that line, whichever instruction it is on.
     "1002": (
         "submission_1002/loops.py",
-        _with_return("    while obs.t > 0.5:\n        pass\n" + RETURN),
+        _with_return("    while obs.t > 0.5: pass\n" + RETURN),
         0,
         "control(obs) did not return within 0.5 s",
     ),
