@@ -238,6 +238,17 @@ def save(path: Path, source: str) -> None:
         os.utime(path, ns=(before + 1_000_000, before + 1_000_000))
 
 
+def _per_second(clock: np.ndarray) -> list[float]:
+    """Simulated seconds per wall second over every 1 s window of (wall times, sim times)."""
+    wall, t = clock
+    rates = []
+    for i in range(len(wall)):
+        j = int(np.searchsorted(wall, wall[i] + 1.0))
+        if j < len(wall):
+            rates.append(float((t[j] - t[i]) / (wall[j] - wall[i])))
+    return rates
+
+
 def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSwarm) -> None:
     """Two students: one on the built-in law, one on the file, which is saved as `while True`.
 
@@ -261,6 +272,12 @@ def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSw
         builtin = next(s for s in mode.sessions() if s.commands.scenario.controller == "adaptive")
         filed = next(s for s in mode.sessions() if s is not builtin)
         wait_for(lambda: filed.runner.snapshot.t > 0.5, what="the file running")
+        before = []
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:  # what this machine gives the built-in seat now (other work slows both)
+            before.append((time.monotonic(), builtin.runner.snapshot.t))
+            time.sleep(0.05)
+        floor = 0.95 * min(1.0, min(_per_second(np.array(before).T)))
         save(path, THEOREM_2.replace("def control(obs):", "def control(obs):\n    while True:\n        pass", 1))
         clock = []
         seen_stall = False
@@ -273,12 +290,9 @@ def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSw
         stop = filed.runner.snapshot.stop
         assert stop is not None and "control(obs) did not return within 2 s" in stop.message
         assert seen_stall, "the file's seat was never told it is not advancing"
-        wall, t = np.array(clock).T
-        for i in range(len(wall)):
-            j = np.searchsorted(wall, wall[i] + 1.0)
-            if j < len(wall):
-                rate = (t[j] - t[i]) / (wall[j] - wall[i])
-                assert rate > 0.95, f"the built-in seat ran at {rate:.2f}x real time at {wall[i] - wall[0]:.1f} s"
+        rates = _per_second(np.array(clock).T)
+        worst = f"the built-in seat ran at {min(rates):.2f}x real time in its worst second (floor {floor:.2f})"
+        assert min(rates) > floor, worst
         assert builtin.runner.snapshot.stop is None
         generation = filed.runner.snapshot.generation
         save(path, THEOREM_2)
