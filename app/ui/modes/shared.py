@@ -158,19 +158,22 @@ class PresenterMode(SharedMode):
     def _seat(self, client: viser.ClientHandle) -> None:
         session, stage = self.session, self._stage
         assert stage is not None
-        seat = Seat(
-            client.gui,
-            session.commands,
-            stage.lessons,
-            client=client,
-            passcode=self.lock,
-            on_lock_change=self._lock_changed,
-        )
-        with self._seats_lock:
-            if not stage.connected(client.client_id):
-                return  # left while its panel was being built
-            self.seats[client.client_id] = seat
-            session.add_seat(seat)
+        # One atomic batch: the page gets the panel once its callbacks are wired and the seat is known,
+        # so a click as fast as the panel arrives (Unlock with the passcode) is never dropped.
+        with client.atomic():
+            seat = Seat(
+                client.gui,
+                session.commands,
+                stage.lessons,
+                client=client,
+                passcode=self.lock,
+                on_lock_change=self._lock_changed,
+            )
+            with self._seats_lock:
+                if not stage.connected(client.client_id):
+                    return  # left while its panel was being built
+                self.seats[client.client_id] = seat
+                session.add_seat(seat)
 
     def _unseat(self, client_id: int) -> None:
         with self._seats_lock:
