@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
+from app.csv_cells import text_cell
 from app.grade_jobs import GradeRow
 
 #: Columns before and after the criteria's.
@@ -44,7 +45,8 @@ def write_csv(out: TextIO, names: Sequence[str], rows: Sequence[GradeRow]) -> No
     for row in rows:
         points = {r.name: r.score for r in row.results}
         cells = [f"{points.get(n, 0.0):g}" for n in names]
-        writer.writerow([row.id, row.file, f"{row.total:g}", *cells, lost_text(row), f"{row.wall_s:.2f}"])
+        texts = [text_cell(t) for t in (row.id, row.file, lost_text(row))]  # students name their files
+        writer.writerow([texts[0], texts[1], f"{row.total:g}", *cells, texts[2], f"{row.wall_s:.2f}"])
 
 
 def criterion_stats(rows: Sequence[GradeRow]) -> list[CriterionStats]:

@@ -19,6 +19,7 @@ import pytest
 from dask_cluster import local_cluster
 
 from app.cli import main
+from app.csv_cells import text_cell
 from app.sim import supervisor
 from app.submissions import find_submissions
 
@@ -217,6 +218,16 @@ def test_a_submission_without_a_file_is_a_row_and_bad_arguments_exit_2(
             main(["grade", *argv, "--lesson", "5"])
         assert info.value.code == 2
         assert message in capsys.readouterr().err
+
+
+def test_a_students_folder_name_is_never_a_spreadsheet_formula(tmp_path: Path) -> None:
+    """A folder named like a formula (CSV injection) lands in grades.csv as text, quoted."""
+    (tmp_path / '=HYPERLINK("x")').mkdir()
+    out = tmp_path / "grades.csv"
+    assert main(["grade", str(tmp_path), "--lesson", "5", "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    (row,) = list(csv.DictReader(out.open(newline="")))
+    assert row["id"] == '\'=HYPERLINK("x")' and not row["lost"].startswith(("=", "+", "-", "@"))
+    assert text_cell("-1") == "'-1" and text_cell("ada") == "ada"
 
 
 def test_grade_one_file_with_the_teachers_criteria_writes_their_visibility(class_dir: Path, tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 from app.atomic import atomic_open, write_bytes, write_text
 from app.cli.common import add_supervision_options, apply_supervision, check_writable, warn_if_compiling
 from app.cli.grade_class import engine_for
+from app.csv_cells import text_cell
 from app.errors import MMLabError
 
 if TYPE_CHECKING:
@@ -138,7 +139,8 @@ def _write_csv(path: str, entries: list[Entry], metric: str, tie: str) -> None:
         w.writerow(["rank", "id", "file", "completed", "runs", metric, f"{tie} (ties)", "reason", "wall_s"])
         for rank, e in enumerate(entries, 1):
             values = [f"{e.mean(m):.6g}" if e.mean(m) != float("inf") else "" for m in (metric, tie)]
-            w.writerow([rank, e.id, e.file, e.completed, len(e.metrics), *values, e.reason, f"{e.wall_s:.2f}"])
+            texts = [text_cell(t) for t in (e.id, e.file, e.reason)]  # students name their files
+            w.writerow([rank, texts[0], texts[1], e.completed, len(e.metrics), *values, texts[2], f"{e.wall_s:.2f}"])
 
 
 def _publish_replays(html_path: Path, entries: list[Entry], top: int, anonymise: bool) -> dict[int, str]:
