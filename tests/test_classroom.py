@@ -308,7 +308,7 @@ def test_lab_mode_caps_simulations_and_frees_them(swarm: WireSwarm) -> None:
         ["--lab", "--max-sims", "many"],
         ["--passcode", "ab"],
         ["--passcode", "has space"],
-        ["--lab", "--passcode", "1234"],
+        ["--open", "--passcode", "1234"],
         ["--open", "--lab"],
         ["--urdf", "/nonexistent/robot.urdf"],
         ["--kf", "-1"],

@@ -51,7 +51,9 @@ def register(sub: Any) -> None:
     modes.add_argument(
         "--lab", dest="mode", action="store_const", const="lab", help="every browser gets its own simulation"
     )
-    cls.add_argument("--passcode", metavar="CODE", help="presenter mode's passcode (default: random, printed)")
+    cls.add_argument(
+        "--passcode", metavar="CODE", help="the teacher's passcode, presenter and lab modes (default: random, printed)"
+    )
     cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
     add_scenario_options(srv)
     add_supervision_options(srv)
@@ -72,10 +74,10 @@ def check_serve_options(
     if max_sims is not None and mode != "lab":
         raise MMLabError("--max-sims applies to --lab only")
     if passcode is not None:
-        if mode in ("open", "lab"):
-            raise MMLabError(f"--passcode applies to presenter mode, not --{mode}")
+        if mode == "open":
+            raise MMLabError("--passcode applies to presenter and lab modes, not --open")
         check_passcode(passcode)
-        mode = "presenter"
+        mode = mode or "presenter"
     return mode
 
 

@@ -40,6 +40,7 @@ class LessonsView:
         self.gate = gate
         self.current: Lesson | None = None
         self.controls: list[Any] = []  #: the inputs a locked panel disables
+        self.last_score: float | None = None  #: the challenge score shown last (the class view reads it)
         self._labels = [lesson_label(lesson) for lesson in self.lessons]
         if not self.lessons:
             gui.add_markdown(
@@ -90,8 +91,11 @@ class LessonsView:
         if bound is None:
             text = ""
         elif rows.ndim == 2 and rows.shape[0] > 0:
-            text = f"**{challenge_score(rows, bound).describe()}**"
+            result = challenge_score(rows, bound)
+            self.last_score = result.score if result.pushed_time > 0 else None
+            text = f"**{result.describe()}**"
         else:
+            self.last_score = None
             text = "**Score: – (push the end-effector)**"
         if score.content != text:
             score.content = text

@@ -29,6 +29,8 @@ from app.ui.controller_choices import ControllerChoices
 MAX_QUERY = 2000
 #: Link parameters that are not scenario settings.
 LESSON_KEY = "lesson"
+#: A lab student's display name (`?name=Ada`): the seat reads it (app.ui.modes.lab), not the scenario.
+NAME_KEY = "name"
 #: The settings a link may set: those the panel offers (not dt, duration, seed: no widget changes them live).
 LINK_SETTINGS: tuple[Setting, ...] = tuple(s for s in CLI_SETTINGS if s.tab is not None and s.scope == "scenario")
 #: What of a parameter's text a notice repeats (the status line is markdown: no link or emphasis from a link).
@@ -99,6 +101,8 @@ def parse_link(query: str, base: Scenario, choices: ControllerChoices | None = N
     for key, text in parse_qsl(query, keep_blank_values=True):
         if key == LESSON_KEY:
             lesson = text
+            continue
+        if key == NAME_KEY:
             continue
         s = _link_setting(key)
         if s is None:
@@ -204,6 +208,15 @@ def link_query(
             value = choices.label(value)  # a file by its label, never its path
         params.append((s.flag.lstrip("-"), _text(value)))
     return "?" + urlencode(params, quote_via=quote, safe=",") if params else ""
+
+
+def link_name(query: str) -> str | None:
+    """The display name a page's query gives (`?name=Ada`), as sent (app.ui.class_roll cleans it), or None."""
+    query = query.lstrip("?")
+    if len(query) > MAX_QUERY:
+        return None
+    names = [text for key, text in parse_qsl(query, keep_blank_values=True) if key == NAME_KEY]
+    return names[-1] if names else None
 
 
 def page_address(href: str) -> tuple[str | None, str]:

@@ -94,8 +94,8 @@ class Seat:
         self._exporting = threading.Lock()
         self.closed = False
         self.box = LockBox(gui) if passcode is not None else None
-        if banner is not None:
-            gui.add_markdown(banner)
+        #: The banner above the panel (lab mode puts the name box under it), or None.
+        self.banner = gui.add_markdown(banner) if banner is not None else None
         gate = Gate(self._allowed, self._refused)
         self.panels: Panels = build_panels(gui, self.commands, gate)
         with self.panels.lessons_tab:

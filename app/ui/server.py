@@ -49,7 +49,7 @@ class AppServer:
         scenario: the settings every simulation starts with.
         host, port: where to serve (port 0: any free port).
         mode: 'open', 'presenter' or 'lab'; default `default_mode(host)`.
-        passcode: presenter mode's passcode (default: a fresh random one, see `passcode`).
+        passcode: the teacher's passcode, presenter and lab modes (default: a fresh random one, see `passcode`).
         max_sims: lab mode's cap on simultaneous simulations.
         robot: the robot to simulate and draw (default: the paper's, shipped).
         lesson: slug of a lesson to open on.
@@ -94,7 +94,7 @@ class AppServer:
 
     @property
     def passcode(self) -> str | None:
-        """Presenter mode's passcode (None in the other modes)."""
+        """The teacher's passcode (presenter and lab modes; None in open mode)."""
         return self.mode.passcode
 
     # -- life cycle ----------------------------------------------------------------------------
@@ -238,10 +238,8 @@ def serve(
         if app.port != port and port != 0:
             print(f"(port {port} was busy; using {app.port})", flush=True)
         if app.passcode is not None:
-            print(
-                f"teacher passcode: {app.passcode}  (type it under 'Teacher: unlock the controls' in your browser)",
-                flush=True,
-            )
+            where = "Teacher: open the class view" if app.mode.name == "lab" else "Teacher: unlock the controls"
+            print(f"teacher passcode: {app.passcode}  (type it under '{where}' in your browser)", flush=True)
         print("Ctrl-C stops the server.", flush=True)
         while True:
             time.sleep(0.2)

@@ -139,7 +139,9 @@ class Session:
         self.closed = False
         self.frames = 0  #: scene frames pushed (benchmarks and tests)
         self.render_failures = 0  #: render() calls in a row that raised
-        self._generation = -1
+        self._generation: tuple[int, int] = (0, -1)  #: (id of the session shown, its generation)
+        #: Another session whose run this one's scene and charts show, read only (lab mode's spotlight), or None.
+        self.spotlight: Session | None = None
         self._cursor: float | None = None  #: the timeline's cursor last drawn
         self._handles = True  #: drag handles shown (not during a replay: no force reaches a recording)
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
@@ -263,11 +265,13 @@ class Session:
             return
         now = time.perf_counter() if now is None else now
         self.follower.poll(now)
-        live = self.runner.current()  # marked when it should advance and does not (honest status)
-        view = self.commands.timeline.view(live)  # the instant shown: the present, or the timeline's cursor
+        own = self.runner.current()  # marked when it should advance and does not (honest status)
+        shown = self.spotlight if self.spotlight is not None and not self.spotlight.closed else self
+        live = own if shown is self else shown.runner.current()
+        view = shown.commands.timeline.view(live)  # the instant shown: the present, or the timeline's cursor
         snap = view.snap
-        if snap.generation != self._generation:
-            self._generation = snap.generation
+        if (id(shown), snap.generation) != self._generation:
+            self._generation = (id(shown), snap.generation)
             self._due = dict.fromkeys(self._due, 0.0)
         if view.held != self._cursor:  # scrubbed: the desired paths (2 Hz) follow at once
             self._cursor = view.held
@@ -301,6 +305,6 @@ class Session:
                 lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
                 for seat in self.seats:
-                    seat.refresh(live, self.arm_limits, scored)
+                    seat.refresh(own, self.arm_limits, scored)
                 if self.presentations.active():
                     self.presentations.show_status(status_markdown(live, self.arm_limits))

@@ -29,11 +29,11 @@ __all__ = [
 ]
 
 
-#: name -> the mode, made from the options that apply to it (passcode: presenter, max_sims: lab).
+#: name -> the mode, made from the options that apply to it (passcode: presenter and lab, max_sims: lab).
 FACTORIES: dict[str, Callable[[str | None, int | None], Mode]] = {
     "open": lambda passcode, max_sims: OpenMode(),
     "presenter": lambda passcode, max_sims: PresenterMode(passcode),
-    "lab": lambda passcode, max_sims: LabMode(max_sims),
+    "lab": lambda passcode, max_sims: LabMode(max_sims, passcode),
 }
 assert tuple(FACTORIES) == MODES
 

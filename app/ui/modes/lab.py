@@ -2,7 +2,9 @@
 
 A browser's session is built when it connects and closed when it leaves, at most `max_sims` at
 once; the next browsers wait in a `WaitingLine`. Every simulation is stepped by one `Pacer` thread
-(one thread per student made the threads fight over the GIL: benchmarks/bench_lab.py).
+(one thread per student made the threads fight over the GIL: benchmarks/bench_lab.py). Every seat
+is in the `ClassRoll` with its student's display name; the browser that types the passcode gets
+the Class tab (app.ui.class_view) and keeps its own seat.
 """
 
 from __future__ import annotations
@@ -14,15 +16,37 @@ import traceback
 import viser
 
 from app.errors import ConfigError
+from app.ui.class_roll import NAME_MAX, ClassRoll, clean_name
+from app.ui.class_view import ClassView, ClassWatch
+from app.ui.links import link_name, page_address
+from app.ui.lock import PASSCODE_MAX, PasscodeLock, make_passcode
 from app.ui.modes.base import Stage, close_sessions
 from app.ui.modes.waiting_line import WaitingLine
 from app.ui.pacer import Pacer
+from app.ui.panels import set_value
 from app.ui.seat import LAB_BANNER, Seat
 from app.ui.session import LAB_RATES, LAB_TICK, Session
 from app.ui.sweep_desk import LAB_REASON
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
+#: What every student is told once, when their seat starts.
+TOLD_TEACHER = (
+    "Your teacher can see your run: the class view shows your name (the *your name* box under the "
+    "banner, or Seat N), lesson, settings and how your simulation is doing. No other student sees them."
+)
+TEACHER_FOLDER = "Teacher: open the class view"
+NAME_LABEL = "your name"
+
+
+class TeacherBox:
+    """A lab seat's 'Teacher' folder: the passcode field and Unlock (the class view opens on success)."""
+
+    def __init__(self, gui: viser.GuiApi, order: float | None) -> None:
+        self.folder = gui.add_folder(TEACHER_FOLDER, expand_by_default=False, order=order)
+        with self.folder:
+            self.passcode = gui.add_text("passcode", "", hint="Printed in the terminal that runs mm-lab serve")
+            self.unlock = gui.add_button("Unlock", icon=viser.Icon.LOCK_OPEN)
 
 
 class LabMode:
@@ -31,10 +55,14 @@ class LabMode:
     name = "lab"
     rates = LAB_RATES
 
-    def __init__(self, max_sims: int | None = None) -> None:
+    def __init__(self, max_sims: int | None = None, passcode: str | None = None) -> None:
         if max_sims is not None and max_sims < 1:
             raise ConfigError(f"max_sims must be >= 1, got {max_sims}")
         self.max_sims = max_sims or DEFAULT_MAX_SIMS
+        self.lock = PasscodeLock(passcode or make_passcode())  #: the teacher's passcode (presenter mode's rules)
+        self.roll = ClassRoll()  #: every seat of this server's life
+        self.watch = ClassWatch(self.roll)  #: samples the seats, refreshes the teachers' Class tabs
+        self.teachers: dict[int, ClassView] = {}  #: client id -> its Class tab
         self.by_client: dict[int, Session] = {}  #: client id -> its session
         self.line = WaitingLine(self.max_sims)
         self.pacer = Pacer(LAB_TICK)  #: steps every simulation
@@ -42,10 +70,11 @@ class LabMode:
         self._lock = threading.Lock()
         self._closing = threading.Event()
         self._stage: Stage | None = None
+        self._names: dict[int, str] = {}  #: client id -> the name its link gave before its seat joined the roll
 
     @property
-    def passcode(self) -> str | None:
-        return None
+    def passcode(self) -> str:
+        return self.lock.passcode
 
     @property
     def building(self) -> int:
@@ -53,12 +82,13 @@ class LabMode:
         return len(self._building)
 
     def summary(self) -> str:
-        return f"lab mode: one simulation per browser, at most {self.max_sims}"
+        return f"lab mode: one simulation per browser, at most {self.max_sims}; the passcode opens the class view"
 
     def open(self, stage: Stage) -> None:
         self._stage = stage
         stage.server.scene.world_axes.visible = False
         stage.server.gui.main_panel.dock_right()
+        self.watch.start()
 
     def sessions(self) -> list[Session]:
         with self._lock:
@@ -71,6 +101,11 @@ class LabMode:
         cid = client.client_id
         with self._lock:
             session = self.by_client.pop(cid, None)
+            view = self.teachers.pop(cid, None)
+        if view is not None:
+            self.watch.remove(view)
+        self.roll.leave(cid)
+        self.lock.forget(cid)
         self.line.leave(cid)
         if session is not None:
             session.close()
@@ -78,6 +113,7 @@ class LabMode:
 
     def close(self, deadline: float) -> None:
         self._closing.set()
+        self.watch.stop(max(0.1, deadline - time.monotonic()))
         with self._lock:
             sessions = list(self.by_client.values())
             self.by_client.clear()
@@ -110,7 +146,9 @@ class LabMode:
             if keep and session is not None:
                 self.by_client[cid] = session
         if keep and session is not None:
+            self.roll.join(cid, session, session.seats[0] if session.seats else None, self._names.pop(cid, ""))
             session.start()
+            client.add_notification("The teacher sees your run", TOLD_TEACHER, with_close_button=True, color="blue")
             return
         if session is not None:
             session.close()  # the browser left while its session was built
@@ -123,11 +161,66 @@ class LabMode:
         session.commands.sweeps.disabled = LAB_REASON  # README 'Sweeps': no sweeps in lab mode
         seat = Seat(client.gui, session.commands, stage.lessons, client=client, banner=LAB_BANNER)
         session.add_seat(seat)
+        order = seat.banner.order if seat.banner is not None else None
+        hint = f"Shown to your teacher only (at most {NAME_MAX} characters)"
+        name = client.gui.add_text(NAME_LABEL, "", hint=hint, order=order + 0.1 if order is not None else None)
+        name.on_update(lambda event: self._rename(client, name, event))
+        seat.on_url = lambda href, _client: self._link_name(client, name, href)
+        box = TeacherBox(client.gui, order + 0.2 if order is not None else None)
+        box.unlock.on_click(lambda event: self._unlock(client, seat, session, box, event))
         session.commands.listeners.append(seat.panels.show)
         if stage.lesson is not None:
             seat.lessons.choose(stage.lesson.slug)
         session.scene.frame_robot(client)
         return session
+
+    # -- names and the teacher ---------------------------------------------------------------------
+    def _rename(self, client: viser.ClientHandle, field: viser.GuiTextHandle, event: object) -> None:
+        """The student typed a name (kept cleaned: the field shows what the teacher will read)."""
+        sender = getattr(event, "client", None)
+        if sender is None or sender.client_id != client.client_id:
+            return
+        kept = self.roll.rename(client.client_id, field.value)
+        if kept != field.value:
+            set_value(field, kept)
+
+    def _link_name(self, client: viser.ClientHandle, field: viser.GuiTextHandle, href: str) -> None:
+        """`?name=Ada` in the page's link: the name box takes it (before the seat joins the roll, it waits)."""
+        name = link_name(page_address(href)[1])
+        if name is None:
+            return
+        with self._lock:
+            known = self.roll.get(client.client_id) is not None
+            if not known:
+                self._names[client.client_id] = name
+        kept = self.roll.rename(client.client_id, name) if known else clean_name(name)
+        set_value(field, kept)
+
+    def _unlock(self, client: viser.ClientHandle, seat: Seat, session: Session, box: TeacherBox, event: object) -> None:
+        """The passcode typed in a seat's Teacher folder: right, and that browser gets the Class tab."""
+        sender = getattr(event, "client", None)
+        if sender is None or sender.client_id != client.client_id:
+            return
+        typed = box.passcode.value
+        set_value(box.passcode, "")  # never leave the passcode on screen
+        typed = typed[: PASSCODE_MAX + 1] if isinstance(typed, str) else ""
+        with self._lock:
+            already = client.client_id in self.teachers
+        if already:
+            return
+        attempt = self.lock.attempt(client.client_id, typed)
+        if not attempt.granted:
+            seat.notify(attempt.message)
+            return
+        stage = self._stage
+        assert stage is not None
+        view = ClassView(client, seat, session, self.roll, stage.lessons, lambda: len(self.line))
+        with self._lock:
+            self.teachers[client.client_id] = view
+        box.folder.visible = False
+        self.watch.add(view)
+        view.refresh()
+        seat.notify("unlocked: the Class tab shows every seat (your own simulation stays yours)", warning=False)
 
     def _admit_next(self) -> None:
         """A seat freed up: the first browser in line gets it."""
