@@ -14,7 +14,9 @@ A student "runs at real time" when their clock runs at >= 0.95x real time and th
 redrawn >= 15 times per second (lab mode pushes 20 Hz; Rates in app/ui/session.py).
 
 Run: PYTHONPATH=. python benchmarks/bench_lab.py [--counts 1 10 20 25 30] [--seconds 10] [--browsers 2]
-     (--presenter: the same for presenter mode, where everyone watches one simulation)
+     (--presenter: the same for presenter mode, where everyone watches one simulation;
+      --teacher: a teacher seat has the class view open (a raw client that typed the passcode), its
+      refresh rate reported; --teacher-page: the teacher is a real page (headless Chromium) on its Class tab)
 Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
 """
 
@@ -140,6 +142,69 @@ def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) 
     return lines
 
 
+PASSCODE = "bench-only"
+
+
+class Teacher:
+    """The teacher's seat with the class view open: a raw client, or a real page (`page=True`)."""
+
+    def __init__(self, url: str, swarm: WireSwarm, page: bool) -> None:
+        self.url, self.swarm, self.page_mode = url, swarm, page
+        self.client: WireClient | None = None
+        self._pw: object = None
+        self._browser: object = None
+        self.page: object = None
+
+    def open(self) -> None:
+        """Connect and unlock the class view."""
+        if not self.page_mode:
+            (c,) = self.swarm.connect(self.url, 1)
+            wait_for_panels([c])
+            deadline = time.monotonic() + 30.0
+            while not c.has("Unlock") and time.monotonic() < deadline:
+                time.sleep(0.05)
+            self.swarm.set_value(c, c.find("passcode"), PASSCODE)
+            self.swarm.set_value(c, c.find("Unlock"), True)
+            deadline = time.monotonic() + 30.0
+            while not c.has("Download class table"):
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the class view never opened")
+                time.sleep(0.05)
+            self.client = c
+            return
+        from playwright.sync_api import sync_playwright
+
+        self._pw = sync_playwright().start()
+        self._browser = launch_chromium(self._pw)
+        page = self._browser.new_context(viewport={"width": 1280, "height": 800}).new_page()  # type: ignore[attr-defined]
+        page.goto(self.url, timeout=60_000)
+        page.get_by_text("Teacher: open the class view").click(timeout=60_000)
+        page.get_by_label("passcode", exact=True).fill(PASSCODE, timeout=60_000)
+        page.get_by_role("button", name="Unlock").click(timeout=60_000)
+        page.get_by_role("tab", name="Class").click(timeout=60_000)
+        self.page = page
+
+    def close(self) -> None:
+        """Close the page, if any."""
+        if self._browser is not None:
+            self._browser.close()  # type: ignore[attr-defined]
+            self._pw.stop()  # type: ignore[attr-defined]
+
+
+def table_rate(client: WireClient, seconds: float) -> float:
+    """How often the class table's markdown changed over `seconds` [Hz] (a raw teacher)."""
+    uuids = [u for u, text in client.markdown.items() if text.startswith("| # | name")]
+    if not uuids:
+        return 0.0
+    seen, changes, end = client.markdown[uuids[0]], 0, time.monotonic() + seconds
+    while time.monotonic() < end:
+        now = client.markdown[uuids[0]]
+        if now != seen:
+            seen, changes = now, changes + 1
+        time.sleep(0.02)
+    return changes / seconds
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--counts", type=int, nargs="+", default=[1, 5, 10, 15, 20, 25, 30], help="students")
@@ -150,13 +215,17 @@ def main() -> int:
         "--presenter", action="store_true", help="presenter mode instead (one shared simulation, a panel each)"
     )
     parser.add_argument("--controller", metavar="FILE.py", help="every simulation runs this controller file")
+    parser.add_argument("--teacher", action="store_true", help="lab: a teacher seat with the class view open (raw)")
+    parser.add_argument("--teacher-page", action="store_true", help="lab: the teacher is a real page on its Class tab")
     args = parser.parse_args()
-    mode = ["--presenter", "--passcode", "bench-only"] if args.presenter else ["--lab", "--max-sims", "200"]
+    mode = ["--presenter"] if args.presenter else ["--lab", "--max-sims", "200"]
+    mode += ["--passcode", PASSCODE]
     proc, port = start_serve(*mode, *(["--controller", args.controller] if args.controller else []))
     assert proc.stdout is not None
     url = f"http://127.0.0.1:{port}"
     swarm = WireSwarm()
     results = []
+    teacher: Teacher | None = None
     try:
         for line in proc.stdout:
             if "open http" in line:
@@ -168,27 +237,43 @@ def main() -> int:
             "students  CPU[%] workers[%] clients  RSS[MB]  clock min/median  scene Hz min/median  plots Hz min"
             "  real time?"
         )
+        teacher = Teacher(url, swarm, args.teacher_page) if (args.teacher or args.teacher_page) else None
+        if teacher is not None:
+            assert not args.presenter, "--teacher is lab mode's"
+            teacher.open()
+            print("the teacher's class view is open (" + ("a real page" if args.teacher_page else "raw client") + ")")
+        students: list[WireClient] = []
         for n in sorted(args.counts):
             t_build = time.monotonic()
-            new = swarm.connect(url, n - len(swarm.clients)) if n > len(swarm.clients) else []
+            new = swarm.connect(url, n - len(students)) if n > len(students) else []
+            students += new
             wait_for_panels(new)
             built = time.monotonic() - t_build
             time.sleep(4.0)  # settle
-            window = Window(proc.pid, list(swarm.clients))
-            time.sleep(args.seconds)
+            window = Window(proc.pid, list(students))
+            if teacher is not None and teacher.client is not None:
+                refresh = table_rate(teacher.client, args.seconds)
+            else:
+                time.sleep(args.seconds)
+                refresh = None
             r = window.close()
             results.append((n, r))
-            print(row(str(n), r) + (f"   ({len(new)} joined in {built:.1f} s)" if new else ""), flush=True)
+            extra = f"   ({len(new)} joined in {built:.1f} s)" if new else ""
+            extra += f"   class view {refresh:.2f} Hz" if refresh is not None else ""
+            print(row(str(n), r) + extra + f"   load {os.getloadavg()[0]:.2f}", flush=True)
         best = max((n for n, r in results if ok(r)), default=0)
         print(f"=> {best} students at real time (clock >= {MIN_CLOCK}x, robot redrawn >= {MIN_SCENE_HZ:g} Hz)")
         if args.browsers:
             keep = max(0, args.with_browsers_at - args.browsers)
-            swarm.disconnect(swarm.clients[keep:])
+            swarm.disconnect(students[keep:])
+            students = students[:keep]
             time.sleep(3.0)
             print(f"with {args.browsers} real pages (headless Chromium on the same 2 cores) among {keep} raw clients:")
-            for line in browsers(url, args.browsers, args.seconds, proc.pid, list(swarm.clients)):
+            for line in browsers(url, args.browsers, args.seconds, proc.pid, list(students)):
                 print(line, flush=True)
     finally:
+        if teacher is not None:
+            teacher.close()
         swarm.close()
         proc.terminate()
         proc.wait(10)

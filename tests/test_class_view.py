@@ -41,7 +41,7 @@ def start_lab(**kwargs: Any) -> AppServer:
 def join(lab: AppServer, swarm: WireSwarm, n: int) -> list[WireClient]:
     clients = swarm.connect(lab.urls()[0], n)
     for c in clients:
-        wait_for(functools.partial(c.has, "your name"), what="a seat's panel")
+        wait_for(functools.partial(c.has, "Unlock"), what="a seat's panel")
     return clients
 
 

@@ -141,7 +141,7 @@ def read_row(record: SeatRecord, now: float | None = None) -> SeatRow:
     lesson = commands.lesson
     base = lesson.scenario if lesson is not None else commands.start
     if snap.stop is not None:
-        state, reason = "stopped", f"at t = {snap.stop.t:.2f} s: {snap.stop.message}"
+        state, reason = "stopped", snap.stop.message
     elif snap.stall is not None:
         state, reason = "not advancing", snap.stall
     elif snap.paused:

@@ -40,6 +40,10 @@ from app.ui.panels import set_value
 REFRESH_EVERY = 3
 #: The class chart's log axis [m]: ‖e_ee‖ is clamped into it (a diverged run sits on top).
 CHART_RANGE = (1e-5, 10.0)
+#: Longest stop reason the table shows [characters] (the class table's CSV has it whole).
+REASON_MAX = 90
+#: The teacher's panel is this wide once the Class tab opens [CSS px] (the table has 11 columns).
+TEACHER_PANEL_WIDTH = 900
 #: Longest message to the class [characters].
 MESSAGE_MAX = 300
 #: How the table can be sorted: label -> key of a row.
@@ -64,10 +68,11 @@ def _mm(value: float) -> str:
 def row_markdown(r: SeatRow) -> str:
     """One table row; every text a student could have set (name, reason, file name) through `literal`."""
     stopped = r.stopped
-    mark = "🛑 " if stopped else ""
+    mark = "**■** " if stopped else ""
     state = f"**■ {r.state}**" if stopped else r.state
     if r.reason:
-        state += f"<br>{literal(r.reason[:160])}"
+        reason = r.reason if len(r.reason) <= REASON_MAX else r.reason[: REASON_MAX - 1] + "…"
+        state += f"<br>{literal(reason)}"
     controller = literal(r.controller) + (f"<br>{literal(r.changed)}" if r.changed else "")
     score = "" if r.score is None else f"{r.score:.0f}"
     if r.best_score is not None:
@@ -89,7 +94,7 @@ def row_markdown(r: SeatRow) -> str:
 
 
 TABLE_HEAD = (
-    "| # | name | lesson | controller | state | t [s] | RTF | ‖e_ee‖ now / 5 s max [mm] | ‖F − F̂‖ [N] "
+    "| # | name | lesson | controller | state | t [s] | RTF | ‖e_ee‖ [mm] now / 5 s max | ‖F − F̂‖ [N] "
     "| score | idle [s] |\n"
     "|---|---|---|---|---|---|---|---|---|---|---|"
 )
@@ -100,7 +105,7 @@ def summary_markdown(rows: Sequence[SeatRow], waiting: int) -> str:
     running = sum(r.state == "running" for r in rows)
     paused = sum(r.state == "paused" for r in rows)
     stopped = sum(r.stopped for r in rows)
-    alert = " 🛑" if stopped else ""
+    alert = " ■" if stopped else ""
     return (
         f"**{len(rows)} seat{'s' if len(rows) != 1 else ''}** · {running} running · {paused} paused · "
         f"**{stopped} stopped**{alert} · {waiting} waiting in line"
@@ -116,18 +121,13 @@ def table_markdown(rows: Sequence[SeatRow], sort: str) -> str:
 
 
 def chart_data(records: Sequence[SeatRecord], now: float) -> tuple[np.ndarray, ...]:
-    """(seconds ago, ‖e_ee‖ of each seat) over the samples kept; a seat's missing samples are NaN."""
-    times = sorted({t for r in records for t, _ in list(r.samples)})
-    if len(times) < 2 or not records:
-        return (np.zeros(2), *[np.full(2, np.nan) for _ in range(max(1, len(records)))])
-    index = {t: i for i, t in enumerate(times)}
-    x = np.asarray(times) - now
-    ys = []
-    for r in records:
-        y = np.full(len(times), np.nan)
-        for t, e in list(r.samples):
-            y[index[t]] = min(max(e, CHART_RANGE[0]), CHART_RANGE[1]) if not math.isnan(e) else np.nan
-        ys.append(y)
+    """(seconds ago, ‖e_ee‖ of each seat) over the samples every seat has (one sampler: the same instants)."""
+    samples = [list(r.samples) for r in records]
+    n = min((len(s) for s in samples), default=0)
+    if n < 2:
+        return (np.zeros(2), *[np.full(2, CHART_RANGE[0]) for _ in range(max(1, len(records)))])
+    x = np.array([t for t, _ in samples[0][-n:]]) - now
+    ys = [np.clip(np.nan_to_num([e for _, e in s[-n:]], nan=CHART_RANGE[1]), *CHART_RANGE) for s in samples]
     return (x, *ys)
 
 
@@ -164,13 +164,14 @@ class ClassView:
         self.closed = False
         self._spotlit: tuple[SeatRecord, Any] | None = None  #: (seat, its notification)
         gui = client.gui
+        gui.main_panel.set_width(TEACHER_PANEL_WIDTH)
         self.tab = seat.panels.tabs.add_tab("Class", viser.Icon.USERS)
         with self.tab:
             self.summary = gui.add_markdown("**Class view** · starting…")
-            self.sort = gui.add_dropdown("sort by", tuple(SORTS), initial_value="seat")
-            self.table = gui.add_markdown("")
             self._chart_key = tuple(r.number for r in roll.connected())
             self.chart = self._add_chart(self._chart_key)
+            self.sort = gui.add_dropdown("sort by", tuple(SORTS), initial_value="seat")
+            self.table = gui.add_markdown("")
             with gui.add_folder("Lead the room"):
                 self.to = gui.add_text("to seats", "all", hint="all (every student), or seat numbers: 1, 3, 5")
                 labels = [f"{lesson.number}. {lesson.title}" for lesson in self.lessons] or ["(no lessons)"]

@@ -32,8 +32,8 @@ from app.ui.sweep_desk import LAB_REASON
 DEFAULT_MAX_SIMS = 20
 #: What every student is told once, when their seat starts.
 TOLD_TEACHER = (
-    "Your teacher can see your run: the class view shows your name (the *your name* box under the "
-    "banner, or Seat N), lesson, settings and how your simulation is doing. No other student sees them."
+    "Your teacher can see your run: the class view shows your name (the 'your name' box at the top, "
+    "else Seat N), lesson, settings and how your simulation is doing. No other student sees them."
 )
 TEACHER_FOLDER = "Teacher: open the class view"
 NAME_LABEL = "your name"
