@@ -222,3 +222,23 @@ def test_spotlight_shows_a_student_to_the_teacher(lab: AppServer, swarm: WireSwa
     assert theirs.commands.scenario.force_x == -30.0 and own.commands.scenario.force_x == 50.0
     swarm.disconnect([student])
     wait_for(lambda: own.spotlight is None, what="the spotlight back on the teacher's own run")
+
+
+def test_a_seat_that_cannot_be_read_never_freezes_the_view(lab: AppServer, swarm: WireSwarm, monkeypatch: Any) -> None:
+    teacher, _, _ = join(lab, swarm, 3)
+    unlock(swarm, teacher)
+    wait_for(lambda: len(table_rows(teacher)) == 3, what="three rows")
+    mode = lab_mode(lab)
+    (view,) = mode.teachers.values()
+    broken = next(s for c, s in mode.by_client.items() if c not in mode.teachers)
+
+    def stuck() -> None:
+        raise RuntimeError("a seat in a bad state")
+
+    monkeypatch.setattr(broken.runner, "current", stuck)
+    before, start = view.refreshes, time.monotonic()
+    wait_for(lambda: "could not be read" in table(teacher), what="the broken seat shown as such")
+    wait_for(lambda: view.refreshes >= before + 3, what="three more refreshes")
+    rate = (view.refreshes - before) / (time.monotonic() - start)
+    assert rate >= 1.0, f"the class view refreshed {rate:.2f} times a second"
+    assert table(teacher).count("running") >= 2 and mode.watch.errors == 0

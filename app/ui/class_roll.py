@@ -243,8 +243,11 @@ class ClassRoll:
             session = record.session
             if session is None:
                 continue
-            e = _norm(session.runner.snapshot.row, "e_x_ee", "e_y_ee")
-            record.samples.append((now, e if math.isfinite(e) else math.inf))
+            try:
+                e = _norm(session.runner.snapshot.row, "e_x_ee", "e_y_ee")
+            except Exception:  # one seat that cannot be read must not stop the others' samples
+                e = math.nan
+            record.samples.append((now, e if math.isfinite(e) or math.isnan(e) else math.inf))
 
 
 def pick_seats(text: object, numbers: Iterable[int]) -> list[int]:

@@ -72,8 +72,8 @@ def row_markdown(r: SeatRow) -> str:
     state = f"**■ {r.state}**" if stopped else r.state
     if r.reason:
         reason = r.reason if len(r.reason) <= REASON_MAX else r.reason[: REASON_MAX - 1] + "…"
-        state += f"<br>{literal(reason)}"
-    controller = literal(r.controller) + (f"<br>{literal(r.changed)}" if r.changed else "")
+        state += f" · {literal(reason)}"
+    controller = literal(r.controller) + (f" · {literal(r.changed)}" if r.changed else "")
     score = "" if r.score is None else f"{r.score:.0f}"
     if r.best_score is not None:
         score += f" (best {r.best_score:.0f})"
@@ -161,6 +161,7 @@ class ClassView:
         self._waiting = waiting
         self.refused = 0  #: callbacks from another browser, ignored (forged messages)
         self.refreshes = 0  #: times the tab was refreshed (tests)
+        self.unreadable = 0  #: seat readings that failed (shown as such)
         self.closed = False
         self._spotlit: tuple[SeatRecord, Any] | None = None  #: (seat, its notification)
         gui = client.gui
@@ -297,12 +298,22 @@ class ClassView:
             data=(empty, *[np.full(2, np.nan) for _ in series[1:]]),
             series=tuple(series),
             title="‖e_ee‖ of every seat [m], last 60 s",
-            scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=False, range=CHART_RANGE, distr=3)},
+            scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True, distr=3, log=10)},
             axes=(up.Axis(label="s ago", size=30), up.Axis(size=50)),
             legend=up.Legend(show=True, live=False),
             height=180,
             order=order,
         )
+
+    def _row(self, record: SeatRecord, now: float) -> SeatRow:
+        """A seat's row; one whose reading fails shows so (it never stops the others' rows)."""
+        try:
+            return read_row(record, now)
+        except Exception as exc:
+            self.unreadable += 1
+            name, t = record.label, record.last.t if record.last is not None else 0.0
+            reason = f"could not be read ({type(exc).__name__})"
+            return SeatRow(record.number, name, "", "", "", "not advancing", reason, t, 0, 0, 0, 0, None, None, 0, 0)
 
     def refresh(self, now: float | None = None) -> None:
         """Summary, table, chart and the spotlight's choices, from the seats' snapshots."""
@@ -310,7 +321,7 @@ class ClassView:
             return
         now = time.monotonic() if now is None else now
         records = [r for r in self.roll.connected() if r.session is not None]
-        rows = [read_row(r, now) for r in records]
+        rows = [self._row(r, now) for r in records]
         if self._spotlit is not None and self._spotlit[0].left is not None:
             self.spot(None)
         labels = {f"{r.number}. {r.label}"[:60]: r.number for r in records if r.session is not self.session}
@@ -380,9 +391,19 @@ class ClassWatch:
                 k += 1
                 if k % REFRESH_EVERY == 0:
                     for view in self.views:
-                        view.refresh(start)
+                        self._refresh(view, start)
             except Exception:  # the class view must survive any seat
-                self.errors += 1
-                if self.errors <= 3:
-                    traceback.print_exc()
+                self._failed()
             self._halt.wait(max(0.0, period - (time.monotonic() - start)))
+
+    def _refresh(self, view: ClassView, now: float) -> None:
+        """One teacher's tab (a failure there leaves the other teachers' tabs refreshed)."""
+        try:
+            view.refresh(now)
+        except Exception:
+            self._failed()
+
+    def _failed(self) -> None:
+        self.errors += 1
+        if self.errors <= 3:
+            traceback.print_exc()
