@@ -24,6 +24,7 @@ from app.lesson import discover_lessons
 from app.sim.scenario import Scenario
 from app.ui.class_roll import NAME_MAX, ClassRoll, class_csv, clean_name, pick_seats, read_row
 from app.ui.class_view import row_markdown
+from app.ui.links import link_name, parse_link
 from app.ui.server import AppServer, Rates
 
 RATES = Rates(scene=8.0, camera=2.0, plots=1.0, paths=0.5, status=2.0)
@@ -91,6 +92,12 @@ def test_names_are_cleaned_and_seats_picked() -> None:
     assert [r.number for r in roll.ever()] == [1] and not roll.connected()
     data = class_csv([read_row(r) for r in roll.ever()]).decode()
     assert data.splitlines()[0].startswith("seat,name,state")
+
+
+def test_a_link_gives_a_name_and_is_not_a_setting() -> None:
+    assert link_name("?lesson=5&name=Ada%20L") == "Ada L" and link_name("?lesson=5") is None
+    assert link_name("name=" + "x" * 3000) is None  # longer than any link read
+    assert parse_link("?name=Ada&kf=0.001", Scenario()).notices == ()  # not an unknown parameter
 
 
 def test_lab_takes_a_passcode_and_prints_where() -> None:
