@@ -111,7 +111,9 @@ def test_class_view_follows_the_room(lab: AppServer, swarm: WireSwarm) -> None:
     students = join(lab, swarm, STUDENTS)
     mode = lab_mode(lab)
     wait_for(lambda: len(mode.roll.connected()) == STUDENTS + 1, what="every seat in the roll")
-    assert all(any("teacher can see your run" in n.get("body", "") for n in c.notifications) for c in students)
+    told = lambda c: any("teacher can see your run" in n.get("body", "") for n in c.notifications)  # noqa: E731
+    wait_for(lambda: all(map(told, students)), what="every student told, once, that the teacher sees their run")
+    assert all(sum("teacher can see" in n.get("body", "") for n in c.notifications) == 1 for c in students)
     # a wrong passcode is refused (and rate-limited as in presenter mode); the right one opens the Class tab
     unlock(swarm, teacher, "nope")
     wait_for(lambda: "wrong passcode" in teacher.shown_text(), what="the refusal")
@@ -156,6 +158,16 @@ def test_class_view_follows_the_room(lab: AppServer, swarm: WireSwarm) -> None:
     assert not own.runner.paused
     swarm.set_value(teacher, teacher.find("Resume"), True)
     wait_for(lambda: not any(s.runner.paused for s in others), what="every student running again")
+    # the teacher's own settings to seats 3 and 4 only (as the teacher's link would carry them)
+    swarm.set_value(teacher, teacher.find("F_x [N]"), -30.0)
+    wait_for(lambda: own.commands.scenario.force_x == -30.0, what="the teacher's own F_x")
+    numbers = {r.session: r.number for r in mode.roll.connected()}
+    swarm.set_value(teacher, teacher.find("to seats"), "3, 4")
+    swarm.set_value(teacher, teacher.find("Send my settings"), True)
+    chosen = [s for s in others if numbers[s] in (3, 4)]
+    wait_for(lambda: all(s.commands.scenario.force_x == -30.0 for s in chosen), what="seats 3 and 4 at F_x = -30")
+    assert all(s.commands.scenario.force_x == 50.0 for s in others if s not in chosen) and len(chosen) == 2
+    swarm.set_value(teacher, teacher.find("to seats"), "all")
     # a message to every student
     swarm.set_value(teacher, teacher.find("message"), "Look at the board")
     swarm.set_value(teacher, teacher.find("Send message"), True)

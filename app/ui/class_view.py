@@ -33,6 +33,7 @@ from app.ui.class_roll import (
     pick_seats,
     read_row,
 )
+from app.ui.links import link_query
 from app.ui.literal import literal
 from app.ui.panels import set_value
 
@@ -178,6 +179,8 @@ class ClassView:
                 labels = [f"{lesson.number}. {lesson.title}" for lesson in self.lessons] or ["(no lessons)"]
                 self.lesson = gui.add_dropdown("lesson to send", labels, initial_value=labels[0])
                 self.send_lesson = gui.add_button("Send lesson", icon=viser.Icon.SEND)
+                hint = "Your lesson and settings, as your Copy link carries them"
+                self.send_settings = gui.add_button("Send my settings", icon=viser.Icon.LINK, hint=hint)
                 self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
                 self.resume = gui.add_button("Resume", icon=viser.Icon.PLAYER_PLAY)
                 self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
@@ -189,6 +192,7 @@ class ClassView:
             self.download_table = gui.add_button("Download class table", icon=viser.Icon.TABLE)
             self.download_runs = gui.add_button("Download every run", icon=viser.Icon.FILE_ZIP)
         self.send_lesson.on_click(self._mine(self._send_lesson))
+        self.send_settings.on_click(self._mine(self._send_settings))
         self.pause.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(True))))
         self.resume.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(False))))
         self.reset.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.reset())))
@@ -240,6 +244,17 @@ class ClassView:
         if lesson is None:
             return
         self._each(lambda r: r.seat.lessons.choose(lesson.slug))
+
+    def _send_settings(self) -> None:
+        """The teacher's lesson and settings, opened on each chosen seat as the teacher's link would."""
+        c = self.session.commands
+        lesson = c.lesson
+        base = lesson.scenario if lesson is not None else c.start
+        query = link_query(c.scenario, str(lesson.number) if lesson is not None else None, base, c.choices)
+        if not query:
+            self.seat.notify("your settings are the server's start settings: nothing to send", warning=False)
+            return
+        self._each(lambda r: r.seat.links.apply(query))
 
     def _send_message(self) -> None:
         text = " ".join(str(self.message.value).split())[:MESSAGE_MAX]
