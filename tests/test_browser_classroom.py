@@ -69,8 +69,9 @@ def sim_time(page: Any) -> float:
 
 def shot(page: Any, name: str, tmp: Path) -> Path:
     close = page.locator(".mantine-Notification-closeButton")
-    for i in range(close.count()):
-        close.nth(i).click()
+    for _ in range(close.count()):  # each click removes one (lab mode shows two: WebGL's and the teacher notice)
+        if close.count():
+            close.first.click()
     path = Path(SHOTS or tmp) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(path))
