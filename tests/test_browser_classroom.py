@@ -68,7 +68,7 @@ def sim_time(page: Any) -> float:
 
 
 def shot(page: Any, name: str, tmp: Path) -> Path:
-    close_notices(page)
+    close_notices(page)  # every one (lab mode shows two: WebGL's and the teacher notice)
     path = Path(SHOTS or tmp) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(path))
