@@ -28,7 +28,6 @@ from app.sim.scenario import Scenario
 from app.ui import palette
 from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
-from app.ui.scene import HANDLE_SCALE
 from app.ui.server import AppServer, Rates
 
 pytestmark = pytest.mark.browser
@@ -154,15 +153,14 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
     lab = app.lab
     shared(lab).commands.load(Scenario(trajectory="hold"))  # the end-effector's target stays put
     wait_for(lambda: shared(lab).runner.snapshot.t > 4.0, what="the hold scenario to settle")
-    size = HANDLE_SCALE  # the gizmo's scale [m]; its x arrow starts at the centre
-    axis = np.array([1.0, 0.0, 0.0])  # the gizmo's x arrow
-    # On a loaded machine SwiftShader can draw a frame or two behind the server; a grab that misses
-    # the gizmo is retried from a fresh projection (the assertion is about the drag, not the aim).
+    axis = np.array([1.0, 0.0, 0.0])  # pulled along world x
+    # On a loaded machine SwiftShader can draw a frame or two behind the server; a press that misses
+    # the ball is retried from a fresh projection (the assertion is about the drag, not the aim).
     for _attempt in range(3):
         time.sleep(1.0)
         p_handle = np.array(shared(lab).scene.handle.position)
-        grab = app.project(p_handle + 0.3 * size * axis)
-        ahead = app.project(p_handle + (0.3 * size + 0.1) * axis)
+        grab = app.project(p_handle)
+        ahead = app.project(p_handle + 0.1 * axis)
         direction = (ahead - grab) / np.linalg.norm(ahead - grab)
         app.page.mouse.move(*grab)
         app.page.mouse.down()
@@ -176,7 +174,7 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
             app.page.mouse.up()
     try:
         wait_for(lambda: shared(lab).runner.snapshot.drag_handle is not None, what="the drag to reach the server")
-        wait_for(lambda: app.row("f_x", "f_y") @ axis[:2] > 10.0, what="a spring force along the gizmo's x arrow")
+        wait_for(lambda: app.row("f_x", "f_y") @ axis[:2] > 10.0, what="a spring force along the pull")
         held = shared(lab).runner.snapshot.drag_handle
         assert held is not None and (held - p_handle[:2]) @ axis[:2] > 0.02  # the handle moved along it
         F = app.row("f_x", "f_y")
@@ -193,7 +191,7 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
     wait_for(lambda: np.allclose(app.row("f_x", "f_y"), 0.0), what="the force to return to 0 on release")
     wait_for(
         lambda: np.allclose(np.asarray(shared(lab).scene.handle.position)[:2], app.row("x_ee", "y_ee"), atol=0.02),
-        what="the handle to snap back",
+        what="the ball to stay on the end-effector",
     )
     assert not app.errors, app.errors
 

@@ -22,7 +22,6 @@ from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui.scene import HANDLE_SCALE
 from app.ui.server import AppServer, Rates
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -218,7 +217,8 @@ def _amber_ball(app: Page) -> np.ndarray:
     canvas = app.page.locator("canvas").first
     box = canvas.bounding_box()
     img = np.asarray(_png(canvas.screenshot(timeout=TIMEOUT * 1000)), dtype=float)
-    ball = (img[..., 0] > 150) & (img[..., 1] < 90) & (img[..., 2] > 130) & (img[..., 0] > img[..., 2] - 30)
+    # translucent magenta over the grey floor and the robot: red and blue well above green
+    ball = (img[..., 0] > img[..., 1] + 40) & (img[..., 2] > img[..., 1] + 30)
     assert ball.sum() > 30, f"no magenta ball marks the drag handle ({ball.sum()} px)"
     v, u = np.nonzero(ball)
     scale = np.array([box["width"] / img.shape[1], box["height"] / img.shape[0]])
@@ -233,14 +233,12 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
     # robot drives at 0.25x (5 cm/s), a lag a person on a real GPU (~50 ms) never sees.
     shared(lab).commands.set_speed(0.25)
     wait_for(lambda: shared(lab).runner.snapshot.t > 1.0, what="the robot moving")
-    axis = np.array([1.0, 0.0, 0.0])  # the gizmo's x arrow
+    axis = np.array([1.0, 0.0, 0.0])  # pulled along world x
     grabbed = False
     for _attempt in range(3):
-        ball = _amber_ball(app)
+        grab = _amber_ball(app)  # where the page shows the ball, as a person aims
         p_handle = np.array(shared(lab).scene.handle.position)
-        # the gizmo's x arrow, from the ball: its direction and length on screen from the camera
-        along = app.project(p_handle + 0.25 * HANDLE_SCALE * axis) - app.project(p_handle)
-        grab = ball + along
+        along = app.project(p_handle + 0.1 * axis) - app.project(p_handle)
         direction = along / np.linalg.norm(along)
         app.page.mouse.move(*grab)
         app.page.mouse.down()

@@ -120,3 +120,19 @@ def test_following_keeps_the_users_orbit_and_zoom(rig: tuple[FollowCamera, FakeC
     assert np.allclose(cam.position - cam.look_at, user)  # the user's offset and distance kept
     assert camera.look is not None and np.allclose(cam.look_at, camera.look)  # and it still follows
     assert cam.look_at[0] > 1.5
+
+
+def test_a_browser_pulling_on_the_robot_keeps_its_camera(rig: tuple[FollowCamera, FakeClient, list[float]]) -> None:
+    camera, client, now = rig
+    client.camera.report()
+    camera.update(np.zeros(3), 0)
+    camera.pinned = {client.client_id}  # it holds the grab ball
+    writes = client.camera.writes
+    for k in range(1, 20):
+        now[0] = 0.1 * k
+        camera.update(np.array([0.1 * k, 0.0, 0.15]), 0)
+    assert client.camera.writes == writes
+    camera.pinned = set()  # released: following again
+    now[0] = 2.5
+    camera.update(np.array([2.5, 0.0, 0.15]), 0)
+    assert client.camera.writes > writes

@@ -37,6 +37,7 @@ from app.sim.simulation import StopReason
 from app.ui import export, sim_thread
 from app.ui.panels import COMPARE_OFF, set_value
 from app.ui.plots import COMPARE_TITLE
+from app.ui.scene import GRAB_RADIUS
 from app.ui.seat import Seat
 from app.ui.server import AppServer
 from app.ui.session import Session
@@ -47,7 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
-#: The shared scene's drag gizmo (app.ui.scene.DragHandle).
+#: The shared scene's grab ball (app.ui.scene.DragHandle).
 HANDLE = "/drag_handle"
 
 
@@ -336,14 +337,16 @@ def _drag_and_release(lab: AppServer, swarm: WireSwarm, client: WireClient) -> N
     session, seat = shared(lab), panel(lab)
     runner = session.runner
     wait_for(lambda: runner.snapshot.t > 1.0, what="t > 1 s")
-    row = runner.snapshot.row
-    p_ee = (float(row[C["x_ee"]]), float(row[C["y_ee"]]), 0.25)
-    swarm.drag(client, HANDLE, "start")
+    row, h = runner.snapshot.row, session.scene.ee_height
+    # grabbed on the ball's near side, off the end-effector: the spring runs from there to the pointer
+    grab = (float(row[C["x_ee"]]), float(row[C["y_ee"]]) - 0.8 * GRAB_RADIUS, h)
+    swarm.drag(client, HANDLE, "start", grab)
     wait_for(lambda: seat.panels.force.value == "drag", what="the force menu to show drag")
     assert session.commands.scenario.force == "drag"
     wait_for(lambda: runner.query(lambda s: s.force.name) == "drag", what="drag force")
-    swarm.drag(client, HANDLE, "move", (p_ee[0] + 0.3, p_ee[1], p_ee[2]))
+    swarm.drag(client, HANDLE, "move", (grab[0] + 0.3, grab[1], h))
     wait_for(lambda: runner.snapshot.drag_handle is not None, what="handle held")
+    assert runner.snapshot.drag_offset == pytest.approx((0.0, -0.8 * GRAB_RADIUS), abs=0.02)
     wait_for(lambda: runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
     F = runner.snapshot.row[[C["f_x"], C["f_y"]]]
     assert F[0] == pytest.approx(200.0 * 0.3, rel=0.4) and abs(F[1]) < 0.3 * F[0]

@@ -10,9 +10,9 @@ viser's wire protocol, read from viser 1.1.1 (`infra/_infra.py`, `client/src/Web
   ViewerCameraMessage, as a browser does right after opening;
 - client -> server: plain msgpack of one message dict, e.g.
   {"type": "GuiUpdateMessage", "uuid": ..., "updates": {"value": 3.0}} (a button click sends
-  {"value": True}); a drag of a transform gizmo is TransformControlsDragStartMessage, then
-  TransformControlsUpdateMessage (the new pose), then TransformControlsDragEndMessage, each naming
-  the node and echoing the `owner` of its creation message ("" for the server's shared scene).
+  {"value": True}); a drag of a scene node is SceneNodeDragMessage with phase start, update...,
+  end (the grab point and the pointer in world coordinates), naming the node and echoing the
+  `owner` of its creation message ("" for the server's shared scene).
 
 Used by tests/test_classroom.py, tests/test_ui_server.py and benchmarks/bench_lab.py: `WireClient` is
 one connection (asyncio); `WireSwarm` runs many of them on a background event loop and is driven from ordinary threads.
@@ -98,6 +98,7 @@ class WireClient:
         self.url = url.replace("http://", "ws://")
         self.decode = decode
         self.frames = 0  #: frames received
+        self._grab: tuple[float, ...] = (0.0, 0.0, 0.0)  #: where the drag in progress grabbed its node
         self.bytes = 0  #: bytes received
         self.types: Counter[str] = Counter()  #: messages received, by type
         self.last_frame = 0.0  #: time.monotonic() of the newest frame
@@ -218,18 +219,29 @@ class WireClient:
         await self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
 
     async def drag(self, name: str, phase: str, position: tuple[float, ...] | None = None) -> None:
-        """What a browser sends while its user drags the gizmo `name`: phase 'start', 'move' (to `position`), 'end'."""
+        """What a browser sends while its user drags the scene node `name`: phase 'start' (grabbed at
+        `position`), 'move' (the pointer at `position`, on the camera-facing plane), 'end'."""
         owner = self.nodes[name].get("owner", "")
-        if phase == "start":
-            await self.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
-        elif phase == "move":
-            assert position is not None, "a move needs the position dragged to"
-            message = {"type": "TransformControlsUpdateMessage", "name": name, "owner": owner}
-            await self.send({**message, "wxyz": (1.0, 0.0, 0.0, 0.0), "position": tuple(map(float, position))})
-        elif phase == "end":
-            await self.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
-        else:
+        if phase not in ("start", "move", "end"):
             raise ValueError(f"unknown drag phase {phase!r}; choose start, move or end")
+        if phase == "start":
+            assert position is not None, "a start needs the point grabbed"
+            self._grab = tuple(map(float, position))
+        point = self._grab if position is None else tuple(map(float, position))
+        message = {
+            "type": "SceneNodeDragMessage",
+            "phase": "update" if phase == "move" else phase,
+            "name": name,
+            "instance_index": None,
+            "start_position": self._grab,
+            "start_screen_pos": (0.5, 0.5),
+            "end_position": point,
+            "end_screen_pos": (0.5, 0.5),
+            "button": "left",
+            "modifier": None,
+            "owner": owner,
+        }
+        await self.send(message)
 
     async def close(self) -> None:
         if self._ws is not None:

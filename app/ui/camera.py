@@ -68,6 +68,7 @@ class FollowCamera:
         self._generation = -1
         self._time = 0.0
         self.clients: dict[int, _Viewer] = {}
+        self.pinned: set[int] = set()  #: clients whose camera stays put (they pull on the robot)
 
     def frame(self, client: viser.ClientHandle) -> None:
         """Place a new client's camera at CAMERA_OFFSET from the robot once it reports its camera."""
@@ -98,6 +99,8 @@ class FollowCamera:
             if viewer is None:
                 viewer = self.clients[client.client_id] = _Viewer(connected=now)
             self._hook(client, viewer)
+            if client.client_id in self.pinned:
+                continue
             try:
                 self._steer(client.camera, viewer, wants, now)
             except (AssertionError, ValueError):

@@ -14,8 +14,9 @@ SCENE_LEGEND = (
     '<span style="color:#c8aaeb">━━</span> its desired path  \n'
     '<span style="color:#3c3c3c">━━</span> platform point, last 10 s · '
     '<span style="color:#96bee1">━━</span> its desired path  \n'
-    '<span style="color:#e61ec8">●</span> drag handle (above the end-effector): pull its arrows or its square '
-    "and a spring pushes the end-effector. **Grabbing it replaces the force profile** (constant, sine, square) "
+    '<span style="color:#e61ec8">●</span> grab ball (around the end-effector): press on it and pull, and a '
+    "spring (yellow) pulls the end-effector toward the pointer. **Grabbing it replaces the force profile** "
+    "(constant, sine, square) "
     "by the drag until you choose one again (Force tab: k_s, F_max); in presenter mode only the unlocked "
     "teacher has one."
 )

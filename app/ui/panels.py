@@ -290,8 +290,9 @@ def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
 
     def drag_help() -> None:
         gui.add_markdown(
-            "**drag**: pull the handle above the end-effector (magenta ball); a spring F = k_s (p_handle − p_ee), "
-            "at most F_max, pushes it, in place of the force profile. Release: F = 0.  \n"
+            "**drag**: press on the magenta ball around the end-effector and pull; a spring F = k_s (pointer − "
+            "grab point), in the floor plane, at most F_max, pulls it, in place of the force profile. "
+            "Release: F = 0.  \n"
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
 

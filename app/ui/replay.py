@@ -119,7 +119,7 @@ class ReplayThread(SimThread):
     def compare(self, controller: str | None, overrides: object = None) -> None:
         raise ConfigError(READ_ONLY)
 
-    def drag(self, p_handle: np.ndarray | tuple[float, ...] | None) -> None:
+    def drag(self, p_handle: np.ndarray | tuple[float, ...] | None, offset: np.ndarray | None = None) -> None:
         """No force reaches a recording."""
 
     # -- the thread ----------------------------------------------------------------------------------

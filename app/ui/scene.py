@@ -25,6 +25,7 @@ from app.model.robot import PAPER_JOINTS, RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import DRAWN_COLUMNS
 from app.ui.camera import FollowCamera
+from app.ui.grab import on_plane, reach
 from app.ui.sim_thread import Snapshot, TwinSnapshot
 
 #: Force arrows: metres of arrow per newton (10 cm = 10 N).
@@ -38,11 +39,11 @@ RED, BLUE = (220, 40, 40), (30, 90, 220)
 EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
 BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
 SPRING = (240, 180, 0)
-#: The drag handle: gizmo size [m], lifted HANDLE_LIFT above the end-effector so it is not drawn
-#: under the force arrows (F and F̂ start at the end-effector), with a ball of HANDLE_COLOR
-#: (nothing else is magenta) of radius HANDLE_BALL [m] at its centre.
+#: The grab target: a ball of HANDLE_COLOR (nothing else is magenta) around the end-effector,
+#: GRAB_RADIUS [m] (generous: pressed anywhere on it, a pull takes hold), drawn at GRAB_OPACITY
+#: (the arm and the force arrows inside stay visible; a hidden node cannot be grabbed in viser).
 HANDLE_COLOR = (230, 30, 200)
-HANDLE_SCALE, HANDLE_LIFT, HANDLE_BALL = 0.32, 0.15, 0.05
+GRAB_RADIUS, GRAB_OPACITY = 0.12, 0.22
 #: The comparison twin: translucent orange, RGBA in 0-1 (drawn through, so the real robot stays in front).
 TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 
@@ -59,10 +60,10 @@ Target = viser.ViserServer | viser.ClientHandle
 
 @dataclass
 class DragEvents:
-    """What the handle reports: grab, move (handle position), release."""
+    """What the handle reports: grab, move (spring anchor x, y; grab point − end-effector), release."""
 
     start: Callable[[], None]
-    move: Callable[[np.ndarray], None]
+    move: Callable[[np.ndarray, np.ndarray], None]
     end: Callable[[], None]
 
 
@@ -191,44 +192,78 @@ class TwinRobot:
 
 
 class DragHandle:
-    """The gizmo at the end-effector: drag it and a spring pulls; release and it snaps back."""
+    """A translucent ball around the end-effector: press on it and pull, a spring pulls; release drops it.
+
+    The pointer is taken on the floor plane at the end-effector's height (`app.ui.grab`), the spring
+    runs from the point grabbed to it: F = k_s (pointer − grab point), whatever the ball's size. The
+    browser's camera stays put while it is held (viser locks the page's controls; `holder` tells the
+    follow camera to leave that browser alone).
+    """
 
     def __init__(self, scene: viser.SceneApi, ee_height: float, events: DragEvents) -> None:
         self.ee_height = ee_height
-        self.lift = np.array([0.0, 0.0, HANDLE_LIFT])
-        self.gizmo = scene.add_transform_controls(
+        self.ball = scene.add_icosphere(
             "/drag_handle",
-            scale=HANDLE_SCALE,
-            active_axes=(True, True, False),
-            disable_rotations=True,
-            depth_test=False,
-            line_width=4.0,
-            position=(0.0, 0.0, ee_height + HANDLE_LIFT),
+            radius=GRAB_RADIUS,
+            color=HANDLE_COLOR,
+            opacity=GRAB_OPACITY,
+            subdivisions=3,
+            cast_shadow=False,
+            receive_shadow=False,
+            position=(0.0, 0.0, ee_height),
         )
-        self.ball = scene.add_icosphere("/drag_handle/ball", radius=HANDLE_BALL, color=HANDLE_COLOR, subdivisions=2)
-        self.dragging = False
+        self.centre = np.array([0.0, 0.0, ee_height])  #: where the ball was put last
+        self.holder: int | None = None  #: the client holding it, or None
+        self.offset = np.zeros(2)  #: grab point − ball centre, in the plane, at the grab
 
-        @self.gizmo.on_update
-        async def _(event: viser.TransformControlsEvent) -> None:
+        @self.ball.on_drag
+        async def _(event: viser.SceneNodeDragEvent[viser.IcosphereHandle]) -> None:
             # async: runs on viser's event loop in arrival order, so a late "update" can never
             # follow the "end" (thread-pool callbacks may run out of order).
             if event.phase == "start":
-                self.dragging = True
+                camera = _camera_position(event.client)
+                grab = on_plane(camera, np.asarray(event.start_position), self.ee_height)
+                self.offset = grab - self.centre[:2]
+                self.holder = event.client_id
                 events.start()
+                events.move(self.centre[:2].copy(), self.offset.copy())
             elif event.phase == "end":
-                self.dragging = False
+                self.holder = None
                 events.end()
-            elif self.dragging:
-                events.move(np.asarray(event.target.position, dtype=float))
+            elif self.holder is not None:
+                camera = _camera_position(event.client)
+                pointer = on_plane(camera, np.asarray(event.end_position), self.ee_height)
+                grab = self.centre[:2] + self.offset
+                events.move(reach(grab, pointer) - self.offset, self.offset.copy())
+
+    @property
+    def dragging(self) -> bool:
+        """Whether a browser holds it."""
+        return self.holder is not None
+
+    @property
+    def visible(self) -> bool:
+        """Whether it is shown (and can be grabbed)."""
+        return bool(self.ball.visible)
+
+    @visible.setter
+    def visible(self, shown: bool) -> None:
+        self.ball.visible = shown
 
     def update(self, p_ee: np.ndarray) -> None:
-        """Follow the end-effector (HANDLE_LIFT above it) while not held: it snaps back after a release."""
-        if not self.dragging:
-            self.gizmo.position = p_ee + self.lift
+        """Stay around the end-effector."""
+        if not np.allclose(p_ee, self.centre, atol=1e-4):
+            self.centre = np.asarray(p_ee, dtype=float).copy()
+            self.ball.position = self.centre
 
     def remove(self) -> None:
-        """Take the gizmo out of the scene."""
-        self.gizmo.remove()
+        """Take the ball out of the scene."""
+        self.ball.remove()
+
+
+def _camera_position(client: viser.ClientHandle) -> np.ndarray:
+    """Where a client's camera is (the server's copy of its last report)."""
+    return np.asarray(client.camera._state.position, dtype=float)
 
 
 class RobotScene:
@@ -297,10 +332,10 @@ class RobotScene:
         self._reference = make_reference("paper")
 
     @property
-    def handle(self) -> viser.TransformControlsHandle:
-        """The drag gizmo of this scene's own handle."""
+    def handle(self) -> viser.IcosphereHandle:
+        """The grab ball of this scene's own handle."""
         assert self.drag_handle is not None, "this scene has no drag handle of its own"
-        return self.drag_handle.gizmo
+        return self.drag_handle.ball
 
     def _default_viewers(self) -> list[tuple[viser.ClientHandle, bool]]:
         if isinstance(self.target, viser.ClientHandle):
@@ -321,14 +356,17 @@ class RobotScene:
         self._arrow(self.arrow_F, p_ee, row[C["f_x"]], row[C["f_y"]], 0.0)
         self._arrow(self.arrow_F_hat, p_ee, row[C["f_x_hat"]], row[C["f_y_hat"]], 0.05)
         held = snap.drag_handle
-        if held is not None:  # drawn for everyone, whoever holds the handle
-            self.spring.points = _segments(np.array([p_ee, [held[0], held[1], self.ee_height]]))
+        if held is not None:  # drawn for everyone, whoever holds it: grab point -> pointer
+            grab = p_ee + np.array([snap.drag_offset[0], snap.drag_offset[1], 0.0])
+            pointer = np.array([held[0] + snap.drag_offset[0], held[1] + snap.drag_offset[1], self.ee_height])
+            self.spring.points = _segments(np.array([grab, pointer]))
             self.spring.visible = True
         else:
             self.spring.visible = False
-        for handle in (self.drag_handle, *self.extra_handles.values()):
-            if handle is not None:
-                handle.update(p_ee)
+        handles = [h for h in (self.drag_handle, *self.extra_handles.values()) if h is not None]
+        for handle in handles:
+            handle.update(p_ee)
+        self.camera.pinned = {h.holder for h in handles if h.holder is not None}
         if follow:
             self.follow(snap)
 

@@ -202,7 +202,7 @@ class Session:
         """A drag handle in this client's scene only (presenter mode: the unlocked teacher)."""
         if client.client_id not in self.scene.extra_handles:
             handle = DragHandle(client.scene, self.scene.ee_height, self._drag_events())
-            handle.gizmo.visible = self._handles
+            handle.visible = self._handles
             self.scene.extra_handles[client.client_id] = handle
 
     def take_handle(self, client: viser.ClientHandle) -> None:
@@ -228,8 +228,8 @@ class Session:
                 f"the drag replaces the {replaced} force (Force tab: choose it again after the release)", warning=False
             )
 
-    def drag_move(self, position: np.ndarray) -> None:
-        self.runner.drag(position)
+    def drag_move(self, position: np.ndarray, offset: np.ndarray) -> None:
+        self.runner.drag(position, offset)
 
     def drag_end(self) -> None:
         self.runner.drag(None)
@@ -241,7 +241,7 @@ class Session:
         self._handles = shown
         for handle in (self.scene.drag_handle, *self.scene.extra_handles.values()):
             if handle is not None:
-                handle.gizmo.visible = shown
+                handle.visible = shown
 
     # -- life cycle ------------------------------------------------------------------------------
     def start(self) -> Session:

@@ -101,12 +101,13 @@ class Snapshot:
     rtf: float  #: measured real-time factor (simulated s per wall s over ~1 s)
     generation: int  #: +1 at every reset/load, so views can drop their trails
     psi_true: np.ndarray  #: the plant's Psi (for the Psi_hat / Psi plot)
-    drag_handle: np.ndarray | None  #: where the handle is held (x, y), or None
+    drag_handle: np.ndarray | None  #: where the spring is anchored (x, y), or None: not held
     error: str | None  #: the last command that failed, for the status line
     twin: TwinSnapshot | None = None  #: the comparison twin, when one runs
     replay: SavedRun | None = None  #: the recording these rows come from (`app.ui.replay`), or None: a live run
     published: float = 0.0  #: time.perf_counter() when it was made
     stall: str | None = None  #: why a run that should advance does not (`SimThread.current`), or None
+    drag_offset: tuple[float, float] = (0.0, 0.0)  #: the point grabbed − the end-effector (x, y) [m]
 
 
 class SimThread:
@@ -126,6 +127,7 @@ class SimThread:
         self.spring = DragSpring()
         self._speed = 1.0
         self._drag: np.ndarray | None = None
+        self._drag_offset = (0.0, 0.0)
         self._commands: SimpleQueue[Callable[[], None]] = SimpleQueue()
         self._wake = threading.Event()
         self._halt = threading.Event()
@@ -193,8 +195,13 @@ class SimThread:
             raise MMLabError(f"speed must be a finite number, got {value}")
         self._speed = float(np.clip(value, *SPEED_RANGE))
 
-    def drag(self, p_handle: np.ndarray | tuple[float, ...] | None) -> None:
-        """Hold the drag handle at p_handle (world x, y[, z]); None releases it (force -> 0)."""
+    def drag(self, p_handle: np.ndarray | tuple[float, ...] | None, offset: np.ndarray | None = None) -> None:
+        """Anchor the drag spring at p_handle (world x, y[, z]); None releases it (force -> 0).
+
+        `offset`: where it was grabbed, from the end-effector (drawn only: the spring pulls the same).
+        """
+        if offset is not None:
+            self._drag_offset = (float(offset[0]), float(offset[1]))
         self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
         if p_handle is None:
             self.post(self._release)
@@ -426,6 +433,7 @@ class SimThread:
             generation=self._generation,
             psi_true=sim.plant.psi.copy(),
             drag_handle=None if self._drag is None else self._drag.copy(),
+            drag_offset=self._drag_offset,
             error=self._error,
             twin=self._twin_snapshot(),
             published=time.perf_counter(),
