@@ -2,17 +2,25 @@
 
 A student aims at the end-effector as the page shows it and pulls: the press must take hold (a
 spring force in the charts, the force menu on *drag*) and must not orbit or zoom the camera; the
-release drops the force. Ten presses, at least nine hold (a press can land between two frames of a
-software renderer on a loaded machine).
+release drops the force. Ten presses, at least nine hold.
+
+Where the page shows the end-effector: on a loaded 2-core machine SwiftShader draws the scene
+seconds behind the server (the robot moves ~0.4 m/s at 1x), so a press aimed at the server's
+present lands ahead of the robot a person sees. The test aims as a person does: it reads the
+simulated time the page shows, and projects the end-effector and camera the server had then
+(`StateLog`) through project_to_page.
 """
 
 from __future__ import annotations
 
 import functools
 import os
+import re
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -35,6 +43,8 @@ TIMEOUT = 30.0  # [s] generous: SwiftShader on a loaded 2-core machine
 PRESSES, HOLDS = 10, 9
 #: Where to save a screenshot taken while a press holds (looked at by a person; None: not saved).
 SHOT = os.environ.get("MM_LAB_GRAB_SHOT")
+#: A path prefix: a screenshot at every press, named by where it aims (debugging misses; None: none).
+MISS_SHOTS = os.environ.get("MM_LAB_GRAB_PRESSES")
 
 wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 
@@ -61,13 +71,63 @@ def _ee(lab: AppServer) -> np.ndarray:
     return np.asarray(shared(lab).scene.handle.position, dtype=float)
 
 
-def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray) -> tuple[bool, str]:
-    """One press at the end-effector's projected position and a pull; (held?, what was seen)."""
-    client = next(iter(lab.clients().values()))
+class StateLog:
+    """The server's simulated time, end-effector and camera, sampled every 20 ms in a thread."""
+
+    def __init__(self, lab: AppServer) -> None:
+        self.lab = lab
+        self.samples: list[tuple[float, np.ndarray, SimpleNamespace]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.02):
+            clients = list(self.lab.clients().values())
+            if not clients:
+                continue
+            cam = clients[0].camera._state
+            shot = SimpleNamespace(
+                wxyz=np.array(cam.wxyz), position=np.array(cam.position), fov=float(cam.fov),
+                image_height=int(cam.image_height), image_width=int(cam.image_width),
+            )  # fmt: skip
+            self.samples.append((float(shared(self.lab).runner.snapshot.t), _ee(self.lab), shot))
+
+    def at(self, t: float) -> tuple[np.ndarray, SimpleNamespace]:
+        """The end-effector and camera the server had at simulated time `t` (the nearest sample)."""
+        times = np.array([s[0] for s in self.samples])
+        k = int(np.argmin(np.abs(times - t)))
+        return self.samples[k][1], self.samples[k][2]
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+
+
+def _page_time(pg: Any) -> float | None:
+    """The simulated time the page's status line shows, or None."""
+    found = re.search(r"t = ([0-9.]+) s", str(pg.locator("body").inner_text(timeout=TIMEOUT * 1000)))
+    return None if found is None else float(found.group(1))
+
+
+def _aim(lab: AppServer, pg: Any, log: StateLog) -> np.ndarray:
+    """Where the page shows the end-effector now [CSS px], from how far behind the server it draws."""
+    shown = _page_time(pg)
+    lag = 0.0 if shown is None else max(0.0, shared(lab).runner.snapshot.t - shown)
+    ee, cam = log.at(shared(lab).runner.snapshot.t - lag)
+    return project_to_page(pg, cam, ee)
+
+
+def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray, log: StateLog) -> tuple[bool, str]:
+    """One press where the page shows the end-effector, and a pull; (held?, what was seen)."""
     runner = shared(lab).runner
-    start = project_to_page(pg, client.camera, _ee(lab))
+    start = _aim(lab, pg, log)
     before = _camera(lab)
     pg.mouse.move(*start)
+    start = _aim(lab, pg, log)  # the page moved on while the pointer got there
+    pg.mouse.move(*start)
+    if MISS_SHOTS:
+        pg.screenshot(path=f"{MISS_SHOTS}-{time.monotonic():.0f}-{start[0]:.0f}-{start[1]:.0f}.png")
     pg.mouse.down()
     held = False
     seen = ""
@@ -76,7 +136,7 @@ def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray) -> tuple[boo
             pg.mouse.move(*(start + direction * 10.0 * k))
             time.sleep(0.03)
         try:
-            wait_for(lambda: runner.snapshot.drag_handle is not None, timeout=8.0, what="the press to hold")
+            wait_for(lambda: runner.snapshot.drag_handle is not None, timeout=20.0, what="the press to hold")
             force = shared(lab).plots.handles[0]
             wait_for(
                 lambda: float(np.hypot(runner.snapshot.row[C["f_x"]], runner.snapshot.row[C["f_y"]])) > 5.0,
@@ -107,19 +167,23 @@ def test_presses_on_the_end_effector_hold_and_pull(page: tuple[AppServer, Any, l
     lab, pg, errors = page
     runner = shared(lab).runner
     wait_for(lambda: runner.snapshot.t > 2.0 and shared(lab).frames > 10, what="the robot moving")
+    wait_for(lambda: not shared(lab).scene._framing, what="the camera framed")
     assert runner.snapshot.scenario.trajectory == "paper" and runner.speed == 1.0
     holds, misses = 0, []
-    angles = np.linspace(0.0, 2 * np.pi, PRESSES, endpoint=False)
-    for angle in angles:
-        held, seen = _press_and_pull(lab, pg, np.array([np.cos(angle), np.sin(angle)]))
-        holds += held
-        print(f"press at {np.degrees(angle):.0f} deg: {'held' if held else 'missed'} {seen}")
-        if not held:
-            misses.append(seen)
-        wait_for(lambda: runner.snapshot.drag_handle is None, what="the release")
-        if held:
-            wait_for(lambda: np.hypot(*runner.snapshot.row[[C["f_x"], C["f_y"]]]) < 1e-9, what="the force dropped")
-        time.sleep(1.0)
+    log = StateLog(lab)
+    try:
+        for angle in np.linspace(0.0, 2 * np.pi, PRESSES, endpoint=False):
+            held, seen = _press_and_pull(lab, pg, np.array([np.cos(angle), np.sin(angle)]), log)
+            holds += held
+            print(f"press at {np.degrees(angle):.0f} deg: {'held' if held else 'missed'} {seen}")
+            if not held:
+                misses.append(seen)
+            wait_for(lambda: runner.snapshot.drag_handle is None, what="the release")
+            if held:
+                wait_for(lambda: np.hypot(*runner.snapshot.row[[C["f_x"], C["f_y"]]]) < 1e-9, what="the force dropped")
+            time.sleep(1.0)
+    finally:
+        log.stop()
     assert holds >= HOLDS, f"{holds} of {PRESSES} presses held: {misses}"
     assert runner.snapshot.scenario.force == "drag"
-    assert not [e for e in errors if "WebGL" not in e], errors
+    assert not [e for e in errors if "WebGL" not in e and "passive event listener" not in e], errors

@@ -134,8 +134,9 @@ def test_presenter_viewers_are_locked_and_the_teacher_unlocks(swarm: WireSwarm) 
         )
         wait_for(lambda: viewer.values[fx_v] == 30.0, what="the viewer's F_x slider to follow")
         # only the teacher gets a drag handle; viewers still get the scene and the plots
-        wait_for(lambda: teacher.types["TransformControlsMessage"] == 1, what="the teacher's drag handle")
-        assert viewer.types["TransformControlsMessage"] == 0
+        wait_for(lambda: "/drag_handle" in teacher.nodes, what="the teacher's grab ball")
+        wait_for(lambda: teacher.types["SetSceneNodeDragBindingsMessage"] >= 1, what="the ball's drag binding")
+        assert "/drag_handle" not in viewer.nodes and viewer.types["SetSceneNodeDragBindingsMessage"] == 0
         assert viewer.types["GuiUplotMessage"] == CHARTS_SENT and viewer.types["GlbMessage"] > 0
         swarm.set_value(teacher, teacher.find("Lock again"), True)
         wait_for(lambda: teacher.disabled(fx_t), what="locked again")

@@ -20,12 +20,26 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog.split()[0]}: error: {message}\n")
 
 
-def warn_if_compiling(quiet: bool = False) -> None:
-    """Say so when the first run after installing compiles the simulation kernels."""
+#: What the first run after installing costs to compile [s] (2 loaded cores: the controller file's
+#: loop took 78 s in a walkthrough, the built-in loop 10-30 s).
+COMPILE_SECONDS = {False: "10-30 s", True: "1-2 min"}
+
+
+def warn_if_compiling(quiet: bool = False, controller_file: bool = False) -> None:
+    """Say so, with the time it takes, before the first run after installing compiles the kernels.
+
+    `controller_file`: the run uses a controller file, whose loop compiles more kernels.
+    """
     from app.sim.closed_loop import kernels_cached
 
-    if not quiet and not kernels_cached():
-        print("mm-lab: compiling the simulation kernels (first run after install only, 10-30 s)…", file=sys.stderr)
+    if not quiet and not kernels_cached(controller_file):
+        what = "the simulation kernels" + (" a controller file's loop uses" if controller_file else "")
+        print(
+            f"mm-lab: compiling {what} (first run after install only, {COMPILE_SECONDS[controller_file]}; "
+            "cached for every run after it)…",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def add_supervision_options(parser: argparse.ArgumentParser) -> None:

@@ -63,7 +63,7 @@ def cmd_grade(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         apply_supervision(args)
     except MMLabError as exc:
         parser.error(str(exc))
-    warn_if_compiling(args.quiet)
+    warn_if_compiling(args.quiet, controller_file=True)
     limits = current().until(args.time_limit, f"the grade's time limit of {args.time_limit:g} s")
     try:
         results = grade(ex, path, limits)

@@ -117,7 +117,7 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     show = sys.stderr.isatty() and not args.quiet
     if not args.quiet:
         _warn_if_large(scenario, bool(args.out))
-    warn_if_compiling(args.quiet)
+    warn_if_compiling(args.quiet, controller_file=controller is not None)
     rec = Simulation(scenario, robot, controller=controller).run(progress=progress_bar if show else None)
     stopped = rec.status != "ok"
     if show and stopped:

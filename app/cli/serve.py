@@ -134,9 +134,10 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:
         parser.error(str(exc))
+    from app.control.controllers import is_controller_file
     from app.ui.server import serve
 
-    warn_if_compiling()
+    warn_if_compiling(controller_file=is_controller_file(scenario.controller))
 
     serve(
         scenario,

@@ -207,7 +207,10 @@ def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         _check_outputs(args)
         engine = _engine(args, len(plan.tasks))
         if not args.dask:
-            warn_if_compiling(args.quiet)
+            from app.control.controllers import is_controller_file
+
+            files = "controller" in plan.names or is_controller_file(str(getattr(args, "controller", None) or ""))
+            warn_if_compiling(args.quiet, controller_file=files)
         stack.enter_context(engine)  # a scheduler that does not answer: exit 2 within seconds
     except MMLabError as exc:
         parser.error(str(exc))

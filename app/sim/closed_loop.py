@@ -9,7 +9,7 @@ are (t_i, t_i + h_i/2, t_i + h_i), and refs[i, k] = (X_d, X_d_dot, X_d_ddot) at 
 from __future__ import annotations
 
 import os
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -236,10 +236,23 @@ def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-unt
     return out
 
 
-def kernels_cached() -> bool:
-    """Whether numba has a cached build of the loop (False: the first run compiles, ~30 s)."""
-    try:
-        index = rk4_steps._cache._cache_file._index_path  # type: ignore[attr-defined]  # numba internals
-    except AttributeError:
-        return True
-    return bool(os.path.exists(index))
+def kernels_cached(controller_file: bool = False) -> bool:
+    """Whether numba has a cached build of the loop (False: the first run compiles, ~30 s).
+
+    `controller_file`: also of the kernels a controller file's loop calls one by one (the task-space
+    model its observation reads: app.model.task_space), which the built-in loop only inlines.
+    """
+    kernels: list[Any] = [rk4_steps]
+    if controller_file:
+        from app.model import task_space
+
+        kernels += [task_space.task_kinematics, task_space.task_inertia_coriolis, task_space.task_regressor]
+        kernels += [task_space.plant_rates]
+    for kernel in kernels:
+        try:
+            index = kernel._cache._cache_file._index_path  # numba internals
+        except AttributeError:
+            continue
+        if not os.path.exists(index):
+            return False
+    return True
