@@ -6,21 +6,17 @@ release drops the force. Ten presses, at least nine hold.
 
 Where the page shows the end-effector: on a loaded 2-core machine SwiftShader draws the scene
 seconds behind the server (the robot moves ~0.4 m/s at 1x), so a press aimed at the server's
-present lands ahead of the robot a person sees. The test aims as a person does: it reads the
-simulated time the page shows, and projects the end-effector and camera the server had then
-(`StateLog`) through project_to_page.
+present (project_to_page) lands ~80 px ahead of the robot a person sees. The test aims as a person
+does: at the ball the page drew, moved on by how far the server's projection moved meanwhile.
 """
 
 from __future__ import annotations
 
 import functools
 import os
-import re
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -71,60 +67,41 @@ def _ee(lab: AppServer) -> np.ndarray:
     return np.asarray(shared(lab).scene.handle.position, dtype=float)
 
 
-class StateLog:
-    """The server's simulated time, end-effector and camera, sampled every 20 ms in a thread."""
+def _ball_on_page(pg: Any) -> np.ndarray | None:
+    """Where the page draws the translucent magenta ball (CSS px), or None: not seen."""
+    import io
 
-    def __init__(self, lab: AppServer) -> None:
-        self.lab = lab
-        self.samples: list[tuple[float, np.ndarray, SimpleNamespace]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
+    from PIL import Image
 
-    def _run(self) -> None:
-        while not self._stop.wait(0.02):
-            clients = list(self.lab.clients().values())
-            if not clients:
-                continue
-            cam = clients[0].camera._state
-            shot = SimpleNamespace(
-                wxyz=np.array(cam.wxyz), position=np.array(cam.position), fov=float(cam.fov),
-                image_height=int(cam.image_height), image_width=int(cam.image_width),
-            )  # fmt: skip
-            self.samples.append((float(shared(self.lab).runner.snapshot.t), _ee(self.lab), shot))
-
-    def at(self, t: float) -> tuple[np.ndarray, SimpleNamespace]:
-        """The end-effector and camera the server had at simulated time `t` (the nearest sample)."""
-        times = np.array([s[0] for s in self.samples])
-        k = int(np.argmin(np.abs(times - t)))
-        return self.samples[k][1], self.samples[k][2]
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
+    canvas = pg.locator("canvas").nth(0)
+    box = canvas.bounding_box(timeout=TIMEOUT * 1000)
+    img = np.asarray(Image.open(io.BytesIO(canvas.screenshot(timeout=TIMEOUT * 1000))).convert("RGB"), dtype=float)
+    ball = (img[..., 0] > img[..., 1] + 40) & (img[..., 2] > img[..., 1] + 30)  # magenta over grey or robot
+    if ball.sum() < 30:
+        return None
+    v, u = np.nonzero(ball)
+    scale = np.array([box["width"] / img.shape[1], box["height"] / img.shape[0]])
+    return np.array([box["x"], box["y"]]) + np.array([np.median(u), np.median(v)]) * scale
 
 
-def _page_time(pg: Any) -> float | None:
-    """The simulated time the page's status line shows, or None."""
-    found = re.search(r"t = ([0-9.]+) s", str(pg.locator("body").inner_text(timeout=TIMEOUT * 1000)))
-    return None if found is None else float(found.group(1))
+def _aim(lab: AppServer, pg: Any) -> np.ndarray:
+    """Where the page shows the end-effector, as a person aims (CSS px).
+
+    The ball as the last frame drew it, moved on by what the server's present moved it on screen
+    since (the page stays as far behind as it was); the server's projection if no ball is seen.
+    """
+    client = next(iter(lab.clients().values()))
+    then = project_to_page(pg, client.camera, _ee(lab))
+    seen = _ball_on_page(pg)
+    now = project_to_page(pg, client.camera, _ee(lab))
+    return now if seen is None else seen + (now - then)
 
 
-def _aim(lab: AppServer, pg: Any, log: StateLog) -> np.ndarray:
-    """Where the page shows the end-effector now [CSS px], from how far behind the server it draws."""
-    shown = _page_time(pg)
-    lag = 0.0 if shown is None else max(0.0, shared(lab).runner.snapshot.t - shown)
-    ee, cam = log.at(shared(lab).runner.snapshot.t - lag)
-    return project_to_page(pg, cam, ee)
-
-
-def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray, log: StateLog) -> tuple[bool, str]:
+def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray) -> tuple[bool, str]:
     """One press where the page shows the end-effector, and a pull; (held?, what was seen)."""
     runner = shared(lab).runner
-    start = _aim(lab, pg, log)
+    start = _aim(lab, pg)
     before = _camera(lab)
-    pg.mouse.move(*start)
-    start = _aim(lab, pg, log)  # the page moved on while the pointer got there
     pg.mouse.move(*start)
     if MISS_SHOTS:
         pg.screenshot(path=f"{MISS_SHOTS}-{time.monotonic():.0f}-{start[0]:.0f}-{start[1]:.0f}.png")
@@ -170,20 +147,16 @@ def test_presses_on_the_end_effector_hold_and_pull(page: tuple[AppServer, Any, l
     wait_for(lambda: not shared(lab).scene._framing, what="the camera framed")
     assert runner.snapshot.scenario.trajectory == "paper" and runner.speed == 1.0
     holds, misses = 0, []
-    log = StateLog(lab)
-    try:
-        for angle in np.linspace(0.0, 2 * np.pi, PRESSES, endpoint=False):
-            held, seen = _press_and_pull(lab, pg, np.array([np.cos(angle), np.sin(angle)]), log)
-            holds += held
-            print(f"press at {np.degrees(angle):.0f} deg: {'held' if held else 'missed'} {seen}")
-            if not held:
-                misses.append(seen)
-            wait_for(lambda: runner.snapshot.drag_handle is None, what="the release")
-            if held:
-                wait_for(lambda: np.hypot(*runner.snapshot.row[[C["f_x"], C["f_y"]]]) < 1e-9, what="the force dropped")
-            time.sleep(1.0)
-    finally:
-        log.stop()
+    for angle in np.linspace(0.0, 2 * np.pi, PRESSES, endpoint=False):
+        held, seen = _press_and_pull(lab, pg, np.array([np.cos(angle), np.sin(angle)]))
+        holds += held
+        print(f"press at {np.degrees(angle):.0f} deg: {'held' if held else 'missed'} {seen}")
+        if not held:
+            misses.append(seen)
+        wait_for(lambda: runner.snapshot.drag_handle is None, what="the release")
+        if held:
+            wait_for(lambda: np.hypot(*runner.snapshot.row[[C["f_x"], C["f_y"]]]) < 1e-9, what="the force dropped")
+        time.sleep(1.0)
     assert holds >= HOLDS, f"{holds} of {PRESSES} presses held: {misses}"
     assert runner.snapshot.scenario.force == "drag"
     assert not [e for e in errors if "WebGL" not in e and "passive event listener" not in e], errors

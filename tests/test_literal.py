@@ -8,6 +8,7 @@ tests/test_browser_text.py shows the same payloads in a real page.
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import re
 
@@ -144,3 +145,22 @@ def test_a_recorded_controller_files_path_and_a_files_name_show_as_text() -> Non
     assert re.search(r"<code>(.*?)</code>", rendered) is not None
     code = html.unescape(re.sub(r"<[^>]+>", "", re.findall(r"<code>(.*?)</code>", rendered)[0]))
     assert code == path  # the whole path in one code element, its backtick included
+
+
+def test_a_reload_notice_beside_a_stop_says_the_run_stopped_again() -> None:
+    """A reloaded file that fails at once: the status line reads in one order (reloaded, restarted, stopped)."""
+    from app.sim.simulation import StopReason
+    from app.sim.student_loop import CONTROLLER_STATUS_NAME
+
+    stop = StopReason(CONTROLLER_STATUS_NAME, 0.0, "raised ZeroDivisionError at t = 0.000 s")
+    snap = Snapshot(
+        t=0.0, row=np.zeros(len(COLUMNS)), scenario=Scenario(), paused=True, stop=stop, speed=1.0, rtf=0.0,
+        generation=1, psi_true=np.ones(8), drag_handle=None, error=None,
+    )  # fmt: skip
+    limits = np.array([[-3.0, 3.0], [-3.0, 3.0]])
+
+    def text(s: Snapshot) -> str:
+        return status_markdown(s, limits, notice="reloaded my.py (my): restarted at t = 0").replace("\\", "")
+
+    assert "restarted at t = 0, and it stopped again at t = 0.000 s (above)" in text(snap)
+    assert text(dataclasses.replace(snap, stop=None, paused=False)).endswith("restarted at t = 0")

@@ -128,5 +128,13 @@ def status_markdown(
     if snapshot.error:
         lines.append(f"⚠️ {literal(snapshot.error)}")
     if notice:
-        lines.append(f"{notice_icon} {literal(notice)}")
+        lines.append(f"{notice_icon} {literal(_after_stop(notice, snapshot))}")
     return "  \n".join(lines)
+
+
+def _after_stop(notice: str, snapshot: Snapshot) -> str:
+    """A notice that the run restarted, told that it has stopped again since (not "restarted" beside "stopped")."""
+    stop = snapshot.stop
+    if stop is None or not notice.endswith("restarted at t = 0") or snapshot.replay is not None:
+        return notice
+    return f"{notice}, and it stopped again at t = {stop.t:.3f} s (above)"
