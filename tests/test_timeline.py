@@ -91,6 +91,24 @@ def test_resume_from_here_branches_and_keeps_the_original(lab: AppServer, monkey
     assert session.commands.timeline.ghost is None and seen["snap"].twin is None
 
 
+def test_resume_with_unchanged_settings_draws_no_twin_on_the_robot(
+    lab: AppServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The branch replays the original exactly: a twin there would only tint the robot."""
+    session, seat = shared(lab), panel(lab)
+    wait_for(lambda: session.runner.snapshot.t > 2.0, what="t > 2 s")
+    set_value(seat.timeline.slider, 1.0)
+    wait_for(lambda: session.runner.snapshot.paused, what="paused")
+    t_present = session.runner.snapshot.t
+    set_value(seat.timeline.resume, True)
+    wait_for(lambda: session.runner.snapshot.t < t_present - 0.5 and not session.runner.snapshot.paused, what="branch")
+    assert session.commands.timeline.ghost is not None  # the original is kept, in case settings change
+    wait_for(lambda: session.runner.snapshot.t > 1.3, what="the branch runs")
+    seen = capture(session, monkeypatch)
+    session.render()
+    assert seen["snap"].twin is None
+
+
 def test_a_locked_viewers_keys_and_timeline_do_nothing() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[], wait_for_client=False, mode="presenter").start()
     try:

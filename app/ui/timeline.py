@@ -23,7 +23,7 @@ import numpy as np
 
 from app.errors import ConfigError
 from app.sim import history
-from app.sim.recorder import TIME_TOL, Recorder
+from app.sim.recorder import COLUMN_INDEX, DRAWN_COLUMNS, TIME_TOL, Recorder
 from app.ui.sim_thread import SimThread, Snapshot, TwinSnapshot
 
 #: The twin's controller label while it shows the original continuation of a branch.
@@ -221,7 +221,9 @@ class Timeline:
             shown = snap.row if row is None else row
             snap = dataclasses.replace(snap, t=cursor, row=shown, drag_handle=None, twin=twin)
         if ghost is not None:
-            snap = dataclasses.replace(snap, twin=self._ghost_snapshot(ghost, t))
+            original = self._ghost_snapshot(ghost, t)
+            if not _coincide(original.row, snap.row):  # a branch that has not left the original: no twin yet
+                snap = dataclasses.replace(snap, twin=original)
         return View(snap, cursor, self.runner, ghost)
 
     def _ghost_snapshot(self, ghost: Ghost, t: float) -> TwinSnapshot:
@@ -230,3 +232,14 @@ class Timeline:
         row = source.at(t)
         assert row is not None  # a ghost has rows, and so has the run it branched from
         return TwinSnapshot(controller=ghost.label, row=row, stop=None, recorder=ghost.rows)
+
+
+#: What a twin draws; a twin within COINCIDE of the run (a branch with unchanged settings replays
+#: the original exactly) would sit on the robot and only tint it [m, rad].
+_DRAWN = [COLUMN_INDEX[name] for name in DRAWN_COLUMNS]
+COINCIDE = 1e-9
+
+
+def _coincide(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two rows draw the same robot (the twin would only tint the run)."""
+    return bool(np.allclose(a[_DRAWN], b[_DRAWN], atol=COINCIDE, rtol=0.0))
