@@ -76,7 +76,9 @@ def _ball_on_page(pg: Any) -> np.ndarray | None:
     canvas = pg.locator("canvas").nth(0)
     box = canvas.bounding_box(timeout=TIMEOUT * 1000)
     img = np.asarray(Image.open(io.BytesIO(canvas.screenshot(timeout=TIMEOUT * 1000))).convert("RGB"), dtype=float)
-    ball = (img[..., 0] > img[..., 1] + 40) & (img[..., 2] > img[..., 1] + 30)  # magenta over grey or robot
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    # the ball's light pink (~254, 221, 249 over the floor), not the purple trail nor the red arrow
+    ball = (r > 225) & (b > 215) & (g < r - 22) & (g < b - 18) & (np.abs(r - b) < 25)
     if ball.sum() < 30:
         return None
     v, u = np.nonzero(ball)

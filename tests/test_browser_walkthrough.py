@@ -217,8 +217,9 @@ def _amber_ball(app: Page) -> np.ndarray:
     canvas = app.page.locator("canvas").first
     box = canvas.bounding_box()
     img = np.asarray(_png(canvas.screenshot(timeout=TIMEOUT * 1000)), dtype=float)
-    # translucent magenta over the grey floor and the robot: red and blue well above green
-    ball = (img[..., 0] > img[..., 1] + 40) & (img[..., 2] > img[..., 1] + 30)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    # the translucent ball's light pink (~254, 221, 249 over the floor), not the purple trail nor the red arrow
+    ball = (r > 225) & (b > 215) & (g < r - 22) & (g < b - 18) & (np.abs(r - b) < 25)
     assert ball.sum() > 30, f"no magenta ball marks the drag handle ({ball.sum()} px)"
     v, u = np.nonzero(ball)
     scale = np.array([box["width"] / img.shape[1], box["height"] / img.shape[0]])
