@@ -92,6 +92,8 @@ def test_p_presents_large_charts_beside_the_robot_and_p_again_restores(app: tupl
     titles = page.locator(".u-title")
     wait_for(lambda: sum(1 for i in range(titles.count()) if titles.nth(i).is_visible()) == 2, what="2 charts shown")
     panel_right = max(b["x"] + b["width"] for b in (leave.bounding_box(),) if b)
+    box = leave.bounding_box()
+    assert box is not None and box["y"] >= 0 and box["y"] + box["height"] <= VIEWPORT["height"], box  # not cut off
     time.sleep(2.0)  # the follow camera settles on the wider 3D view
     row = session.runner.snapshot.row
     base = project_to_page(page, client.camera, np.array([row[C["x_p"]], row[C["y_p"]], 0.1]))

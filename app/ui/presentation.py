@@ -39,7 +39,7 @@ PRESENTATION_CSS = (
 WIDTH_SHARE, WIDTH_BOUNDS = 0.42, (340.0, 820.0)
 #: The page size assumed until the page reports its own [CSS px].
 DEFAULT_PAGE = (1280, 720)
-#: Page height [CSS px] above and below the charts (tab, status line, chart choice, Leave), and
+#: Page height [CSS px] above the charts (tab, Leave, status line, chart choice), and
 #: per chart beyond its plot (its title, legend and margins: uPlot's height is the plot's).
 PANEL_CHROME, CHART_CHROME = 125, 80
 
@@ -82,12 +82,13 @@ class Presentation:
         self.panel = gui.add_panel()
         with self.panel.add_tab("Presentation", viser.Icon.PRESENTATION):
             gui.add_html(f"<style>{PRESENTATION_CSS}</style>")
+            # first: at the bottom, under charts sized from a page height the page may not have, it was cut off
+            self.leave = gui.add_button("Leave presentation (p)", icon=viser.Icon.X)
             self.status = gui.add_markdown("")
             with gui.add_folder("Charts shown (1 to 3)", expand_by_default=False):
                 self.choices = [gui.add_checkbox(c.short or c.title, i in DEFAULT_CHARTS) for i, c in enumerate(CHARTS)]
             self.notice = gui.add_markdown("", visible=False)
             self.charts = [self._add_chart(gui, c, i in DEFAULT_CHARTS) for i, c in enumerate(CHARTS)]
-            self.leave = gui.add_button("Leave presentation (p)", icon=viser.Icon.X)
             # the keys reach the server through a widget of the page: the minimized panel's is gone
             self.channel = channel(gui) if channel is not None else None
         self.leave.on_click(on_leave)
