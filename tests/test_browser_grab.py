@@ -7,7 +7,7 @@ release drops the force. Ten presses, at least nine hold.
 Where the page shows the end-effector: on a loaded 2-core machine SwiftShader draws the scene
 seconds behind the server (the robot moves ~0.4 m/s at 1x), so a press aimed at the server's
 present (project_to_page) lands ~80 px ahead of the robot a person sees. The test aims as a person
-does: at the ball the page drew, moved on by how far the server's projection moved meanwhile.
+does: at the ball the page drew.
 """
 
 from __future__ import annotations
@@ -87,16 +87,12 @@ def _ball_on_page(pg: Any) -> np.ndarray | None:
 
 
 def _aim(lab: AppServer, pg: Any) -> np.ndarray:
-    """Where the page shows the end-effector, as a person aims (CSS px).
-
-    The ball as the last frame drew it, moved on by what the server's present moved it on screen
-    since (the page stays as far behind as it was); the server's projection if no ball is seen.
-    """
-    client = next(iter(lab.clients().values()))
-    then = project_to_page(pg, client.camera, _ee(lab))
+    """Where the page shows the end-effector, as a person aims (CSS px): the ball as the page drew it
+    (the server's projection if no ball is seen)."""
     seen = _ball_on_page(pg)
-    now = project_to_page(pg, client.camera, _ee(lab))
-    return now if seen is None else seen + (now - then)
+    if seen is not None:
+        return seen
+    return project_to_page(pg, next(iter(lab.clients().values())).camera, _ee(lab))
 
 
 def _press_and_pull(lab: AppServer, pg: Any, direction: np.ndarray) -> tuple[bool, str]:

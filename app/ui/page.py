@@ -51,7 +51,14 @@ if (!window.mmLabLabels) {
 
 
 #: viser pulls a chart's legend 1em up into the x axis label ("t [s]" over "m_c", its underscore lost).
-PAGE_CSS = (".uplot .u-legend { margin-top: 0 !important; line-height: 1.5; }",)
+#: A control's hint (Mantine's tooltip, 15rem wide, above the control) covered the control above it,
+#: the one a user goes to next (the timeline's covered Play/Step/Reset): it is moved beside the
+#: control panel, level with the control, over the 3D view, without its arrow.
+PAGE_CSS = (
+    ".uplot .u-legend { margin-top: 0 !important; line-height: 1.5; }",
+    ".mantine-Tooltip-tooltip { translate: calc(-50% - 17rem) calc(100% + 10px); }",
+    ".mantine-Tooltip-arrow { display: none; }",
+)
 
 
 def page_extras(css: Sequence[str] = ()) -> str:
