@@ -44,6 +44,18 @@ def require_chromium() -> None:
         pytest.skip("Debian's chromium is not installed", allow_module_level=True)
 
 
+#: The page's largest canvas's box [CSS px]: the 3D view (charts' canvases are smaller).
+_LARGEST_CANVAS = """() => {
+  let best = null;
+  for (const c of document.querySelectorAll('canvas')) {
+    const r = c.getBoundingClientRect();
+    if (best === null || r.width * r.height > best.width * best.height)
+      best = {x: r.x, y: r.y, width: r.width, height: r.height};
+  }
+  return best;
+}"""
+
+
 def project_to_page(page: Any, cam: Any, p_world: Any) -> Any:
     """A world point -> page CSS pixels through a viser client's camera (OpenCV convention)."""
     import numpy as np
@@ -53,7 +65,7 @@ def project_to_page(page: Any, cam: Any, p_world: Any) -> Any:
     p = R_world_cam.T @ (np.asarray(p_world, dtype=float) - np.asarray(cam.position))
     f = 0.5 * cam.image_height / np.tan(0.5 * cam.fov)
     uv = np.array([f * p[0] / p[2] + 0.5 * cam.image_width, f * p[1] / p[2] + 0.5 * cam.image_height])
-    box = page.locator("canvas").first.bounding_box()
+    box = page.evaluate(_LARGEST_CANVAS)  # the 3D view's (the first <canvas> can be an empty 0x0 one)
     scale = np.array([box["width"] / cam.image_width, box["height"] / cam.image_height])
     return np.array([box["x"], box["y"]]) + uv * scale
 

@@ -73,17 +73,15 @@ def _ball_on_page(pg: Any) -> np.ndarray | None:
 
     from PIL import Image
 
-    canvas = pg.locator("canvas").nth(0)
-    box = canvas.bounding_box(timeout=TIMEOUT * 1000)
-    img = np.asarray(Image.open(io.BytesIO(canvas.screenshot(timeout=TIMEOUT * 1000))).convert("RGB"), dtype=float)
+    # the whole page (CSS px at scale 1): the first <canvas> is not always the 3D view's
+    img = np.asarray(Image.open(io.BytesIO(pg.screenshot(timeout=TIMEOUT * 1000))).convert("RGB"), dtype=float)
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     # the ball's light pink (~254, 221, 249 over the floor), not the purple trail nor the red arrow
     ball = (r > 225) & (b > 215) & (g < r - 22) & (g < b - 18) & (np.abs(r - b) < 25)
     if ball.sum() < 30:
         return None
     v, u = np.nonzero(ball)
-    scale = np.array([box["width"] / img.shape[1], box["height"] / img.shape[0]])
-    return np.array([box["x"], box["y"]]) + np.array([np.median(u), np.median(v)]) * scale
+    return np.array([np.median(u), np.median(v)])
 
 
 def _aim(lab: AppServer, pg: Any) -> np.ndarray:

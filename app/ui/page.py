@@ -53,11 +53,15 @@ if (!window.mmLabLabels) {
 #: viser pulls a chart's legend 1em up into the x axis label ("t [s]" over "m_c", its underscore lost).
 #: A control's hint (Mantine's tooltip, 15rem wide, above the control) covered the control above it,
 #: the one a user goes to next (the timeline's covered Play/Step/Reset): it is moved beside the
-#: control panel, level with the control, over the 3D view, without its arrow.
+#: control panel, level with the control, over the 3D view, without its arrow. A modal sits at the
+#: page's left (over the charts) under a light overlay, so the robot stays in view.
 PAGE_CSS = (
     ".uplot .u-legend { margin-top: 0 !important; line-height: 1.5; }",
     ".mantine-Tooltip-tooltip { translate: calc(-50% - 17rem) calc(100% + 10px); }",
     ".mantine-Tooltip-arrow { display: none; }",
+    # a modal (the ? key map) sat centred over the robot, under a dark overlay: the robot vanished
+    ".mantine-Modal-inner { justify-content: flex-start !important; padding-left: 2rem !important; }",
+    ".mantine-Modal-overlay { background: rgba(0, 0, 0, 0.15) !important; backdrop-filter: none !important; }",
 )
 
 

@@ -1,5 +1,6 @@
-"""A control's hint never covers the controls around it (issue #18: the timeline's covered Play/Step/Reset,
-the K_f box's the K slider), in a real browser at 1280x800."""
+"""What opens over the page leaves what a user looks at next in view, in a real browser at 1280x800
+(issue #18): a control's hint never covers the controls around it (the timeline's covered
+Play/Step/Reset, the K_f box's the K slider); the ? key map leaves the robot in view."""
 
 from __future__ import annotations
 
@@ -8,10 +9,13 @@ import re
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 import polling
 import pytest
-from chromium import app_page, require_chromium
+from chromium import app_page, project_to_page, require_chromium
+from live_app import shared
 
+from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.ui.server import AppServer, Rates
 
@@ -26,14 +30,19 @@ wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.1)
 
 
 @pytest.fixture(scope="module")
-def page() -> Iterator[Any]:
+def served() -> Iterator[tuple[AppServer, Any]]:
     lab = AppServer(Scenario(), port=0, lessons=[], rates=Rates(scene=5.0, plots=2.0, paths=1.0, status=2.0))
     lab.start()
     try:
         with app_page(lab, VIEWPORT, TIMEOUT) as (pg, _errors):
-            yield pg
+            yield lab, pg
     finally:
         lab.stop()
+
+
+@pytest.fixture
+def page(served: tuple[AppServer, Any]) -> Any:
+    return served[1]
 
 
 def _overlap(a: dict[str, float], b: dict[str, float]) -> bool:
@@ -80,3 +89,27 @@ def test_hints_sit_beside_the_panel_not_over_its_controls(page: Any) -> None:
     tip = _hint_box(pg, kf.locator("[role=slider]").first)
     for box in (k, kf.bounding_box()):
         assert box is not None and not _overlap(tip, box), (tip, box)
+
+
+_CANVAS_AT = """([x, y]) => { const e = document.elementFromPoint(x, y); return !!e && e.tagName === 'CANVAS'; }"""
+
+
+def test_the_key_map_leaves_the_robot_in_view(served: tuple[AppServer, Any]) -> None:
+    lab, pg = served
+    w, h = VIEWPORT["width"], VIEWPORT["height"]
+    spot = next((x, y) for y in (h - 30, h // 2) for x in range(20, w, 20) if pg.evaluate(_CANVAS_AT, [x, y]))
+    pg.mouse.click(*spot)
+    pg.keyboard.press("?")
+    dialog = pg.get_by_role("dialog")
+    wait_for(lambda: dialog.count() == 1 and "presentation mode" in dialog.inner_text(), what="the key map")
+    pg.wait_for_timeout(800)  # its opening transition
+    box = dialog.bounding_box()
+    client = next(iter(lab.clients().values()))
+    row = shared(lab).runner.snapshot.row
+    for name in ("x_p", "x_ee"):
+        point = np.array([row[C[name]], row[C[name.replace("x_", "y_")]], 0.2])
+        u, v = project_to_page(pg, client.camera, point)
+        inside = box["x"] <= u <= box["x"] + box["width"] and box["y"] <= v <= box["y"] + box["height"]
+        assert not inside, f"the key map {box} covers the robot's {name} at {(u, v)}"
+    pg.keyboard.press("Escape")
+    wait_for(lambda: pg.get_by_role("dialog").count() == 0, what="Esc to close it")
