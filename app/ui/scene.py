@@ -43,7 +43,7 @@ SPRING = (240, 180, 0)
 #: GRAB_RADIUS [m] (generous: pressed anywhere on it, a pull takes hold), drawn at GRAB_OPACITY
 #: (the arm and the force arrows inside stay visible; a hidden node cannot be grabbed in viser).
 HANDLE_COLOR = (230, 30, 200)
-GRAB_RADIUS, GRAB_OPACITY = 0.12, 0.22
+GRAB_RADIUS, GRAB_OPACITY = 0.15, 0.22
 #: The comparison twin: translucent orange, RGBA in 0-1 (drawn through, so the real robot stays in front).
 TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 
