@@ -30,6 +30,10 @@ from app.ui.panels import COMPARE_OFF
 from app.ui.plots import CHARTS
 from app.ui.server import AppServer, Rates
 
+#: viser 1.1.1's scene-node drag calls preventDefault in a passive pointer listener: Chromium logs
+#: this console error on every grab (harmless: the drag and the locked camera work).
+DRAG_NOTE = "Unable to preventDefault inside passive event listener"
+
 pytestmark = pytest.mark.browser
 
 playwright_api = pytest.importorskip("playwright.sync_api")
@@ -193,7 +197,7 @@ def test_dragging_the_handle_applies_a_force_that_f_hat_follows(app: App) -> Non
         lambda: np.allclose(np.asarray(shared(lab).scene.handle.position)[:2], app.row("x_ee", "y_ee"), atol=0.02),
         what="the ball to stay on the end-effector",
     )
-    assert not app.errors, app.errors
+    assert not [e for e in app.errors if DRAG_NOTE not in e], app.errors
 
 
 def test_compare_with_shows_a_twin_and_its_chart(app: App) -> None:

@@ -155,4 +155,5 @@ def test_presses_on_the_end_effector_hold_and_pull(page: tuple[AppServer, Any, l
         time.sleep(1.0)
     assert holds >= HOLDS, f"{holds} of {PRESSES} presses held: {misses}"
     assert runner.snapshot.scenario.force == "drag"
+    # viser 1.1.1's scene-node drag calls preventDefault in a passive listener: a harmless console error
     assert not [e for e in errors if "WebGL" not in e and "passive event listener" not in e], errors

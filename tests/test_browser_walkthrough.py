@@ -24,6 +24,10 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.ui.server import AppServer, Rates
 
+#: viser 1.1.1's scene-node drag calls preventDefault in a passive pointer listener: Chromium logs
+#: this console error on every grab (harmless: the drag and the locked camera work).
+DRAG_NOTE = "Unable to preventDefault inside passive event listener"
+
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 playwright_api = pytest.importorskip("playwright.sync_api")
@@ -260,7 +264,7 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
         app.page.mouse.up()
         shared(lab).commands.set_speed(1.0)
     wait_for(lambda: shared(lab).runner.snapshot.drag_handle is None, what="the release")
-    assert not app.errors, app.errors
+    assert not [e for e in app.errors if DRAG_NOTE not in e], app.errors
 
 
 def _png(data: bytes) -> Any:
