@@ -97,6 +97,7 @@ def _print_summary(summary: dict[str, Any], criteria: Sequence[Any], window: flo
 
 def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab run."""
+    from app.control.controllers import is_controller_file
     from app.model.robot import load_robot
     from app.sim.claims import convergence, summarize
     from app.sim.simulation import Simulation
@@ -104,6 +105,8 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         scenario = scenario_from_args(args)
         apply_supervision(args)
+        # before the file loads: its worker's first start compiles the kernels (app.sim.worker_preload)
+        warn_if_compiling(args.quiet, controller_file=is_controller_file(scenario.controller))
         controller = trust_controller_file(scenario.controller)
         robot = load_robot(args.urdf)
         for out_path in (args.out, args.summary):
@@ -117,7 +120,6 @@ def cmd_run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     show = sys.stderr.isatty() and not args.quiet
     if not args.quiet:
         _warn_if_large(scenario, bool(args.out))
-    warn_if_compiling(args.quiet, controller_file=controller is not None)
     rec = Simulation(scenario, robot, controller=controller).run(progress=progress_bar if show else None)
     stopped = rec.status != "ok"
     if show and stopped:

@@ -110,6 +110,7 @@ def resolve_lesson(name: str) -> str:
 
 def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """mm-lab serve."""
+    from app.control.controllers import is_controller_file
     from app.model.robot import load_robot
 
     replay = None
@@ -126,6 +127,8 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             args.lesson = resolve_lesson(args.lesson)
         scenario = scenario_from_args(args) if replay is None else replay.scenario
         apply_supervision(args)
+        # before a file loads: its worker's first start compiles the kernels (app.sim.worker_preload)
+        warn_if_compiling(controller_file=is_controller_file(scenario.controller))
         if replay is None or args.controller is not None:
             trust_controller_file(scenario.controller)  # the only file the app may run; exit 2 if it does not load
         robot = load_robot(args.urdf)
@@ -134,10 +137,7 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
     except MMLabError as exc:
         parser.error(str(exc))
-    from app.control.controllers import is_controller_file
     from app.ui.server import serve
-
-    warn_if_compiling(controller_file=is_controller_file(scenario.controller))
 
     serve(
         scenario,
