@@ -34,3 +34,28 @@ def test_the_notice_names_the_kernels_and_the_time(
     monkeypatch.setattr(closed_loop, "kernels_cached", lambda controller_file=False: True)
     common.warn_if_compiling(controller_file=controller_file)
     assert capsys.readouterr().err == ""
+
+
+def test_run_says_so_before_the_controller_file_loads(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: os.PathLike[str]
+) -> None:
+    """The file's worker compiles as it starts: the notice must come before it, not after the run."""
+    from app.cli import main
+    from app.errors import MMLabError
+
+    monkeypatch.setattr(closed_loop, "kernels_cached", lambda controller_file=False: not controller_file)
+
+    def load(controller: str) -> None:
+        raise MMLabError("stopped where the file would load")
+
+    monkeypatch.setattr(common, "trust_controller_file", load)
+    import app.cli.run as run
+
+    monkeypatch.setattr(run, "trust_controller_file", load)
+    path = os.path.join(tmp_path, "mine.py")
+    with open(path, "w") as f:
+        f.write("def control(obs):\n    return None\n")
+    with pytest.raises(SystemExit):
+        main(["run", "--controller", path, "--duration", "0.1"])
+    err = capsys.readouterr().err
+    assert "controller file's loop" in err and err.index("compiling") < err.index("stopped where the file would load")
