@@ -44,6 +44,8 @@ def require_chromium() -> None:
         pytest.skip("Debian's chromium is not installed", allow_module_level=True)
 
 
+#: Click every notification's close button inside the page.
+_CLOSE_NOTICES = "() => document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())"
 #: The page's largest canvas's box [CSS px]: the 3D view (charts' canvases are smaller).
 _LARGEST_CANVAS = """() => {
   let best = null;
@@ -103,9 +105,12 @@ def app_page(
             page.get_by_role("tab", name="Controller").wait_for(timeout=timeout * 1000)
             wait_for(lambda: _camera_ready(lab), timeout=timeout, what="the client camera")
             if close_notice:
-                close = page.locator(".mantine-Notification-closeButton")
-                if close.count():
-                    close.first.click()
+                # the page's own notification (no server handle): its button clicked in the page, not
+                # with the mouse (a mouse click waits for it to be "stable", which a sliding-in
+                # notification on a loaded machine is not within 30 s)
+                page.evaluate(
+                    "() => document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())"
+                )
             yield page, errors
         finally:
             context.close()  # before the server stops: with the context open, stop takes seconds
