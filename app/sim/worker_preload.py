@@ -15,7 +15,7 @@ from app.control.observation import ControllerModel
 from app.control.student import LoadedController
 from app.sim import controller_worker  # noqa: F401  (the workers' code, imported before any fork)
 from app.sim.scenario import Scenario
-from app.sim.simulation import Simulation, warm_up
+from app.sim.simulation import Simulation
 from app.sim.student_loop import StudentLoop
 
 
@@ -28,8 +28,11 @@ def _control(obs: object) -> dict[str, np.ndarray]:
 
 
 def warm() -> None:
-    """Two steps of the compiled loop and of the Python loop with a controller defined here."""
-    warm_up()
+    """Two steps of the Python loop with a controller defined here (every kernel it calls one by one).
+
+    Not the built-in's fused loop (`warm_up`): a worker never runs it, and compiling it from a cold
+    cache made a controller file's first run cost the built-in's first run and its own on top.
+    """
     sim = Simulation(Scenario(controller="none"))
     law = sim.law
     model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
