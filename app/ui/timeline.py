@@ -222,7 +222,8 @@ class Timeline:
             snap = dataclasses.replace(snap, t=cursor, row=shown, drag_handle=None, twin=twin)
         if ghost is not None:
             original = self._ghost_snapshot(ghost, t)
-            if not _coincide(original.row, snap.row):  # a branch that has not left the original: no twin yet
+            # a branch that has not left its original: no twin yet (a kept recording is shown, as announced)
+            if ghost.label != ORIGINAL or not _coincide(original.row, snap.row):
                 snap = dataclasses.replace(snap, twin=original)
         return View(snap, cursor, self.runner, ghost)
 
