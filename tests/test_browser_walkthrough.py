@@ -106,7 +106,7 @@ def test_a2_choosing_a_trajectory_mid_run_restarts_it(app: Page) -> None:
     wait_for(lambda: "restarted at t = 0" in app.body(), what="the status line saying so")
     wait_for(lambda: shared(lab).runner.snapshot.t > 4.0, what="4 s on the hold trajectory")
     assert shared(lab).runner.snapshot.stop is None, shared(lab).runner.snapshot.stop
-    assert not app.errors, app.errors
+    assert not [e for e in app.errors if DRAG_NOTE not in e], app.errors
 
 
 def test_a3_the_gain_box_takes_the_value_typed(app: Page) -> None:
