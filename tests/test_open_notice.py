@@ -10,7 +10,7 @@ from live_app import shared
 from viser_wire import WireClient, WireSwarm
 
 from app.sim.scenario import Scenario
-from app.ui.modes.open_notice import MID_RUN_SECONDS, shared_run_notice
+from app.ui.modes.open_notice import LONE, MID_RUN_SECONDS, shared_run_notice
 from app.ui.server import AppServer, Rates
 
 TEST_RATES = Rates(scene=15.0, camera=5.0, plots=4.0, paths=1.0, status=4.0)
@@ -25,7 +25,7 @@ def test_the_notice_names_the_others_the_time_and_reset() -> None:
     _, body = shared_run_notice(3, 42.04) or ("", "")
     assert "3 other browsers are" in body and "it had run 42.0 s" in body
     _, body = shared_run_notice(0, 12.0) or ("", "")
-    assert body.startswith("Someone started this simulation before you") and "for everyone" in body
+    assert body.startswith(LONE) and "for everyone" in body
 
 
 def _connected(lab: AppServer, swarm: WireSwarm) -> WireClient:
@@ -54,7 +54,7 @@ def test_a_second_visitor_mid_run_is_told_and_the_first_is_not(swarm: WireSwarm)
         wait_for(lambda: not lab.clients(), what="both browsers gone")
         third = _connected(lab, swarm)
         notice = wait_for(lambda: next(iter(_shared(third)), None), what="the notice on a lone newcomer")
-        assert str(notice["body"]).startswith("Someone started this simulation before you")
+        assert str(notice["body"]).startswith(LONE)
     finally:
         lab.stop()
 

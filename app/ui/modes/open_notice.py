@@ -14,6 +14,8 @@ MID_RUN_SECONDS = 1.0
 #: The notice closes itself after this long [s] (it has a close button too).
 NOTICE_SECONDS = 20.0
 
+#: What a browser alone on a run going on is told: open mode cannot tell a reload from a newcomer.
+LONE = "This simulation was already running when this page opened (yours, if you reloaded; or someone else's)"
 WHERE_RESET = "Reset (Run tab, top of the panel on the right, or the r key) restarts it at t = 0 for everyone."
 
 
@@ -24,7 +26,7 @@ def shared_run_notice(others: int, t: float) -> tuple[str, str] | None:
     who = (
         f"{others} other browser{'s are' if others > 1 else ' is'} on this simulation"
         if others > 0
-        else "Someone started this simulation before you"
+        else LONE  # a lone browser may be the one that started it, back after a reload
     )
     body = f"{who} (it had run {t:.1f} s when you joined): everyone here drives it and sees every change. {WHERE_RESET}"
     return "This run is shared", body
