@@ -18,7 +18,7 @@ import numpy as np
 import polling
 import pytest
 from chromium import app_page, project_to_page, require_chromium
-from live_app import shared
+from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
@@ -258,7 +258,11 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
             app.page.mouse.up()
     try:
         assert grabbed, "three grabs aimed at the moving handle missed"
-        wait_for(lambda: "drag replaces the constant force" in app.body(), what="the notice that the drag replaced F")
+        # the status line the page is sent (it shows 8 s; a page seconds behind may read it after)
+        wait_for(
+            lambda: "drag replaces the constant force" in panel(lab).panels.status.content.replace("\\", ""),
+            what="the notice that the drag replaced F",
+        )
         assert shared(lab).runner.snapshot.scenario.force == "drag"
     finally:
         app.page.mouse.up()
