@@ -18,12 +18,15 @@ import numpy as np
 import polling
 import pytest
 from chromium import app_page, project_to_page, require_chromium
-from live_app import shared
+from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui.scene import HANDLE_SCALE
 from app.ui.server import AppServer, Rates
+
+#: viser 1.1.1's scene-node drag calls preventDefault in a passive pointer listener: Chromium logs
+#: this console error on every grab (harmless: the drag and the locked camera work).
+DRAG_NOTE = "Unable to preventDefault inside passive event listener"
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -103,7 +106,7 @@ def test_a2_choosing_a_trajectory_mid_run_restarts_it(app: Page) -> None:
     wait_for(lambda: "restarted at t = 0" in app.body(), what="the status line saying so")
     wait_for(lambda: shared(lab).runner.snapshot.t > 4.0, what="4 s on the hold trajectory")
     assert shared(lab).runner.snapshot.stop is None, shared(lab).runner.snapshot.stop
-    assert not app.errors, app.errors
+    assert not [e for e in app.errors if DRAG_NOTE not in e], app.errors
 
 
 def test_a3_the_gain_box_takes_the_value_typed(app: Page) -> None:
@@ -218,7 +221,9 @@ def _amber_ball(app: Page) -> np.ndarray:
     canvas = app.page.locator("canvas").first
     box = canvas.bounding_box()
     img = np.asarray(_png(canvas.screenshot(timeout=TIMEOUT * 1000)), dtype=float)
-    ball = (img[..., 0] > 150) & (img[..., 1] < 90) & (img[..., 2] > 130) & (img[..., 0] > img[..., 2] - 30)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    # the translucent ball's light pink (~254, 221, 249 over the floor), not the purple trail nor the red arrow
+    ball = (r > 225) & (b > 215) & (g < r - 22) & (g < b - 18) & (np.abs(r - b) < 25)
     assert ball.sum() > 30, f"no magenta ball marks the drag handle ({ball.sum()} px)"
     v, u = np.nonzero(ball)
     scale = np.array([box["width"] / img.shape[1], box["height"] / img.shape[0]])
@@ -233,14 +238,12 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
     # robot drives at 0.25x (5 cm/s), a lag a person on a real GPU (~50 ms) never sees.
     shared(lab).commands.set_speed(0.25)
     wait_for(lambda: shared(lab).runner.snapshot.t > 1.0, what="the robot moving")
-    axis = np.array([1.0, 0.0, 0.0])  # the gizmo's x arrow
+    axis = np.array([1.0, 0.0, 0.0])  # pulled along world x
     grabbed = False
     for _attempt in range(3):
-        ball = _amber_ball(app)
+        grab = _amber_ball(app)  # where the page shows the ball, as a person aims
         p_handle = np.array(shared(lab).scene.handle.position)
-        # the gizmo's x arrow, from the ball: its direction and length on screen from the camera
-        along = app.project(p_handle + 0.25 * HANDLE_SCALE * axis) - app.project(p_handle)
-        grab = ball + along
+        along = app.project(p_handle + 0.1 * axis) - app.project(p_handle)
         direction = along / np.linalg.norm(along)
         app.page.mouse.move(*grab)
         app.page.mouse.down()
@@ -255,13 +258,17 @@ def test_a8_the_drag_handle_is_grabbed_on_a_moving_robot(app: Page) -> None:
             app.page.mouse.up()
     try:
         assert grabbed, "three grabs aimed at the moving handle missed"
-        wait_for(lambda: "drag replaces the constant force" in app.body(), what="the notice that the drag replaced F")
+        # the status line the page is sent (it shows 8 s; a page seconds behind may read it after)
+        wait_for(
+            lambda: "drag replaces the constant force" in panel(lab).panels.status.content.replace("\\", ""),
+            what="the notice that the drag replaced F",
+        )
         assert shared(lab).runner.snapshot.scenario.force == "drag"
     finally:
         app.page.mouse.up()
         shared(lab).commands.set_speed(1.0)
     wait_for(lambda: shared(lab).runner.snapshot.drag_handle is None, what="the release")
-    assert not app.errors, app.errors
+    assert not [e for e in app.errors if DRAG_NOTE not in e], app.errors
 
 
 def _png(data: bytes) -> Any:
