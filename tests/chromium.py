@@ -62,8 +62,6 @@ def require_chromium() -> None:
         pytest.skip("Debian's chromium is not installed", allow_module_level=True)
 
 
-#: Click every notification's close button inside the page.
-_CLOSE_NOTICES = "() => document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())"
 #: The page's largest canvas's box [CSS px]: the 3D view (charts' canvases are smaller).
 _LARGEST_CANVAS = """() => {
   let best = null;
