@@ -162,10 +162,12 @@ def test_class_view_follows_the_room(lab: AppServer, swarm: WireSwarm) -> None:
     swarm.set_value(teacher, teacher.find("F_x [N]"), -30.0)
     wait_for(lambda: own.commands.scenario.force_x == -30.0, what="the teacher's own F_x")
     numbers = {r.session: r.number for r in mode.roll.connected()}
-    swarm.set_value(teacher, teacher.find("to seats"), "3, 4")
+    # two seats still connected (which join numbers left depends on the order sessions were built)
+    pick = sorted(numbers[s] for s in others)[1:3]
+    swarm.set_value(teacher, teacher.find("to seats"), f"{pick[0]}, {pick[1]}")
     swarm.set_value(teacher, teacher.find("Send my settings"), True)
-    chosen = [s for s in others if numbers[s] in (3, 4)]
-    wait_for(lambda: all(s.commands.scenario.force_x == -30.0 for s in chosen), what="seats 3 and 4 at F_x = -30")
+    chosen = [s for s in others if numbers[s] in pick]
+    wait_for(lambda: all(s.commands.scenario.force_x == -30.0 for s in chosen), what="the chosen seats at F_x = -30")
     assert all(s.commands.scenario.force_x == 50.0 for s in others if s not in chosen) and len(chosen) == 2
     swarm.set_value(teacher, teacher.find("to seats"), "all")
     # a message to every student

@@ -82,13 +82,16 @@ def clock(session: Session, seconds: float, told: WireClient | None = None) -> t
     """(the status line's real-time factor every 0.1 s, simulated s per wall s overall, whether `told`'s
     page said "too many" at some point) over `seconds`."""
     runner = session.runner
-    start, t0, said = time.monotonic(), runner.snapshot.t, False
+    start, first, said = time.monotonic(), runner.snapshot, False
     rtfs: list[float] = []
     while time.monotonic() - start < seconds:
         time.sleep(0.1)
         rtfs.append(runner.snapshot.rtf)
         said = said or (told is not None and "too many" in told.markdown_text())
-    return rtfs, (runner.snapshot.t - t0) / (time.monotonic() - start), said
+    last = runner.snapshot
+    # between the two snapshots' own publication times: a snapshot read just before the next tick
+    # publishes is up to a tick old, which over 5 s read as 0.93x while every second was 1.00x
+    return rtfs, (last.t - first.t) / (last.published - first.published), said
 
 
 def lab_pair(lab: AppServer, swarm: WireSwarm) -> tuple[WireClient, Session, WireClient, Session]:
