@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import functools
 import io
+import re
 import time
 import zipfile
 from typing import Any
@@ -130,7 +131,8 @@ def test_class_view_follows_the_room(lab: AppServer, swarm: WireSwarm) -> None:
     raw = next(t for t in teacher.markdown.values() if t.startswith("| # | name"))
     assert "<img" not in raw and "**b**" not in raw and "Ada <img src=x onerror=alert(1)> **b**" in table(teacher)
     assert all("Grace H" not in c.shown_text() for c in students[2:])
-    assert "Seat 4" in table(teacher)
+    # the others keep their default names, Seat N in join order (which N each got depends on build order)
+    assert len(re.findall(r"\| Seat \d+ \|", table(teacher))) == STUDENTS + 1 - 2
     # a student driven to diverge over the wire: stopped, with its reason, within 2 s
     victim = students[2]
     pushed = time.monotonic()

@@ -264,6 +264,7 @@ def test_lab_a_file_that_hangs_stops_only_its_seat(tmp_path: Path, swarm: WireSw
         a, _b = swarm.connect(app.urls()[0], n=2)
         mode = lab_mode(app)
         wait_for(lambda: len(mode.sessions()) == 2, what="two simulations")
+        wait_for(lambda: a.has("controller"), what="the first student's panel")
         swarm.set_value(a, a.find("controller", "GuiDropdownMessage"), "adaptive")
         wait_for(
             lambda: sorted(s.commands.scenario.controller for s in mode.sessions()) == sorted(["adaptive", str(path)]),
