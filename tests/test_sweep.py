@@ -255,7 +255,7 @@ def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
         while time.monotonic() < deadline and not list(runs.glob("*.csv")):
             time.sleep(0.2)  # until the first run is done (--out appears whole when the sweep ends)
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=90)  # the workers end first; on a loaded machine that took > 30 s once
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
