@@ -109,3 +109,21 @@ def test_run_writes_whole_outputs(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "s.json"]
     assert json.loads((tmp_path / "s.json").read_text())["scenario"]["duration"] == 0.2
     assert (tmp_path / "r.csv").read_text().rstrip("\n").split("\n")[-1].startswith("0.2,")
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["sweep", "--vary", "k=50,100", "--runs-dir"], "--runs-dir"),
+        (["grade", "lessons/exercises/solutions", "--lesson", "5", "--results-dir"], "--results-dir"),
+    ],
+)
+def test_an_output_folder_that_cannot_be_made_is_one_line_before_anything_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], flag: str
+) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit) as info:
+        main([*argv, str(blocker / "runs"), "--out", str(tmp_path / "out.csv")])
+    assert info.value.code == 2 and f"{flag}: cannot create {blocker / 'runs'}" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]

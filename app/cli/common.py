@@ -86,6 +86,15 @@ def trust_controller_file(controller: str) -> Any:
     return file
 
 
+def check_output_dir(flag: str, folder: str, probe: str) -> None:
+    """Create an output folder (`--runs-dir`, `--results-dir`) and check a file named `probe` could be written in it."""
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MMLabError(f"{flag}: cannot create {folder}: {exc.strerror}") from None
+    check_writable(Path(folder) / probe)
+
+
 def check_writable(path: Path) -> None:
     """Fail before a long run, not after it, when an output file cannot be written (nothing is created)."""
     atomic.check_writable(path)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.atomic import atomic_open
-from app.cli.common import check_writable, warn_if_compiling
+from app.cli.common import check_output_dir, check_writable, warn_if_compiling
 from app.errors import MMLabError
 
 if TYPE_CHECKING:
@@ -68,11 +68,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
         if out:
             check_writable(Path(out))
     if args.results_dir:
-        try:
-            Path(args.results_dir).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise MMLabError(f"--results-dir: cannot create {args.results_dir}: {exc.strerror}") from None
-        check_writable(Path(args.results_dir) / "results.json")
+        check_output_dir("--results-dir", args.results_dir, "results.json")
 
 
 def _jobs(args: argparse.Namespace, exercise: Exercise) -> list[GradeJob]:

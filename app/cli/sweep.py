@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from app.atomic import atomic_open
-from app.cli.common import check_writable, warn_if_compiling
+from app.cli.common import check_output_dir, check_writable, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options
 from app.errors import MMLabError
 
@@ -207,11 +207,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
         if out:
             check_writable(Path(out))
     if args.runs_dir:
-        try:
-            Path(args.runs_dir).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise MMLabError(f"--runs-dir: cannot create {args.runs_dir}: {exc.strerror}") from None
-        check_writable(Path(args.runs_dir) / "0.csv")
+        check_output_dir("--runs-dir", args.runs_dir, "0.csv")
 
 
 def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
