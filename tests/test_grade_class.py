@@ -323,3 +323,15 @@ def test_the_leaderboards_scenarios_are_seeded_draws_over_the_lesson_or_read_fro
     listed.write_text('{"not": "a list"}')
     with pytest.raises(MMLabError, match="not a JSON list of scenarios"):
         drawn("--scenarios", str(listed))
+
+
+def test_grade_workers_above_the_cores_are_clamped_with_a_notice(capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import build_parser
+    from app.cli.common import engine_for
+    from app.sim.sweep_engines import available_cores
+
+    cores = available_cores()
+    args = build_parser().parse_args(["grade", "a.py", "b.py", "--lesson", "5", "--workers", "64"])
+    engine = engine_for("grade", args, 100)  # not entered: no process starts
+    assert getattr(engine, "workers", 1) == cores
+    assert capsys.readouterr().err.strip() == f"mm-lab grade: --workers 64 is more than the {cores} cores here; using {cores}"

@@ -18,6 +18,7 @@ import pytest
 
 from app.cli import build_parser, main
 from app.cli import sweep as sweep_cli
+from app.cli.common import engine_for
 from app.cli.vary import ScenarioOptions
 from app.sim.sweep import run_sweep
 from app.sim.sweep_engines import AHEAD_PER_WORKER, LocalEngine, SerialEngine, available_cores
@@ -122,13 +123,13 @@ def test_a_point_bad_only_in_combination_past_the_checked_ones_is_an_error_row()
 def test_workers_above_the_cores_are_clamped_with_a_notice(capsys: pytest.CaptureFixture[str]) -> None:
     cores = available_cores()
     args = build_parser().parse_args(["sweep", "--vary", "k=1,2", "--workers", "1000"])
-    engine = sweep_cli._engine(args, 10_000)  # not entered: no process starts
+    engine = engine_for("sweep", args, 10_000)  # not entered: no process starts
     err = capsys.readouterr().err.strip()
     assert isinstance(engine, SerialEngine if cores == 1 else LocalEngine)
     assert getattr(engine, "workers", 1) == cores
     assert err == f"mm-lab sweep: --workers 1000 is more than the {cores} cores here; using {cores}"
     args = build_parser().parse_args(["sweep", "--vary", "k=1,2", "--workers", str(cores)])
-    sweep_cli._engine(args, 10_000)
+    engine_for("sweep", args, 10_000)
     assert capsys.readouterr().err == ""  # as many as the cores: nothing to say
 
 

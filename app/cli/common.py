@@ -113,3 +113,23 @@ def json_default(value: Any) -> Any:
     if isinstance(value, float) and math.isinf(value):
         return None
     return str(value)
+
+
+def engine_for(command: str, args: argparse.Namespace, n_tasks: int, prepare: Any = None) -> Any:
+    """The engine --dask or --workers asks for: a Dask client, local processes (at most one a core), or this process."""
+    import re
+
+    from app.sim.sweep_engines import DaskEngine, LocalEngine, SerialEngine, available_cores
+
+    if args.dask:
+        if not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", args.dask):
+            raise MMLabError(f"--dask: expected a scheduler address like tcp://HOST:8786, got {args.dask!r}")
+        return DaskEngine(args.dask, prepare=prepare)
+    if args.workers is not None and args.workers < 1:
+        raise MMLabError(f"--workers must be >= 1, got {args.workers}")
+    cores = available_cores()
+    if args.workers is not None and args.workers > cores:  # more processes than cores only share them, in more memory
+        notice = f"mm-lab {command}: --workers {args.workers} is more than the {cores} cores here; using {cores}"
+        print(notice, file=sys.stderr)
+    workers = min(args.workers or cores, cores, max(1, n_tasks))
+    return SerialEngine() if workers == 1 else LocalEngine(workers, prepare)

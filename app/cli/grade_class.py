@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.atomic import atomic_open
-from app.cli.common import check_output_dir, check_writable, warn_if_compiling
+from app.cli.common import check_output_dir, check_writable, engine_for, warn_if_compiling
 from app.errors import MMLabError
 
 if TYPE_CHECKING:
@@ -47,20 +47,6 @@ def is_class_grade(args: argparse.Namespace) -> bool:
     if len(args.files) > 1 or any(getattr(args, name) is not None for name in CLASS_OPTIONS):
         return True
     return Path(args.files[0]).is_dir() or bool(re.search(r"[*?\[]", args.files[0]))
-
-
-def engine_for(args: argparse.Namespace, n: int) -> Any:
-    from app.grade_jobs import prepare_worker
-    from app.sim.sweep_engines import DaskEngine, LocalEngine, SerialEngine, available_cores
-
-    if args.dask:
-        if not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", args.dask):
-            raise MMLabError(f"--dask: expected a scheduler address like tcp://HOST:8786, got {args.dask!r}")
-        return DaskEngine(args.dask, prepare=prepare_worker)
-    if args.workers is not None and args.workers < 1:
-        raise MMLabError(f"--workers must be >= 1, got {args.workers}")
-    workers = min(args.workers or available_cores(), max(1, n))
-    return SerialEngine() if workers == 1 else LocalEngine(workers, prepare_worker)
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
@@ -141,7 +127,9 @@ def cmd_grade_class(args: argparse.Namespace, parser: argparse.ArgumentParser) -
         exercise = exercise_of_args(args)
         jobs = _jobs(args, exercise)
         _check_outputs(args)
-        engine = engine_for(args, len(jobs))
+        from app.grade_jobs import prepare_worker
+
+        engine = engine_for("grade", args, len(jobs), prepare_worker)
         if not args.dask:
             warn_if_compiling(args.quiet)
         stack.enter_context(engine)

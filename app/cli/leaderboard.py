@@ -17,8 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.atomic import atomic_open, write_bytes, write_text
-from app.cli.common import add_supervision_options, apply_supervision, check_writable, warn_if_compiling
-from app.cli.grade_class import engine_for
+from app.cli.common import add_supervision_options, apply_supervision, check_writable, engine_for, warn_if_compiling
 from app.csv_cells import text_cell
 from app.errors import MMLabError
 
@@ -184,7 +183,9 @@ def cmd_leaderboard(args: argparse.Namespace, parser: argparse.ArgumentParser) -
                 check_writable(Path(out))
         if args.replays < 0:
             raise MMLabError(f"--replays must be >= 0, got {args.replays}")
-        engine = engine_for(args, len(jobs))
+        from app.grade_jobs import prepare_worker
+
+        engine = engine_for("leaderboard", args, len(jobs), prepare_worker)
         if not args.dask:
             warn_if_compiling(args.quiet)
         stack.enter_context(engine)

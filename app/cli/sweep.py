@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from app.atomic import atomic_open
-from app.cli.common import check_output_dir, check_writable, warn_if_compiling
+from app.cli.common import check_output_dir, check_writable, engine_for, warn_if_compiling
 from app.cli.scenario_options import add_scenario_options
 from app.errors import MMLabError
 
@@ -178,25 +178,6 @@ def _controller_files(base: str, axes: list[Any]) -> tuple[str, ...]:
     return tuple(files)
 
 
-def _engine(args: argparse.Namespace, n_tasks: int) -> Any:
-    from app.sim.sweep_engines import DaskEngine, LocalEngine, SerialEngine, available_cores
-
-    if args.dask:
-        if not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", args.dask):
-            raise MMLabError(f"--dask: expected a scheduler address like tcp://HOST:8786, got {args.dask!r}")
-        return DaskEngine(args.dask)
-    if args.workers is not None and args.workers < 1:
-        raise MMLabError(f"--workers must be >= 1, got {args.workers}")
-    cores = available_cores()
-    if args.workers is not None and args.workers > cores:  # more processes than cores only share them, in more memory
-        print(
-            f"mm-lab sweep: --workers {args.workers} is more than the {cores} cores here; using {cores}",
-            file=sys.stderr,
-        )
-    workers = min(args.workers or cores, cores, max(1, n_tasks))
-    return SerialEngine() if workers == 1 else LocalEngine(workers)
-
-
 def _run_file(runs_dir: Path, row: Any, width: int) -> Path:
     slug = "_".join(f"{k}-{v}" for k, v in row.point.items())
     return runs_dir / f"{row.index:0{width}d}_{re.sub(r'[^A-Za-z0-9.+-]+', '_', slug)[:120]}.csv"
@@ -216,7 +197,7 @@ def cmd_sweep(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         plan = _plan(args)
         _check_outputs(args)
-        engine = _engine(args, len(plan.tasks))
+        engine = engine_for("sweep", args, len(plan.tasks))
         if not args.dask:
             from app.control.controllers import is_controller_file
 
