@@ -334,4 +334,5 @@ def test_grade_workers_above_the_cores_are_clamped_with_a_notice(capsys: pytest.
     args = build_parser().parse_args(["grade", "a.py", "b.py", "--lesson", "5", "--workers", "64"])
     engine = engine_for("grade", args, 100)  # not entered: no process starts
     assert getattr(engine, "workers", 1) == cores
-    assert capsys.readouterr().err.strip() == f"mm-lab grade: --workers 64 is more than the {cores} cores here; using {cores}"
+    notice = f"mm-lab grade: --workers 64 is more than the {cores} cores here; using {cores}"
+    assert capsys.readouterr().err.strip() == notice
