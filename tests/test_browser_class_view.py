@@ -8,10 +8,13 @@ its reason, the chart of every seat's ‖e_ee‖. Set MM_LAB_SCREENSHOT_DIR=docs
 from __future__ import annotations
 
 import functools
+import io
 import os
+import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import polling
 import pytest
 from chromium import launch_chromium, require_chromium
@@ -19,7 +22,9 @@ from live_app import lab_mode
 from viser_wire import WireSwarm
 
 from app.sim.scenario import Scenario
+from app.ui.class_view import NO_SPOTLIGHT
 from app.ui.server import AppServer, Rates
+from app.ui.widgets import set_value
 
 pytestmark = pytest.mark.browser
 
@@ -30,6 +35,50 @@ TIMEOUT = 40.0  # [s]
 RATES = Rates(scene=8.0, camera=2.0, plots=1.0, paths=0.5, status=2.0)
 SHOTS = os.environ.get("MM_LAB_SCREENSHOT_DIR")
 wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.1)
+
+
+def _platform_centroid(page: Any) -> np.ndarray:
+    """Where the platform's blue is on the 3D canvas [px] (fails if there is none)."""
+    from PIL import Image
+
+    png = page.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)
+    assert blue.mean() > 0.0005, "no robot on the canvas"
+    ys, xs = np.nonzero(blue)
+    return np.array([xs.mean(), ys.mean()])
+
+
+def _spotlight_moves_the_students_robot(page: Any, lab: AppServer, student: Any) -> None:
+    """The teacher's own run paused under a still camera: Grace's robot, spotlit, moves on the canvas."""
+    mode = lab_mode(lab)
+    (cid,) = mode.teachers
+    own = mode.by_client[cid]
+    record = next(r for r in mode.roll.connected() if r.name == "Grace")
+    theirs = record.session
+    for seat in own.seats:
+        set_value(seat.panels.follow, False)  # what moves on the canvas is the robot, not the camera
+    own.runner.paused = True
+    time.sleep(1.5)  # the last frames of the teacher's own run drawn
+    still = _platform_centroid(page)
+    time.sleep(1.5)
+    assert np.linalg.norm(_platform_centroid(page) - still) < 3.0, "the teacher's paused robot moved"
+    page.get_by_role("tab", name="Class").click(timeout=TIMEOUT * 1000, force=True)
+    page.get_by_label("spotlight", exact=True).click(timeout=TIMEOUT * 1000, force=True)
+    page.get_by_role("option", name=f"{record.number}. Grace", exact=True).click(timeout=TIMEOUT * 1000)
+    wait_for(lambda: own.spotlight is theirs, what="the spotlight on the student")
+    wait_for(lambda: any(n.get("title") == "Spotlight" for n in student.notifications), what="the student's notice")
+    time.sleep(1.0)  # the jump to the student's robot drawn
+    first = _platform_centroid(page)
+    wait_for(
+        lambda: np.linalg.norm(_platform_centroid(page) - first) > 30.0,
+        what="the spotlit student's robot moving on the teacher's canvas",
+    )
+    assert own.runner.paused and not theirs.runner.paused  # read only: the teacher's run stayed paused
+    page.get_by_label("spotlight", exact=True).click(timeout=TIMEOUT * 1000, force=True)
+    page.get_by_role("option", name=NO_SPOTLIGHT, exact=True).click(timeout=TIMEOUT * 1000)
+    wait_for(lambda: own.spotlight is None, what="the teacher's own run back")
+    own.runner.paused = False
 
 
 def test_teacher_reads_the_class_tab(swarm: WireSwarm, tmp_path: Path) -> None:
@@ -74,6 +123,7 @@ def test_teacher_reads_the_class_tab(swarm: WireSwarm, tmp_path: Path) -> None:
             path.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(path))
             assert path.stat().st_size > 50_000
+            _spotlight_moves_the_students_robot(page, lab, students[1])
             swarm.disconnect(students[5:])
             wait_for(lambda: rows.count() == 7, what="the rows of the students who left gone")
             assert not errors, errors
