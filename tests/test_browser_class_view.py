@@ -56,8 +56,8 @@ def _spotlight_moves_the_students_robot(page: Any, lab: AppServer, student: Any)
     own = mode.by_client[cid]
     record = next(r for r in mode.roll.connected() if r.name == "Grace")
     theirs = record.session
-    for seat in own.seats:
-        set_value(seat.panels.follow, False)  # what moves on the canvas is the robot, not the camera
+    for seat in own.seats:  # a still camera: what moves on the canvas is the robot
+        set_value(seat.panels.follow, False)  # type: ignore[attr-defined]  # a lab seat is a Seat
     own.runner.paused = True
     time.sleep(1.5)  # the last frames of the teacher's own run drawn
     still = _platform_centroid(page)

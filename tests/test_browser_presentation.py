@@ -111,6 +111,16 @@ def test_p_presents_large_charts_beside_the_robot_and_p_again_restores(app: tupl
     wait_for(lambda: client.client_id not in session.presentations, what="presentation mode off")
     wait_for(lambda: page.get_by_role("button", name="Pause").is_visible(), what="the control panel back")
     assert not page.get_by_role("button", name="Leave presentation (p)").count()
+    # the panel rebuilt: the page script's channel box hidden again, every chart as wide as its box
+    wait_for(lambda: not page.get_by_label("page", exact=True).is_visible(), what="the channel box hidden")
+    wait_for(lambda: not page.evaluate(_STALE_CHARTS), what="every chart fitted to its box")
+
+
+#: Charts whose width differs from their box's by more than 8 px (stale after a panel was rebuilt).
+_STALE_CHARTS = """() => [...document.querySelectorAll('.uplot-container')].filter(b => {
+  const u = b.querySelector('.uplot');
+  return u && b.clientWidth && Math.abs(b.clientWidth - u.getBoundingClientRect().width) > 8;
+}).length"""
 
 
 _FOCUSED = """() => {

@@ -39,8 +39,8 @@ from app.ui.panels import set_value
 
 #: The Class tab is refreshed every this many samples (SAMPLE_HZ / 3: ~1.3 Hz).
 REFRESH_EVERY = 3
-#: The class chart's log axis [m]: ‖e_ee‖ is clamped into it (a diverged run sits on top).
-CHART_RANGE = (1e-5, 10.0)
+#: The class chart's log axis [mm]: ‖e_ee‖ is clamped into it (a diverged run sits on the top edge).
+CHART_RANGE = (1e-2, 1e3)
 #: Longest stop reason the table shows [characters] (the class table's CSV has it whole).
 REASON_MAX = 90
 #: The teacher's panel is this wide once the Class tab opens [CSS px] (the table has 11 columns).
@@ -128,7 +128,7 @@ def chart_data(records: Sequence[SeatRecord], now: float) -> tuple[np.ndarray, .
     if n < 2:
         return (np.zeros(2), *[np.full(2, CHART_RANGE[0]) for _ in range(max(1, len(records)))])
     x = np.array([t for t, _ in samples[0][-n:]]) - now
-    ys = [np.clip(np.nan_to_num([e for _, e in s[-n:]], nan=CHART_RANGE[1]), *CHART_RANGE) for s in samples]
+    ys = [np.clip(np.nan_to_num([1e3 * e for _, e in s[-n:]], nan=CHART_RANGE[1]), *CHART_RANGE) for s in samples]
     return (x, *ys)
 
 
@@ -309,13 +309,17 @@ class ClassView:
         if not numbers:  # uPlot needs one y series
             series.append(up.Series(label="–"))
         empty = np.zeros(2)
+        # No legend: with a class it would be a wall of labels (30 seats); the table names the seats.
         return self.client.gui.add_uplot(
             data=(empty, *[np.full(2, np.nan) for _ in series[1:]]),
             series=tuple(series),
-            title="‖e_ee‖ of every seat [m], last 60 s",
-            scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True, distr=3, log=10)},
-            axes=(up.Axis(label="s ago", size=30), up.Axis(size=50)),
-            legend=up.Legend(show=True, live=False),
+            title="‖e_ee‖ of every seat [mm], last 60 s (top edge: diverged)",
+            scales={
+                "x": up.Scale(time=False, auto=True),
+                "y": up.Scale(auto=False, range=CHART_RANGE, distr=3, log=10),
+            },
+            axes=(up.Axis(label="s ago", size=30), up.Axis(size=50, ticks={"show": False})),
+            legend=up.Legend(show=False),
             height=180,
             order=order,
         )

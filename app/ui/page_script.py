@@ -95,7 +95,23 @@ _SCRIPT = r"""
     if (send(queue[0])) queue.shift();
     setTimeout(pump, GAP);
   }
+  // viser sizes a chart to its box when the box resizes; a box resized while its panel was hidden or
+  // sliding (presentation mode on a busy machine) can leave the chart at a stale width: a 1 px nudge
+  // of the box makes it measure again.
+  function unnudge(box) { box.style.paddingRight = ""; delete box.dataset.mmNudged; }
+  function fitCharts() {
+    var boxes = document.querySelectorAll(".uplot-container");
+    for (var i = 0; i < boxes.length; i++) {
+      var box = boxes[i], plot = box.querySelector(".uplot");
+      if (!plot || !box.clientWidth || box.dataset.mmNudged) continue;
+      if (Math.abs(box.clientWidth - plot.getBoundingClientRect().width) <= 8) continue;
+      box.dataset.mmNudged = "1"; box.style.paddingRight = "1px";
+      setTimeout(unnudge.bind(null, box), 150);
+    }
+  }
   if (window.__mmPage) return; window.__mmPage = true;
+  // A panel rebuilt (presentation mode, the Class tab) brings a new marker box: hide its row too.
+  setInterval(function () { if (input && !document.contains(input)) input = null; find(); fitCharts(); }, 700);
   window.__mmSend = function (text) { queue.push(text); if (!pumping) pump(); };  // the copy script's report
   hello(240);
   window.addEventListener("resize", function () { clearTimeout(sized); sized = setTimeout(reportSize, 300); });
