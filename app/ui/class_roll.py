@@ -188,12 +188,14 @@ class ClassRoll:
         self._lock = threading.Lock()  #: guards the lists only (never held while a seat is read)
         self._records: list[SeatRecord] = []
         self._by_client: dict[int, SeatRecord] = {}
+        self._numbered = 0  #: the last seat number given
         self.version = 0  #: +1 whenever a seat joins or leaves
 
     def join(self, client_id: int, session: Any, seat: Any, name: str = "") -> SeatRecord:
         """A seat was admitted: its record, numbered in join order."""
         with self._lock:
-            record = SeatRecord(len(self._records) + 1, client_id, session, seat, name=clean_name(name))
+            self._numbered += 1
+            record = SeatRecord(self._numbered, client_id, session, seat, name=clean_name(name))
             self._records.append(record)
             self._by_client[client_id] = record
             self.version += 1
@@ -212,6 +214,21 @@ class ClassRoll:
         record.left = time.monotonic()
         record.session = record.seat = None
         with self._lock:
+            self.version += 1
+
+    def resume(self, client_id: int, record: SeatRecord, session: Any, seat: Any) -> None:
+        """A held seat's student is back (app.ui.seat_token): `record` (its number, name and history)
+        now stands for this browser, and the record this browser got on arrival goes (its number too,
+        when it was the last one given)."""
+        with self._lock:
+            fresh = self._by_client.pop(client_id, None)
+            if fresh is not None and fresh is not record:
+                self._records.remove(fresh)
+                if fresh.number == self._numbered:
+                    self._numbered -= 1
+            record.client_id, record.session, record.seat = client_id, session, seat
+            record.left = None
+            self._by_client[client_id] = record
             self.version += 1
 
     def rename(self, client_id: int, name: object) -> str:

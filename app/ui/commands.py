@@ -282,6 +282,21 @@ class Commands:
         with self._lock:
             self.version += 1
 
+    # -- a reloaded page's seat ------------------------------------------------------------------
+    def adopt(self, other: Commands) -> None:
+        """Take over `other`'s run (lab mode: a reloaded page gets its seat back): its simulation, history,
+        settings, lesson and view settings; this one's own simulation stops. `other` is not used again."""
+        with other._lock:
+            runner, timeline, scenario, start = other.runner, other.timeline, other._scenario, other.start
+            lesson, trails, compare = other.lesson, other.show_trails, other._compare
+        with self._lock:
+            old = self.runner
+            self.runner, self.timeline, self._scenario, self.start = runner, timeline, scenario, start
+            self.lesson, self.show_trails, self._compare = lesson, trails, compare
+            self.version += 1
+        if old is not runner:
+            old.stop(0.5)
+
     # -- leaving a replay ------------------------------------------------------------------------
     def run_live(self) -> None:
         """Replace the replay by a live run of its scenario from t = 0; the recording stays as the

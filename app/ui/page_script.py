@@ -5,6 +5,8 @@ panel carries a small script of the server's own (an <img onerror> in an HTML wi
 not run <script> tags). It finds a marker text input, hides its row, writes the page's
 address into it once (its base makes *Copy link*'s link, its query a link `app.ui.links`
 validates), then one token per key press, and a copy script's result (`app.ui.link_panel`).
+Before the address it reports the seat token the server gave this tab (kept in the tab's
+sessionStorage, or none): lab mode gives a reloaded page its own run back by it (`app.ui.seat_token`).
 Everything it sends is a token from a fixed set or an address; nothing from the page is ever
 executed or used as a path, and a key goes through the same lock as a click (a locked viewer's
 keys do nothing).
@@ -52,10 +54,16 @@ MAX_MESSAGE = 2500
 MAX_URL = 2400
 #: What the copy script reports: on the clipboard, or not allowed (the link is left selected).
 COPY_TOKENS = ("ok", "no")
+#: A seat token as the page reports it: none, or what `secrets.token_urlsafe` makes (app.ui.seat_token).
+_SEAT = re.compile(r"[A-Za-z0-9_-]{16,64}")
+#: The tab's sessionStorage key that holds its seat token.
+SEAT_KEY = "mm-lab-seat"
 
 _SCRIPT = r"""
 (function () {
   var marker = "%(marker)s", keys = %(keys)s, n = 0, input = null, MAX_URL = %(max_url)d;
+  var seat = "";  // the seat token this tab was given before it (re)loaded, read once, before any new one
+  try { seat = window.sessionStorage.getItem("%(seat_key)s") || ""; } catch (e) { seat = ""; }
   function find() {
     if (input && document.contains(input)) return input;
     var all = document.querySelectorAll("input");
@@ -78,9 +86,12 @@ _SCRIPT = r"""
     return true;
   }
   function hello(tries) {
-    var sent = send("url:" + window.location.href.slice(0, MAX_URL));
-    if (!sent && tries > 0) setTimeout(function () { hello(tries - 1); }, 250);  // a slow page: up to 60 s
-    else if (sent) setTimeout(reportSize, 120);
+    // a slow page: up to 60 s
+    if (!find()) { if (tries > 0) setTimeout(function () { hello(tries - 1); }, 250); return; }
+    // the seat first: it may bring a run back, which the address's link must not change again
+    queue.push("seat:" + seat, "url:" + window.location.href.slice(0, MAX_URL));
+    if (!pumping) pump();
+    setTimeout(reportSize, 3 * GAP);
   }
   // The page's size in CSS pixels (viser reports only the 3D canvas, in device pixels): presentation
   // mode sizes its charts to it.
@@ -117,12 +128,13 @@ def script_html() -> str:
     """The HTML widget that runs the page script (attribute-escaped)."""
     import json
 
-    js = _SCRIPT % {"marker": _MARKER, "keys": json.dumps(KEYS), "max_url": MAX_URL}
+    js = _SCRIPT % {"marker": _MARKER, "keys": json.dumps(KEYS), "max_url": MAX_URL, "seat_key": SEAT_KEY}
     return f'<img src="data:," alt="" style="display:none" onerror="{html.escape(js, quote=True)}">'
 
 
 def parse_message(text: str) -> tuple[str, str] | None:
-    """('key', token), ('url', address), ('copy', token) or ('size', 'WxH') from what the script wrote, else None."""
+    """('key', token), ('url', address), ('copy', token), ('size', 'WxH') or ('seat', token or '') from what
+    the script wrote, else None."""
     if not isinstance(text, str) or len(text) > MAX_MESSAGE or text == _MARKER:
         return None
     body, sep, counter = text.rpartition("|")
@@ -137,6 +149,8 @@ def parse_message(text: str) -> tuple[str, str] | None:
         return ("size", value)
     if kind == "copy" and value in COPY_TOKENS:
         return ("copy", value)
+    if kind == "seat" and (value == "" or _SEAT.fullmatch(value)):
+        return ("seat", value)
     return None
 
 
@@ -144,6 +158,10 @@ def parse_size(value: str) -> tuple[int, int]:
     """(width, height) [CSS px] from a size message's 'WxH'."""
     w, h = value.split("x")
     return int(w), int(h)
+
+
+def _ignore(_value: str, _client: Any) -> None:
+    """A message nobody listens to."""
 
 
 class PageChannel:
@@ -156,11 +174,12 @@ class PageChannel:
         on_url: Callable[[str, Any], None],
         on_copy: Callable[[str, Any], None] | None = None,
         on_size: Callable[[int, int, Any], None] | None = None,
+        on_seat: Callable[[str, Any], None] | None = None,
     ) -> None:
         self._lock = threading.Lock()
         self.box = gui.add_text("page", _MARKER)
         self.script = gui.add_html(script_html())
-        self._calls = {"key": on_key, "url": on_url, "copy": on_copy or (lambda _value, _client: None)}
+        self._calls = {"key": on_key, "url": on_url, "copy": on_copy or _ignore, "seat": on_seat or _ignore}
         self._on_size = on_size
         self.box.on_update(self._received)
 

@@ -124,6 +124,10 @@ class Seat:
             self.links = LinkDesk(gui, commands, self.lessons, self.notify, after=self.show_settings)
         #: Also told the page's address (after `links` applied its link) once per page load; None: nobody.
         self.on_url: Callable[[str, Any], None] | None = None
+        #: Told the seat token each page load reports ('' when the tab had none; app.ui.seat_token); None: nobody.
+        self.on_seat: Callable[[str, Any], None] | None = None
+        #: This seat took over a reloaded page's run: the page's link is not applied to it again.
+        self.resumed = False
         #: Each browser's page size [CSS px] as its script reports it; `on_size` hears every report.
         self.page_sizes: dict[int, tuple[int, int]] = {}
         self.on_size: Callable[[int, int, Any], None] | None = None
@@ -166,7 +170,18 @@ class Seat:
     def page_channel(self, gui: viser.GuiApi) -> PageChannel:
         """This seat's page channel in a panel of `gui`; presentation mode adds a second one (the keys
         still work while this seat's panel is minimized: a minimized panel's widgets leave the page)."""
-        return PageChannel(gui, self._on_key, self._on_page_url, on_copy=self.links.copied, on_size=self._on_page_size)
+        return PageChannel(
+            gui,
+            self._on_key,
+            self._on_page_url,
+            on_copy=self.links.copied,
+            on_size=self._on_page_size,
+            on_seat=self._on_seat,
+        )
+
+    def _on_seat(self, token: str, client: Any) -> None:
+        if not self.closed and self.on_seat is not None:
+            self.on_seat(token, client)
 
     def page_size(self, client_id: int) -> tuple[int, int] | None:
         """The last size [CSS px] this browser's page reported, or None."""
@@ -174,6 +189,9 @@ class Seat:
 
     def _on_page_url(self, href: str, client: Any) -> None:
         if self.closed or not self._afford(client, LINK):
+            return
+        if self.resumed:  # the run came back with its settings: the link was applied when the page first opened
+            self.links.page_reported(href.split("?", 1)[0].split("#", 1)[0], client, locked=self.locked)
             return
         self.links.page_reported(href, client, locked=self.locked)
         if self.on_url is not None:

@@ -250,6 +250,20 @@ class Session:
         self.runner.start()
         return self
 
+    def detach(self) -> None:
+        """Its page left but its run is held (lab mode, app.ui.seat_token): the views stop, the
+        simulation waits (no step, no CPU) until another session adopts its `commands` or it is closed."""
+        self.closed = True
+        for seat in self.seats:
+            seat.close()
+        self.commands.sweeps.stop()
+        self.runner.waiting = True
+
+    def redraw(self) -> None:
+        """Push everything again at the next frame (the run shown was replaced: `Commands.adopt`)."""
+        self._generation = (0, -1)
+        self._due = dict.fromkeys(self._due, 0.0)
+
     def close(self, timeout: float = 2.0) -> None:
         """Stop the simulation thread; the render loop skips this session from now on."""
         self.closed = True

@@ -5,6 +5,11 @@ once; the next browsers wait in a `WaitingLine`. Every simulation is stepped by 
 (one thread per student made the threads fight over the GIL: benchmarks/bench_lab.py). Every seat
 is in the `ClassRoll` with its student's display name; the browser that types the passcode gets
 the Class tab (app.ui.class_view) and keeps its own seat.
+
+A browser that leaves is held for `app.ui.seat_token.HOLD_SECONDS` (its simulation waiting, not
+counted against `max_sims`): a page of the same tab that comes back in that time (a reload)
+reports the seat token the server gave it and gets its run back, with its seat number and name in
+the class view. A teacher's reloaded page gets its seat back, but types the passcode again.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from app.ui.modes.waiting_line import WaitingLine
 from app.ui.pacer import Pacer
 from app.ui.panels import set_value
 from app.ui.seat import LAB_BANNER, Seat
+from app.ui.seat_token import HOLD_SECONDS, Held, SeatHolds, keep_token_html, new_token
 from app.ui.session import LAB_RATES, LAB_TICK, Session
 from app.ui.sweep_desk import LAB_REASON
 
@@ -37,6 +43,8 @@ TOLD_TEACHER = (
 )
 TEACHER_FOLDER = "Teacher: open the class view"
 NAME_LABEL = "your name"
+#: What a student whose page reloaded is told (numbers only).
+WELCOME_BACK = "welcome back: your run continues from t = {t:.1f} s with its settings and history"
 
 
 class TeacherBox:
@@ -71,6 +79,11 @@ class LabMode:
         self._closing = threading.Event()
         self._stage: Stage | None = None
         self._names: dict[int, str] = {}  #: client id -> the name its link gave before its seat joined the roll
+        #: Seats whose browser left, by token, until it comes back or HOLD_SECONDS pass (app.ui.seat_token).
+        self.holds = SeatHolds(HOLD_SECONDS, self._free)
+        self._tokens: dict[int, str] = {}  #: client id -> the seat token its page was given
+        self._early: dict[int, str] = {}  #: client id -> the token its page reported before its seat was admitted
+        self._name_fields: dict[int, viser.GuiTextHandle] = {}  #: client id -> its 'your name' box
 
     @property
     def passcode(self) -> str:
@@ -102,14 +115,23 @@ class LabMode:
         with self._lock:
             session = self.by_client.pop(cid, None)
             view = self.teachers.pop(cid, None)
+            token = self._tokens.pop(cid, None)
+            self._early.pop(cid, None)
+            self._name_fields.pop(cid, None)
         if view is not None:
             self.watch.remove(view)
+        record = self.roll.get(cid)
         self.roll.leave(cid)
         self.lock.forget(cid)
         self.line.leave(cid)
-        if session is not None:
+        if session is None:
+            return
+        if token is not None and record is not None and self.holds.seconds > 0 and not self._closing.is_set():
+            session.detach()  # its run waits for the tab to come back (a reload)
+            self.holds.hold(token, Held(session, record))
+        else:
             session.close()
-            self._admit_next()
+        self._admit_next()
 
     def close(self, deadline: float) -> None:
         self._closing.set()
@@ -117,8 +139,12 @@ class LabMode:
         with self._lock:
             sessions = list(self.by_client.values())
             self.by_client.clear()
-        close_sessions(sessions, deadline)
+        close_sessions(sessions + [held.session for held in self.holds.release_all()], deadline)
         self.pacer.stop(max(0.1, deadline - time.monotonic()))
+
+    def _free(self, held: Held) -> None:
+        """A held seat's browser did not come back in time: its simulation ends."""
+        held.session.close(1.0)
 
     # -- admitting browsers ----------------------------------------------------------------------
     def _admit(self, client: viser.ClientHandle, *, again: bool = False) -> None:
@@ -149,6 +175,10 @@ class LabMode:
             self.roll.join(cid, session, session.seats[0] if session.seats else None, self._names.pop(cid, ""))
             session.start()
             client.add_notification("The teacher sees your run", TOLD_TEACHER, with_close_button=True, color="blue")
+            with self._lock:
+                early = self._early.pop(cid, None)
+            if early is not None:
+                self._give_token(client, early)
             return
         if session is not None:
             session.close()  # the browser left while its session was built
@@ -165,7 +195,9 @@ class LabMode:
         hint = f"Shown to your teacher only (at most {NAME_MAX} characters)"
         name = client.gui.add_text(NAME_LABEL, "", hint=hint, order=order + 0.1 if order is not None else None)
         name.on_update(lambda event: self._rename(client, name, event))
+        self._name_fields[client.client_id] = name
         seat.on_url = lambda href, _client: self._link_name(client, name, href)
+        seat.on_seat = lambda token, sender: self._hello(client, token, sender)
         box = TeacherBox(client.gui, order + 0.2 if order is not None else None)
         box.unlock.on_click(lambda event: self._unlock(client, seat, session, box, event))
         session.commands.listeners.append(seat.panels.show)
@@ -173,6 +205,51 @@ class LabMode:
             seat.lessons.choose(stage.lesson.slug)
         session.scene.frame_robot(client)
         return session
+
+    # -- a page that comes back (app.ui.seat_token) -------------------------------------------------
+    def _hello(self, client: viser.ClientHandle, token: str, sender: object) -> None:
+        """The page reported the token its tab kept ('' for none): once per page load."""
+        cid = client.client_id
+        if getattr(sender, "client_id", None) != cid:
+            return
+        with self._lock:
+            if cid in self._tokens or cid in self._early:
+                return  # one report per page
+            if cid not in self.by_client:  # its seat is still being admitted: `_admit` hands it on
+                self._early[cid] = token
+                return
+        self._give_token(client, token)
+
+    def _give_token(self, client: viser.ClientHandle, token: str) -> None:
+        """The held seat of `token` comes back to this browser, if there is one; either way the page keeps a token."""
+        cid = client.client_id
+        held = self.holds.claim(token)
+        with self._lock:
+            session = self.by_client.get(cid)
+            kept = token if held is not None and session is not None else new_token()
+            self._tokens[cid] = kept
+        client.gui.add_html(keep_token_html(kept))
+        if held is None:
+            return
+        if session is None:  # left again meanwhile: keep holding the run
+            self.holds.hold(token, held)
+            return
+        self._resume(client, session, held)
+
+    def _resume(self, client: viser.ClientHandle, session: Session, held: Held) -> None:
+        """This browser's new session takes over the held seat's run, number and name."""
+        session.commands.adopt(held.session.commands)
+        session.runner.waiting = False
+        session.redraw()
+        seat = session.seats[0] if session.seats else None
+        self.roll.resume(client.client_id, held.record, session, seat)
+        field = self._name_fields.get(client.client_id)
+        if field is not None:
+            set_value(field, held.record.name)
+        if isinstance(seat, Seat):
+            seat.resumed = True
+            seat.show_settings()
+            seat.notify(WELCOME_BACK.format(t=session.runner.snapshot.t), warning=False)
 
     # -- names and the teacher ---------------------------------------------------------------------
     def _rename(self, client: viser.ClientHandle, field: viser.GuiTextHandle, event: object) -> None:

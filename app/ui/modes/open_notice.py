@@ -3,6 +3,8 @@
 In open mode every browser drives the same simulation through the same panel, so a second visitor
 who opens the page mid-run sees settings and a clock they did not choose, and their Reset restarts
 everybody's run. The notice goes to the arriving browser only (viser's per-client notification).
+A browser alone on the run is told only once its page has said it is not a reload of a tab this
+server knows (the seat token of `app.ui.seat_token`), or after `HELLO_SECONDS` without a word.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ import viser
 
 #: A browser is told when others are watching, or when the run has gone on this long [s] (someone drove it).
 MID_RUN_SECONDS = 1.0
+#: A lone browser's page has this long to report its seat token [s] before it is told anyway.
+HELLO_SECONDS = 3.0
 #: The notice closes itself after this long [s] (it has a close button too).
 NOTICE_SECONDS = 20.0
 

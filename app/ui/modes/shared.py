@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import threading
 from abc import ABC, abstractmethod
+from collections import OrderedDict
+from typing import Any
 
 import viser
 
 from app.ui.lock import PasscodeLock, make_passcode
 from app.ui.modes.base import Stage, close_sessions
-from app.ui.modes.open_notice import tell_joiner
+from app.ui.modes.open_notice import HELLO_SECONDS, MID_RUN_SECONDS, tell_joiner
 from app.ui.seat import Seat
+from app.ui.seat_token import keep_token_html, new_token
 from app.ui.session import Rates, Session
 
 
@@ -96,14 +99,25 @@ class SharedMode(ABC):
         """Take back what `_seat` gave a browser that left."""
 
 
+#: Seat tokens an open-mode server remembers (the oldest are forgotten first).
+KNOWN_TOKENS = 10_000
+
+
 class OpenMode(SharedMode):
-    """Anyone may drive the one simulation: one panel in the server's GUI, shared by every browser."""
+    """Anyone may drive the one simulation: one panel in the server's GUI, shared by every browser.
+
+    Each page is given a seat token (app.ui.seat_token); a browser alone on a run going on whose page
+    reports a token this server gave (a reload) is not told the run was already going.
+    """
 
     name = "open"
 
     def __init__(self) -> None:
         super().__init__()
         self._panel: Seat | None = None
+        self._known: OrderedDict[str, None] = OrderedDict()  #: tokens this server gave out
+        self._lone: dict[int, threading.Timer] = {}  #: client id -> its notice, waiting for its page's token
+        self._hello_lock = threading.Lock()
 
     @property
     def seat(self) -> Seat:
@@ -116,6 +130,7 @@ class OpenMode(SharedMode):
 
     def _furnish(self, stage: Stage, session: Session) -> None:
         seat = Seat(stage.server.gui, session.commands, stage.lessons)
+        seat.on_seat = self._hello
         session.add_seat(seat)
         session.commands.listeners.append(seat.panels.show)
         self._panel = seat
@@ -123,13 +138,51 @@ class OpenMode(SharedMode):
             seat.lessons.choose(stage.lesson.slug)
 
     def _seat(self, client: viser.ClientHandle) -> None:
-        """Nothing to build (every browser shares the one panel); one joining mid-run is told so."""
-        if self._stage is not None:
-            others = sum(1 for cid in self._stage.server.get_clients() if cid != client.client_id)
-            tell_joiner(client, others, self.session.runner.snapshot.t)
+        """Nothing to build (every browser shares the one panel); one joining mid-run is told so (alone:
+        once its page said it is no reload, `_hello`)."""
+        if self._stage is None:
+            return
+        others = sum(1 for cid in self._stage.server.get_clients() if cid != client.client_id)
+        t = self.session.runner.snapshot.t
+        if others > 0 or t < MID_RUN_SECONDS:
+            tell_joiner(client, others, t)
+            return
+        timer = threading.Timer(HELLO_SECONDS, self._tell_lone, (client,))
+        timer.daemon = True
+        with self._hello_lock:
+            self._lone[client.client_id] = timer
+        timer.start()
+
+    def _tell_lone(self, client: viser.ClientHandle) -> None:
+        with self._hello_lock:
+            waiting = self._lone.pop(client.client_id, None) is not None
+        if waiting and self._stage is not None and self._stage.connected(client.client_id):
+            tell_joiner(client, 0, self.session.runner.snapshot.t)
+
+    def _hello(self, token: str, client: Any) -> None:
+        """A page reported its tab's seat token ('' for none): it keeps a token this server knows."""
+        if not isinstance(client, viser.ClientHandle):
+            return
+        with self._hello_lock:
+            known = bool(token) and token in self._known
+            kept = token if known else new_token()
+            self._known[kept] = None
+            self._known.move_to_end(kept)
+            while len(self._known) > KNOWN_TOKENS:
+                self._known.popitem(last=False)
+            timer = self._lone.pop(client.client_id, None)
+        client.gui.add_html(keep_token_html(kept))
+        if timer is not None:
+            timer.cancel()
+            if not known:  # not a reload of a tab this server knows: told now
+                tell_joiner(client, 0, self.session.runner.snapshot.t)
 
     def _unseat(self, client_id: int) -> None:
-        """Nothing to take back."""
+        """Nothing to take back but a notice still waiting."""
+        with self._hello_lock:
+            timer = self._lone.pop(client_id, None)
+        if timer is not None:
+            timer.cancel()
 
 
 class PresenterMode(SharedMode):
