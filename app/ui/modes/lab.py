@@ -180,6 +180,9 @@ class LabMode:
             if early is not None:
                 self._give_token(client, early)
             return
+        with self._lock:
+            self._name_fields.pop(cid, None)
+            self._early.pop(cid, None)
         if session is not None:
             session.close()  # the browser left while its session was built
         self._admit_next()
