@@ -18,12 +18,17 @@ from viser_wire import WireClient, WireSwarm
 from app.sim.scenario import Scenario
 from app.ui.modes.open_notice import HELLO_SECONDS, MID_RUN_SECONDS
 from app.ui.page_script import SEAT_KEY, parse_message
-from app.ui.seat_token import keep_token_html, new_token
+from app.ui.seat import LAB_BANNER
+from app.ui.seat_token import HOLD_SECONDS, keep_token_html, new_token
 from app.ui.server import AppServer, Rates
 
 TEST_RATES = Rates(scene=10.0, camera=2.0, plots=2.0, paths=0.5, status=4.0)
 wait_for = functools.partial(polling.wait_for, timeout=20.0)
 _KEPT = re.compile(r"sessionStorage\.setItem\('" + SEAT_KEY + r"', '([A-Za-z0-9_-]+)'\)")
+
+
+def test_the_lab_banner_says_how_long_a_seat_is_held() -> None:
+    assert f"within {HOLD_SECONDS / 60:g} minutes" in LAB_BANNER
 
 
 def test_tokens_are_fresh_and_only_plain_tokens_pass() -> None:

@@ -46,7 +46,10 @@ LOCKED_BANNER = (
     "scroll to zoom), the plots and the downloads are yours."
 )
 UNLOCKED_BANNER = "**You have the controls.** Everyone watching sees your changes; *Lock again* hands them back."
-LAB_BANNER = "**Your own simulation.** Nobody else sees or changes it; it ends when you close this tab."
+LAB_BANNER = (
+    "**Your own simulation.** Nobody else sees or changes it; reload this tab within 5 minutes and it "
+    "comes back, close the tab and it ends."
+)
 
 
 class LockBox:
