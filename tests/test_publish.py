@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import io
+import itertools
 import json
 import os
 import re
@@ -148,6 +149,45 @@ def test_the_page_plays_offline_with_charts_that_follow(page: tuple[Any, list[st
     if SCREENSHOT:
         _save_screenshot(page_, Path(SCREENSHOT))
     assert blocked == [] and errors == [], (blocked, errors)
+
+
+#: Records (performance.now() [ms], the player's time [s]) each time viser's scrub bar shows a new time.
+_CLOCK_LOG = """() => {
+  window.__mmClock = [];
+  const thumb = document.querySelector('[role=slider][aria-valuemax]');
+  const seen = () => window.__mmClock.push([performance.now(), parseFloat(thumb.getAttribute('aria-valuenow'))]);
+  new MutationObserver(seen).observe(thumb, { attributes: true, attributeFilter: ['aria-valuenow'] });
+}"""
+
+
+@pytest.mark.browser
+@pytest.mark.slow
+def test_playback_follows_the_clock_at_1x(tmp_path: Path) -> None:
+    """#18 item 7: at 1x the replay keeps to the wall clock (SwiftShader draws few frames: it drops the
+    others) instead of showing every frame late; the wall clock is the page's performance.now(). A
+    20 s run: the player does not loop while it is watched."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    require_chromium()
+    Simulation(Scenario(duration=20.0)).run().write_csv(tmp_path / "run.csv")
+    assert main(["publish", str(tmp_path / "run.csv"), "--out", str(tmp_path / "run.html"), "--quiet"]) == 0
+    with sync_api.sync_playwright() as pw:
+        browser = launch_chromium(pw)
+        try:
+            page_ = browser.new_page(viewport={"width": 1600, "height": 900})
+            page_.route("**/*", lambda r: r.continue_() if r.request.url.startswith(("file:", "data:")) else r.abort())
+            page_.goto((tmp_path / "run.html").as_uri())
+            wait_for(lambda: _time(page_) > 0.05, what="the replay to start playing")
+            page_.evaluate(_CLOCK_LOG)
+            wait_for(lambda: page_.evaluate("() => window.__mmClock.length") >= 2, what="the player's time moving")
+            start = page_.evaluate("() => window.__mmClock[0][0]")
+            wait_for(lambda: page_.evaluate("() => performance.now()") - start > 8000, what="8 s of playing")
+            log = page_.evaluate("() => window.__mmClock")
+        finally:
+            browser.close()
+        (w0, v0), (w1, v1) = log[0], log[-1]
+        played, wall = v1 - v0, (w1 - w0) / 1000.0
+        assert all(b[1] >= a[1] for a, b in itertools.pairwise(log)), "the player looped or went back"
+        assert wall > 5.0 and 0.7 < played / wall < 1.3, (played, wall, len(log))
 
 
 @pytest.mark.browser
