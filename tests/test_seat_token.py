@@ -142,3 +142,27 @@ def test_open_mode_does_not_tell_a_lone_reloaded_page_the_run_was_going(swarm: W
         wait_for(lambda: any(n.get("title") == "This run is shared" for n in other.notifications), what="the notice")
     finally:
         app.stop()
+
+
+def test_the_class_view_shows_a_reloaded_student_as_the_same_seat(swarm: WireSwarm) -> None:
+    from test_class_view import table, table_rows, unlock
+
+    app = AppServer(Scenario(), port=0, lessons=[], rates=TEST_RATES, mode="lab", passcode="2718").start()
+    try:
+        teacher = _page(swarm, app)
+        unlock(swarm, teacher, "2718")
+        student = _page(swarm, app)
+        token = _hello(swarm, student, "")
+        swarm.set_value(student, student.find("your name"), "Ada")
+        wait_for(lambda: "Ada" in table(teacher) and len(table_rows(teacher)) == 2, what="Ada's row")
+        (row,) = [r for r in table_rows(teacher) if "Ada" in r]
+        swarm.disconnect([student])
+        wait_for(lambda: not any("Ada" in r for r in table_rows(teacher)), what="Ada's seat away")
+        back = _page(swarm, app)
+        assert _hello(swarm, back, token) == token
+        wait_for(lambda: any("Ada" in r for r in table_rows(teacher)), what="Ada back")
+        rows = table_rows(teacher)
+        (again,) = [r for r in rows if "Ada" in r]
+        assert len(rows) == 2 and again.split("|")[1] == row.split("|")[1]  # the same seat number, no new seat
+    finally:
+        app.stop()
