@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -131,3 +132,56 @@ def scenario_flags_given(args: argparse.Namespace) -> list[str]:
     """The scenario flags on the command line (their defaults are None), as typed; --urdf is not one."""
     given = [s.flag for s in CLI_SETTINGS if s.flag and getattr(args, s.field, None) is not None]
     return [*given, "--from"] if getattr(args, "from_file", None) is not None else given
+
+
+def scenario_from_settings(settings: Mapping[str, Any]) -> Any:
+    """The Scenario `mm-lab run` builds from these flags, given by field name (`duration=10`, `K=(100, 80)`).
+
+    The notebook's `Lab` (app.notebook) takes its settings through here: each value is converted and
+    checked as argparse converts the flag's text (type, number of values, choices), then
+    `scenario_from_args` checks them all as it does for the command line.
+    """
+    by_field = {s.field: s for s in CLI_SETTINGS}
+    unknown = sorted(set(settings) - set(by_field))
+    if unknown:
+        raise MMLabError(f"unknown settings {unknown}; the settings (mm-lab run's flags): {sorted(by_field)}")
+    args = argparse.Namespace(command="run", from_file=None, **dict.fromkeys(by_field))
+    for field, value in settings.items():
+        setattr(args, field, _as_flag(by_field[field], value))
+    return scenario_from_args(args)
+
+
+def _as_flag(s: Setting, value: Any) -> Any:
+    """One setting's value as argparse would have parsed it from s.flag's text; MMLabError as its error."""
+    if s.kind == "vector":
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if len(s.sizes) == 1 and len(values) != s.sizes[0]:  # nargs=N (several sizes: nargs="+", checked later)
+            raise MMLabError(f"argument {s.flag}: expected {s.sizes[0]} arguments, got {value!r}")
+        return tuple(_number(s, v, float) for v in values)
+    if s.kind == "choice":
+        choices = list((s.cli_choices or s.choices or tuple)())
+        if s.field == "controller":
+            return _controller_choice_or_error(value)
+        if value not in choices:
+            raise MMLabError(f"{s.flag}: invalid choice: {value!r} (choose from {', '.join(map(str, choices))})")
+        return value
+    return _number(s, value, int if s.kind == "int" else float)
+
+
+def _number(s: Setting, value: Any, kind: type) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise MMLabError(f"{s.flag}: invalid {kind.__name__} value: {value!r}")
+    try:
+        number = kind(value)
+    except (TypeError, ValueError):
+        raise MMLabError(f"{s.flag}: invalid {kind.__name__} value: {value!r}") from None
+    if kind is int and isinstance(value, float) and number != value:
+        raise MMLabError(f"{s.flag}: invalid int value: {value!r}")
+    return number
+
+
+def _controller_choice_or_error(value: Any) -> str:
+    try:
+        return _controller_choice(str(value))
+    except argparse.ArgumentTypeError as exc:
+        raise MMLabError(f"--controller: {exc}") from None
