@@ -47,6 +47,7 @@ nav:
       - The live app: app.md
       - Write your own controller: controller.md
       - Lessons: lessons.md
+      - In Jupyter: notebook.md
   - Teachers:
       - Teaching with mm-lab: classroom.md
       - Exercises and grading: grading.md

@@ -205,11 +205,10 @@ def _ipython() -> Any:
 class Lab:
     """mm-lab in a notebook: one scenario, run headless (`run`), live (`show`), graded (`grade`).
 
-    Args:
-        lesson: a lesson's number or slug: its scenario (no other settings with it, as `serve --lesson`).
-        controller: a built-in's name, a controller file's path, or `control` defined in a cell (its
-            cell is the controller file: `n_states`, `name`, `initial_state` beside it).
-        settings: the scenario's settings by name, as `mm-lab run`'s flags (`duration=10`, `K=(100,)`).
+    :param lesson: a lesson's number or slug: its scenario (no other settings with it, as `serve --lesson`).
+    :param controller: a built-in's name, a controller file's path, or `control` defined in a cell
+        (its cell is the controller file: `n_states`, `name`, `initial_state` beside it).
+    :param settings: the scenario's settings by name, as `mm-lab run`'s flags (`duration=10`, `K=(100,)`).
     """
 
     def __init__(
@@ -332,8 +331,10 @@ class Lab:
     def show(self, height: int = VIEW_HEIGHT, proxy: bool | None = None) -> LiveView:
         """The live app in the output cell; its server starts once per Lab, in a thread of the kernel.
 
-        proxy: open it through Jupyter's proxy (`.../proxy/PORT/`); None: when the kernel runs under a
-        Jupyter server with jupyter-server-proxy (JupyterLab, JupyterHub, Binder), else at 127.0.0.1.
+        :param height: the iframe's height [CSS px].
+        :param proxy: open it through Jupyter's proxy (`.../proxy/PORT/index.html`); None: when the
+            kernel runs under a Jupyter server with jupyter-server-proxy (JupyterLab, JupyterHub,
+            Binder), else at http://127.0.0.1:PORT/.
         """
         if self._app is None:
             self._sync()
