@@ -176,3 +176,18 @@ def test_the_launcher_runs_mm_lab_serve_and_redirects_its_root() -> None:
     page = SimpleNamespace(code=200, headers={}, body=b"page")
     to_index(page, "/index.html")
     assert page.code == 200 and page.body == b"page"
+
+
+def test_show_serves_the_app_and_a_dropped_lab_stops_its_server() -> None:
+    import gc
+    import urllib.request
+
+    lab = Lab(controller="estimated")
+    view = lab.show(proxy=False)
+    assert view.url.startswith("http://127.0.0.1:") and lab.show(proxy=False).url == view.url  # one server per Lab
+    with urllib.request.urlopen(view.url, timeout=30) as page:
+        assert b"Viser client" in page.read()
+    del lab  # what running `lab = Lab(...)` again does to the old Lab
+    gc.collect()
+    with pytest.raises(OSError):
+        urllib.request.urlopen(view.url, timeout=5)

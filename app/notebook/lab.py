@@ -16,13 +16,13 @@ it), opened through Jupyter's proxy when the kernel runs under a Jupyter server 
 
 from __future__ import annotations
 
-import atexit
 import contextlib
 import html
 import io
 import shutil
 import sys
 import tempfile
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -202,6 +202,24 @@ def _ipython() -> Any:
     return None if module is None else module.get_ipython()
 
 
+class _Live:
+    """What a Lab starts in the kernel: the live app's server, the IPython hook; closed once."""
+
+    def __init__(self) -> None:
+        self.app: Any = None
+        self.shell: Any = None
+        self.hook: Callable[..., None] | None = None
+
+    def close(self) -> None:
+        if self.shell is not None:
+            with contextlib.suppress(ValueError):
+                self.shell.events.unregister("post_run_cell", self.hook)
+            self.shell = self.hook = None
+        if self.app is not None:
+            app, self.app = self.app, None
+            app.stop()
+
+
 class Lab:
     """mm-lab in a notebook: one scenario, run headless (`run`), live (`show`), graded (`grade`).
 
@@ -219,9 +237,8 @@ class Lab:
         self._folder = Path(tempfile.mkdtemp(prefix="mm-lab-notebook-"))
         self._cell: CellController | None = None
         self._file: ControllerFile | None = None
-        self._app: Any = None
+        self._live = _Live()  #: the live app and the IPython hook: stopped by close(), or once the Lab is dropped
         self._robot: RobotModel | None = None
-        self._hooked: Any = None
         self.last: Run | None = None  #: the last headless run
         self.lesson = _find_lesson(lesson) if lesson is not None else None
         if self.lesson is not None and settings:
@@ -240,7 +257,8 @@ class Lab:
             )
         if self._file is None and self.scenario.controller.endswith(".py"):
             self._file = self._trust(Path(self.scenario.controller))
-        atexit.register(self.close)
+        # a cell run again makes a new Lab: the old one's server stops when nothing holds it (and at exit)
+        self._finalizer = weakref.finalize(self, self._live.close)
 
     # -- the controller ------------------------------------------------------------------------------
     def _controller_value(self, controller: str | Callable[..., Any]) -> str:
@@ -270,9 +288,16 @@ class Lab:
     def _hook(self) -> None:
         """Swap the cell's controller in after every cell that re-defines it."""
         shell = _ipython()
-        if shell is not None and self._hooked is None:
-            shell.events.register("post_run_cell", self._after_cell)
-            self._hooked = shell
+        if shell is not None and self._live.shell is None:
+            me = weakref.ref(self)
+
+            def after_cell(*_result: Any) -> None:
+                lab = me()
+                if lab is not None:
+                    lab._after_cell()
+
+            shell.events.register("post_run_cell", after_cell)
+            self._live.shell, self._live.hook = shell, after_cell
 
     def _after_cell(self, *_result: Any) -> None:
         """After a cell: if it defined the controller anew, write it and re-load it (the live app restarts on it)."""
@@ -288,7 +313,7 @@ class Lab:
         if file.error is not None:
             print(f"mm-lab: the new {self._cell.name} does not load: {file.error}", file=sys.stderr)
         else:
-            where = "the live app restarts on it; " if self._app is not None else ""
+            where = "the live app restarts on it; " if self._live.app is not None else ""
             print(f"mm-lab: {file.name} swapped in ({where}the next run and grade use it)")
 
     def _sync(self) -> None:
@@ -336,16 +361,16 @@ class Lab:
             kernel runs under a Jupyter server with jupyter-server-proxy (JupyterLab, JupyterHub,
             Binder), else at http://127.0.0.1:PORT/.
         """
-        if self._app is None:
+        if self._live.app is None:
             self._sync()
-            self._app = self._start_app()
+            self._live.app = self._start_app()
         base = jupyter_base_url() if proxy is not False else None
         if proxy is None and base is not None and not proxy_available():
             print("mm-lab: jupyter-server-proxy is not installed: opening the app at 127.0.0.1", file=sys.stderr)
             base = None
         if proxy is True and base is None:
             base = "/"
-        return LiveView(app_url(self._app.port, base), height)
+        return LiveView(app_url(self._live.app.port, base), height)
 
     def _start_app(self) -> Any:
         from app.sim.simulation import warm_up
@@ -367,13 +392,7 @@ class Lab:
 
     def close(self) -> None:
         """Stop the live app (its server and simulations); runs and grades still work after it."""
-        atexit.unregister(self.close)
-        if self._hooked is not None:
-            self._hooked.events.unregister("post_run_cell", self._after_cell)
-            self._hooked = None
-        if self._app is not None:
-            app, self._app = self._app, None
-            app.stop()
+        self._live.close()
         if self._cell is None:
             shutil.rmtree(self._folder, ignore_errors=True)
 
