@@ -123,6 +123,8 @@ def test_a_browser_opens_mm_lab_from_the_launcher_through_the_proxy(jupyter: Jup
             q = rec.columns("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")
             assert abs(q[-1] - q[0]).sum() > 0.01, q[[0, -1]]  # the robot moved (wheels and arm)
             page.screenshot(path=str(tmp_path / "mm-lab-through-the-proxy.png"))
+            # viser put ?websocket=... in the page's address (it is served under a path): no link notice for it
+            assert "websocket=" in page.url and "unknown parameter" not in page.locator("body").inner_text()
             assert not errors, errors
         finally:
             context.close()

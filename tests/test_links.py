@@ -103,6 +103,16 @@ def test_a_plan_opens_the_lesson_then_its_changes_and_names_what_it_ignored() ->
     assert again is not None and again.target == changed and not again.ignored
 
 
+def test_viser_s_own_websocket_parameter_is_no_link_parameter() -> None:
+    """Under a path prefix (Jupyter's proxy) viser's page adds ?websocket=... to its address: no notice for it."""
+    href = "http://127.0.0.1:8888/user/ada/mm-lab/index.html?websocket=ws://127.0.0.1:8888/user/ada/mm-lab/index.html"
+    base, query = page_address(href)
+    assert base == "http://127.0.0.1:8888/user/ada/mm-lab/index.html"
+    assert parse_link(query, Scenario()) == parse_link("", Scenario())
+    link = parse_link(query + "&kf=0.01&lesson=5", Scenario())
+    assert link.changes == {"Kf": (0.01,)} and link.lesson == "5" and not link.notices
+
+
 def test_the_page_address_gives_the_base_and_the_query() -> None:
     assert page_address("http://192.168.1.20:8080/?lesson=5") == ("http://192.168.1.20:8080/", "?lesson=5")
     assert page_address("https://lab.example.org/mm/") == ("https://lab.example.org/mm/", "")

@@ -31,6 +31,9 @@ MAX_QUERY = 2000
 LESSON_KEY = "lesson"
 #: A lab student's display name (`?name=Ada`): the seat reads it (app.ui.modes.lab), not the scenario.
 NAME_KEY = "name"
+#: viser's own parameter: its page adds `?websocket=ws://host/prefix/...` to its address whenever the app is
+#: served under a path (behind Jupyter's proxy: app.notebook.proxy); the page already uses it, a link ignores it.
+VISER_KEY = "websocket"
 #: The settings a link may set: those the panel offers (not dt, duration, seed: no widget changes them live).
 LINK_SETTINGS: tuple[Setting, ...] = tuple(s for s in CLI_SETTINGS if s.tab is not None and s.scope == "scenario")
 #: What of a parameter's text a notice repeats (the status line is markdown: no link or emphasis from a link).
@@ -102,7 +105,7 @@ def parse_link(query: str, base: Scenario, choices: ControllerChoices | None = N
         if key == LESSON_KEY:
             lesson = text
             continue
-        if key == NAME_KEY:
+        if key in (NAME_KEY, VISER_KEY):
             continue
         s = _link_setting(key)
         if s is None:
