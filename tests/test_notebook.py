@@ -139,8 +139,13 @@ def test_a_run_has_the_csv_s_columns_read_only_and_a_frame(tmp_path: Path) -> No
         run["f_x"][0] = 1.0
     with pytest.raises(KeyError, match="no column 'fx'; the columns: t, "):
         run["fx"]
-    pytest.importorskip("pandas")
-    assert list(run.frame.columns) == list(run.columns) and np.array_equal(run.frame["e_x_ee"], run["e_x_ee"])
+    try:
+        import pandas  # noqa: F401  (the notebook extra's; not the test extra's)
+    except ImportError:
+        with pytest.raises(MMLabError, match=r"Run.frame needs pandas: pip install 'mm-lab\[notebook\]'"):
+            _ = run.frame
+    else:
+        assert list(run.frame.columns) == list(run.columns) and np.array_equal(run.frame["e_x_ee"], run["e_x_ee"])
     run.write_csv(tmp_path / "run.csv")
     assert (tmp_path / "run.csv").read_text().startswith("# mm-lab recording")
 
@@ -159,6 +164,13 @@ def test_urls_through_the_proxy_under_hub_and_lab(tmp_path: Path, monkeypatch: p
     monkeypatch.delenv("JUPYTERHUB_SERVICE_PREFIX")
     monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path))
     assert jupyter_base_url() is None and app_url(8080, None) == "http://127.0.0.1:8080/"
+
+
+def test_a_kernel_finds_the_jupyter_server_that_started_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("jupyter_core")  # a kernel has it (ipykernel needs it)
+    monkeypatch.delenv("JUPYTERHUB_SERVICE_PREFIX", raising=False)
+    monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path))
+    assert jupyter_base_url() is None
     (tmp_path / f"jpserver-{os.getppid()}.json").write_text(json.dumps({"base_url": "/lab-server/", "port": 8888}))
     assert jupyter_base_url() == "/lab-server/"
 
