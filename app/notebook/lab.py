@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from app.control.controllers import is_controller_file
 from app.errors import MMLabError
 from app.grading import Result, find_exercise, grade, table
 from app.lesson import Lesson, discover_lessons
@@ -209,6 +210,13 @@ class _Live:
         self.app: Any = None
         self.shell: Any = None
         self.hook: Callable[..., None] | None = None
+        self.folder: Path | None = None  #: where a cell's controller file is written
+
+    def drop(self) -> None:
+        """Close, and remove the cell's controller file (the Lab is gone)."""
+        self.close()
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
 
     def close(self) -> None:
         if self.shell is not None:
@@ -234,7 +242,6 @@ class Lab:
     ) -> None:
         from app.cli.scenario_options import scenario_from_settings
 
-        self._folder = Path(tempfile.mkdtemp(prefix="mm-lab-notebook-"))
         self._cell: CellController | None = None
         self._file: ControllerFile | None = None
         self._live = _Live()  #: the live app and the IPython hook: stopped by close(), or once the Lab is dropped
@@ -255,10 +262,10 @@ class Lab:
             self.scenario = (
                 self.lesson.scenario.replace(controller=checked.controller) if checked else self.lesson.scenario
             )
-        if self._file is None and self.scenario.controller.endswith(".py"):
+        if self._file is None and is_controller_file(self.scenario.controller):
             self._file = self._trust(Path(self.scenario.controller))
         # a cell run again makes a new Lab: the old one's server stops when nothing holds it (and at exit)
-        self._finalizer = weakref.finalize(self, self._live.close)
+        self._finalizer = weakref.finalize(self, self._live.drop)
 
     # -- the controller ------------------------------------------------------------------------------
     def _controller_value(self, controller: str | Callable[..., Any]) -> str:
@@ -269,7 +276,8 @@ class Lab:
             raise MMLabError(f"controller= takes a name, a FILE.py or a function control(obs), got {controller!r}")
         path = is_file_function(controller)
         if path is None:
-            self._cell = CellController(controller, self._folder, lambda value: isinstance(value, Lab))
+            self._live.folder = Path(tempfile.mkdtemp(prefix="mm-lab-notebook-"))
+            self._cell = CellController(controller, self._live.folder, lambda value: isinstance(value, Lab))
             path = self._cell.path
             self._hook()
         self._file = self._trust(path)
@@ -393,8 +401,6 @@ class Lab:
     def close(self) -> None:
         """Stop the live app (its server and simulations); runs and grades still work after it."""
         self._live.close()
-        if self._cell is None:
-            shutil.rmtree(self._folder, ignore_errors=True)
 
     def __enter__(self) -> Lab:
         return self
