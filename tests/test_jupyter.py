@@ -183,6 +183,7 @@ def test_the_lesson_5_notebook_on_a_real_kernel(
         status, body, _ = jupyter.get(url)
         assert status == 200 and b"Viser client" in body
         assert_live_through_the_proxy(jupyter, url)
+        assert_live_through_the_proxy(jupyter, url.removesuffix("/index.html"))  # a page at .../proxy/PORT/
         _, grade = tagged(nb, "grade")
         assert "score: 10/10  (full marks)" in text_of(grade), text_of(grade)
         # the cell run again with the estimator's sign flipped: swapped in, points lost

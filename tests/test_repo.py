@@ -12,11 +12,11 @@ from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = ("model", "control", "sim", "ui")
+LAYERS = ("model", "control", "sim", "ui", "notebook")
 
 
 def test_imports_go_one_way() -> None:
-    """model <- control <- sim <- ui: nothing imports a layer above it; only ui imports viser."""
+    """model <- control <- sim <- ui <- notebook: nothing imports a layer above it; only ui imports viser."""
     pattern = re.compile(r"^\s*(?:from|import)\s+(app\.(\w+)|viser)\b", re.M)
     for rank, layer in enumerate(LAYERS):
         for path in (ROOT / "app" / layer).rglob("*.py"):
