@@ -4,7 +4,7 @@ One server for the module, under JupyterHub's prefix for a user (/user/ada/), wi
 - its launcher entry: /user/ada/mm-lab/ opens mm-lab (started by the proxy) in Chromium, the robot
   moves, the charts fill, Download CSV gives the run;
 - nbclient runs lessons/notebooks/05_force_estimation.ipynb on an ipykernel, the solution in the
-  controller's cell: the run converges, `show()`'s URL (/user/ada/proxy/PORT/index.html) answers
+  controller's cell: the run converges (every claim), `show()`'s URL (/user/ada/proxy/PORT/index.html) answers
   through the proxy, page and websocket, the grade is full marks; the cell run again with the
   estimator's sign flipped swaps in and loses points.
 """
@@ -164,7 +164,7 @@ def test_the_lesson_5_notebook_on_a_real_kernel(
     index, controller = tagged(nb, "controller")
     controller.source = SOLUTION
     probe = nbformat.v4.new_code_cell(
-        "import json\nprint(json.dumps({'status': run.status, 'force_error': run.summary['final_force_error'], "
+        "import json\nprint(json.dumps({'converged': run.converged, 'force_error': run.summary['final_force_error'], "
         "'url': lab.show().url}))"
     )
     nb.cells.insert(tagged(nb, "show")[0] + 1, probe)
@@ -176,7 +176,7 @@ def test_the_lesson_5_notebook_on_a_real_kernel(
         for i, cell in enumerate(nb.cells):
             client.execute_cell(cell, i)
         found = json.loads(text_of(probe).strip().splitlines()[-1])
-        assert found["status"] == "ok" and found["force_error"] < 0.1, found  # converges headless
+        assert found["converged"] and found["force_error"] < 0.1, found  # converges headless: every claim holds
         assert "image/png" in tagged(nb, "figure")[1].outputs[0]["data"]
         url = found["url"]
         assert re.fullmatch(rf"{BASE_URL}proxy/\d+/index.html", url), url
