@@ -14,6 +14,7 @@ import sys
 import time
 
 import numpy as np
+from machine import print_machine  # benchmarks/ is the script's own folder
 
 from app.sim.reference_loop import ReferenceLoop
 from app.sim.scenario import Scenario
@@ -72,6 +73,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
+    print_machine()
     dt = Scenario().dt
     print(f"load average (1, 5, 15 min): {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
     print(f"closed loop, RK4 at dt = {dt * 1e3:g} ms, controller evaluated in every stage (medians of {args.repeats})")

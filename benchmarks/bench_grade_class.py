@@ -16,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from machine import print_machine  # benchmarks/ is the script's own folder
+
 from app.grade_jobs import GradeJob, GradeRow, grade_job, prepare_worker
 from app.sim.sweep_engines import LocalEngine
 
@@ -54,6 +56,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--submissions", type=int, default=16, help="submissions per engine (default 16)")
     args = parser.parse_args()
+    print_machine()
     print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}; cores: {os.cpu_count()}")
     print(f"{args.submissions} submissions of lesson 5 (half full marks, half 1/10) per engine\n")
     print("| workers | grades per minute | s per grade | start-up [s] | load average after |")

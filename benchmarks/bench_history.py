@@ -14,6 +14,8 @@ import statistics
 import time
 import tracemalloc
 
+from machine import print_machine  # benchmarks/ is the script's own folder
+
 from app.sim import history
 from app.sim.recorder import COLUMNS
 from app.sim.scenario import Scenario
@@ -24,6 +26,7 @@ REPORT_EVERY = 10.0  #: [s]
 
 
 def main() -> None:
+    print_machine()
     runner = SimThread(Scenario())  # never started: stepped here
     runner.paused = True
     runner.tick_once()

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import print_machine  # benchmarks/ is the script's own folder
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -218,6 +219,7 @@ def main() -> int:
     parser.add_argument("--teacher", action="store_true", help="lab: a teacher seat with the class view open (raw)")
     parser.add_argument("--teacher-page", action="store_true", help="lab: the teacher is a real page on its Class tab")
     args = parser.parse_args()
+    print_machine()
     mode = ["--presenter"] if args.presenter else ["--lab", "--max-sims", "200"]
     mode += ["--passcode", PASSCODE]
     proc, port = start_serve(*mode, *(["--controller", args.controller] if args.controller else []))

@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from chromium import launch_chromium  # noqa: E402
+from machine import print_machine  # noqa: E402
 
 THEOREM_3 = ROOT / "lessons" / "exercises" / "solutions" / "07_parameter_estimation.py"
 
@@ -43,6 +44,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=15.0, help="measuring window per phase [s]")
     args = parser.parse_args()
+    print_machine()
     from playwright.sync_api import sync_playwright
 
     from app.sim import controller_files as student

@@ -24,6 +24,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from machine import print_machine  # benchmarks/ is the script's own folder
+
 from app.sim.scenario import Scenario
 from app.sim.sweep import Engine
 from app.sim.sweep_engines import LocalEngine, SerialEngine
@@ -73,6 +75,7 @@ def main() -> None:
     parser.add_argument("--viewers", type=int, default=1, help="websocket viewers (each in its own process)")
     parser.add_argument("--repeat", type=int, default=1, help="sweeps per engine")
     args = parser.parse_args()
+    print_machine()
     app = AppServer(Scenario(controller="estimated"), port=0, lessons=[], wait_for_client=False).start()
     ctx = multiprocessing.get_context("spawn")
     viewers = [ctx.Process(target=_watch, args=(app.urls()[0], 900.0), daemon=True) for _ in range(args.viewers)]

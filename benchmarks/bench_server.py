@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from chromium import launch_chromium  # noqa: E402
+from machine import print_machine  # noqa: E402
 from serving import cpu_percent, start_serve  # noqa: E402
 
 
@@ -75,6 +76,7 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=20.0, help="CPU measuring window [s]")
     parser.add_argument("--trials", type=int, default=3, help="fresh pages for the latency figure")
     args = parser.parse_args()
+    print_machine()
     from playwright.sync_api import sync_playwright
 
     t_launch = time.monotonic()

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from machine import print_machine  # benchmarks/ is the script's own folder
 
 from app.control import student
 from app.control.observation import ControllerModel, Observation
@@ -76,6 +77,7 @@ def realtime(controller: str, duration: float, repeats: int) -> float:
 
 
 def main() -> None:
+    print_machine()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     p.add_argument("--repeats", type=int, default=3)

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from dask_cluster import local_cluster  # noqa: E402
+from machine import print_machine  # noqa: E402
 
 DURATION = 10.0  #: simulated seconds per run
 
@@ -51,6 +52,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=24, help="runs per engine (default 24)")
     args = parser.parse_args()
+    print_machine()
     print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}; cores: {os.cpu_count()}")
     print(f"{args.runs} runs of {DURATION:g} s (adaptive, constant force) per engine\n")
     print("| engine | runs/s | ms per run | workers used | start-up [s] |")

@@ -11,6 +11,8 @@ from __future__ import annotations
 import statistics
 import time
 
+from machine import print_machine  # benchmarks/ is the script's own folder
+
 from app.sim.scenario import Scenario
 from app.ui.sim_thread import SimThread
 
@@ -35,6 +37,7 @@ def wall_seconds(compare: str | None) -> float:
 
 
 def main() -> None:
+    print_machine()
     wall_seconds("none")  # compile / warm the kernels once
     alone, twin = wall_seconds(None), wall_seconds("none")
     print(

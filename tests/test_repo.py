@@ -48,3 +48,23 @@ def test_callable_force_is_sampled_at_every_stage() -> None:
     assert len(calls) >= 3 * 50  # three distinct stage times per step
     assert np.allclose(rec.column("f_x")[1:], 10.0 * rec.column("t")[1:], atol=1e-6)
     assert np.allclose(rec.column("f_y"), -5.0)
+
+
+def test_every_benchmark_prints_its_machine_first() -> None:
+    """#20: a figure comes with the CPU, its vector flags, numba's target, the versions and the load."""
+    import ast
+    import sys
+
+    bench = ROOT / "benchmarks"
+    for path in sorted(bench.glob("bench_*.py")):
+        main = next(n for n in ast.parse(path.read_text()).body if isinstance(n, ast.FunctionDef) and n.name == "main")
+        calls = [n.func.id for n in ast.walk(main) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)]
+        assert "print_machine" in calls, f"{path.name}: main() does not print_machine()"
+    sys.path.insert(0, str(bench))
+    try:
+        from machine import machine_lines
+    finally:
+        sys.path.remove(str(bench))
+    lines = machine_lines()
+    assert lines[0].startswith("machine: ") and "numba target " in lines[0] and "cores" in lines[0]
+    assert "numba " in lines[1] and "numpy " in lines[1] and "load average" in lines[2]
