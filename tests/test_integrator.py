@@ -170,3 +170,37 @@ def test_rows_logged_in_the_loop_equal_the_outputs_of_their_state(controller: st
         state[cl.PSI_HAT] = row[col["m_c_hat"] : col["I_2_hat"] + 1] if sim.law.adapts else sim.y[cl.PSI_HAT]
         expected = cl.closed_loop_outputs(state, refs[i, 2], forces[i, 2], sensors[i, 2], sim.law, sim.plant)
         np.testing.assert_array_equal(row, expected)
+
+
+@pytest.mark.parametrize("controller", ["none", "adaptive"])
+def test_the_compiled_loop_allocates_per_call_never_per_step(controller: str) -> None:
+    """#20: the fast path writes every stage into one workspace; an array made per stage would show here.
+
+    numba's own allocation counters (not a clock): a 1000-step call allocates exactly what a
+    10-step call does (the workspace, the returned arrays), whatever the machine or its load.
+    """
+    import importlib
+
+    from numba.core.runtime import rtsys
+
+    _nrt_python = importlib.import_module("numba.core.runtime._nrt_python")  # the counters' switch
+
+    sim = Simulation(Scenario(controller=controller))
+    sim.advance(10)  # compiled or loaded from the cache
+    was_enabled = _nrt_python.memsys_stats_enabled()
+    _nrt_python.memsys_enable_stats()
+    try:
+        counts = []
+        for n in (10, 1000):
+            starts, hs, _ends = sim._plan(0, n)
+            refs, forces, sensors = sim._inputs(starts, hs)
+            before = rtsys.get_allocation_stats()
+            out = cl.rk4_steps(sim.y, hs, refs, forces, sensors, np.zeros(n, bool), sim.law, sim.plant, sim.limits)
+            after = rtsys.get_allocation_stats()
+            assert out[1] == n and out[2] == cl.STATUS_OK
+            counts.append((after.alloc - before.alloc, after.mi_alloc - before.mi_alloc))
+    finally:
+        if not was_enabled:
+            _nrt_python.memsys_disable_stats()
+    assert counts[0] == counts[1], f"allocations grow with the steps: {counts} for 10 and 1000 steps"
+    assert 0 < counts[0][0] < 100
