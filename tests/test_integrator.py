@@ -204,3 +204,24 @@ def test_the_compiled_loop_allocates_per_call_never_per_step(controller: str) ->
             _nrt_python.memsys_disable_stats()
     assert counts[0] == counts[1], f"allocations grow with the steps: {counts} for 10 and 1000 steps"
     assert 0 < counts[0][0] < 100
+
+
+def test_the_rk4_stage_runs_without_numbas_runtime() -> None:
+    """#20: every kernel of a stage is compiled without reference counts (the fast path), and cannot allocate."""
+    import numba
+
+    from app.control import laws
+    from app.model import linalg, planar
+
+    stage = [cl._integrate, cl.rk4_step_into, cl.derivative_into, cl.check_state, cl.outputs_into, cl.lyapunov]
+    stage += [planar.body_kinematics_into, planar.forward_dynamics_into, planar.nullspace_velocity_into]
+    stage += [laws.control_law_into, linalg.matvec_into, linalg.solve_spd_into, linalg.put_into]
+    slow = [k.py_func.__name__ for k in stage if k.targetoptions.get("_nrt") is not False]
+    assert not slow, f"compiled with numba's runtime (reference counts on every array passed): {slow}"
+
+    @linalg.stage_kernel()
+    def allocates(x):  # type: ignore[no-untyped-def]
+        return (x * 2.0).sum()  # an array expression: a temporary array
+
+    with pytest.raises(numba.core.errors.NumbaError, match="NRT required"):
+        allocates(np.ones(3))

@@ -15,7 +15,7 @@ from numba import njit
 
 from app.control.controllers import ForceSource
 from app.model import planar
-from app.model.linalg import matvec_into, rmatvec_into
+from app.model.linalg import matvec_into, rmatvec_into, stage_kernel
 from app.model.planar import ARM_BASE, EE, N_BETA, row_dot
 
 #: ForceSource as the plain integers the compiled law compares (numba reads them as constants).
@@ -70,7 +70,7 @@ def law_work():  # type: ignore[no-untyped-def]
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@stage_kernel(inline="always")
 def filtered_error_into(X, X_dot, Xd, Xd_dot, Xd_ddot, lam, e, e_dot, X_dot_r, X_ddot_r, s):  # type: ignore[no-untyped-def]
     """e, e_dot (23), X_dot_r, X_ddot_r (24) and s = e_dot + Lambda e (25)."""
     for i in range(4):
@@ -81,7 +81,7 @@ def filtered_error_into(X, X_dot, Xd, Xd_dot, Xd_ddot, lam, e, e_dot, X_dot_r, X
         s[i] = X_dot_r[i] - X_dot[i]
 
 
-@njit(cache=True, inline="always")
+@stage_kernel(inline="always")
 def reference_velocity_into(P, P_dot, X_dot_r, X_ddot_r, eta_dot_r, eta_ddot_r, rhs):  # type: ignore[no-untyped-def]
     """eta_dot_r = J_e^-1 X_dot_r and eta_ddot_r = J_e^-1 (X_ddot_r - J_e_dot eta_dot_r), from (21)."""
     planar.solve_extended_jacobian_into(P, X_dot_r, eta_dot_r)
@@ -91,7 +91,7 @@ def reference_velocity_into(P, P_dot, X_dot_r, X_ddot_r, eta_dot_r, eta_ddot_r, 
     planar.solve_extended_jacobian_into(P, rhs, eta_ddot_r)
 
 
-@njit(cache=True, inline="always")
+@stage_kernel(inline="always")
 def _torque_into(P, K, tau_max, s, F, tau):  # type: ignore[no-untyped-def]
     """tau (holding Y_c Psi) += J_e^T K s - J^T F, then saturated at +-tau_max."""
     for j in range(4):
@@ -105,7 +105,7 @@ def _torque_into(P, K, tau_max, s, F, tau):  # type: ignore[no-untyped-def]
         tau[j] = t
 
 
-@njit(cache=True)
+@stage_kernel()
 def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot, law, work):  # type: ignore[no-untyped-def]
     """tau, F_hat_dot, Psi_hat_dot, F_used and the errors (e, e_dot, s) for one state, into work.
 

@@ -2,6 +2,15 @@
 
 At 4 x 4 a call into BLAS/LAPACK or a fresh array costs more than the arithmetic; the `_into`
 forms write into arrays the caller allocated once per integration.
+
+The `_into` kernels of the RK4 stage (here, in app.model.planar, app.control.laws and
+app.sim.closed_loop) are compiled with `_nrt=False`: without numba's runtime, no array of theirs
+carries a reference count, so passing one costs nothing (with it, numba increments and decrements
+an atomic count per array per call, ~300 calls a stage, and fails to prune them across calls:
+1.5x the whole loop's time here, more on CPUs where atomics cost more). Their callers own every
+array they touch. A kernel compiled so cannot allocate: an `np.empty`, an array expression or a
+slice assignment in one fails at compile time ("NRT required but not enabled"), which keeps the
+stage allocation-free by construction.
 """
 
 from __future__ import annotations
@@ -10,12 +19,18 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
+
+#: numba's private option that compiles a function without its runtime (reference counts, allocation).
+_NO_RUNTIME: dict[str, Any] = {"_nrt": False}
 
 
-@njit(cache=True, inline="always")
+def stage_kernel(inline: str = "never") -> Callable[[Callable[..., Any]], Any]:
+    """The decorator of the RK4 stage's kernels: njit, cached, without numba's runtime (see above)."""
+    return njit(cache=True, inline=inline, **_NO_RUNTIME)  # type: ignore[no-any-return, call-overload]
+
+
+@stage_kernel(inline="always")
 def dot(a, b):  # type: ignore[no-untyped-def]
     """a . b for short vectors (numba's @ calls BLAS, far slower at this size)."""
     acc = 0.0
@@ -24,7 +39,14 @@ def dot(a, b):  # type: ignore[no-untyped-def]
     return acc
 
 
-@njit(cache=True)
+@stage_kernel()
+def put_into(out, at, src):  # type: ignore[no-untyped-def]
+    """out[at:at + len(src)] = src (a slice assignment needs numba's runtime; this does not)."""
+    for i in range(src.shape[0]):
+        out[at + i] = src[i]
+
+
+@stage_kernel()
 def matvec_into(A, x, out):  # type: ignore[no-untyped-def]
     """out = A x for small dense A (no allocation)."""
     for i in range(A.shape[0]):
@@ -34,7 +56,7 @@ def matvec_into(A, x, out):  # type: ignore[no-untyped-def]
         out[i] = acc
 
 
-@njit(cache=True)
+@stage_kernel()
 def rmatvec_into(A, x, out):  # type: ignore[no-untyped-def]
     """out = A^T x for small dense A (no allocation)."""
     for j in range(A.shape[1]):
@@ -60,7 +82,7 @@ def rmatvec(A, x):  # type: ignore[no-untyped-def]
     return out
 
 
-@njit(cache=True)
+@stage_kernel()
 def solve_spd_into(M, b, L, x):  # type: ignore[no-untyped-def]
     """x with M x = b for a small SPD M (Cholesky into scratch L, no LAPACK call); x may be b."""
     n = M.shape[0]
@@ -90,7 +112,7 @@ def solve_spd(M, b):  # type: ignore[no-untyped-def]
     return x
 
 
-@njit(cache=True)
+@stage_kernel()
 def quadratic_form(M, x):  # type: ignore[no-untyped-def]
     """x^T M x as x . (M x)."""
     acc = 0.0
@@ -100,36 +122,3 @@ def quadratic_form(M, x):  # type: ignore[no-untyped-def]
             row += M[i, j] * x[j]
         acc += x[i] * row
     return acc
-
-
-def _strip_meminfo(context, builder, typ, value):  # type: ignore[no-untyped-def]
-    """value with every array inside (tuples recursively) pointing at no meminfo."""
-    if isinstance(typ, types.Array):
-        ary = context.make_array(typ)(context, builder, value=value)
-        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
-        ary.parent = cgutils.get_null_value(ary.parent.type)
-        return ary._getvalue()
-    if isinstance(typ, types.BaseTuple):
-        for i, member in enumerate(typ.types):  # type: ignore[attr-defined]  # every numba tuple has .types
-            stripped = _strip_meminfo(context, builder, member, builder.extract_value(value, i))
-            value = builder.insert_value(value, stripped, i)
-    return value
-
-
-def _borrowed(typingctx, x):  # type: ignore[no-untyped-def]
-    """x (an array or a tuple of them) as views that carry no reference count.
-
-    numba keeps an atomic reference count per array and, in code with loops and calls, fails to
-    prune the increments: with every scratch array passed by reference they cost ~80% of a stage.
-    A borrowed view costs nothing to pass. It is valid only while its owner x is alive, so borrow
-    only a function's arguments (its caller holds them for the whole call; numba frees a local
-    right after its last use), and never return or store a borrowed view.
-    """
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return _strip_meminfo(context, builder, signature.args[0], args[0])
-
-    return x(x), codegen
-
-
-borrowed: Callable[[Any], Any] = intrinsic(_borrowed)  # type: ignore[assignment]  # called from numba only

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from app.model.linalg import matvec as matvec  # re-exported: the kernels' helpers, tested with them
-from app.model.linalg import matvec_into, solve_spd_into
+from app.model.linalg import matvec_into, solve_spd_into, stage_kernel
 from app.model.linalg import rmatvec as rmatvec
 from app.model.linalg import solve_spd as solve_spd
 
@@ -100,7 +100,7 @@ def _link_point(P, P_dot, i, o, L, k, level, ux, uy, rate):  # type: ignore[no-u
         P_dot[i, 1, j] = P_dot[o, 1, j] - L * rate * uy * w
 
 
-@njit(cache=True)
+@stage_kernel()
 def body_kinematics_into(q, eta_dot, geo, kin):  # type: ignore[no-untyped-def]
     """Fill kin (a `Kinematics`) for state (q, eta_dot): X = h(q), P, P_dot, link directions, rates."""
     X, P, P_dot, u, rates = kin
@@ -178,7 +178,7 @@ def _rotor_column(k, level, a, Y, col):  # type: ignore[no-untyped-def]
         Y[j, col] = weight(k, level, j) * wa
 
 
-@njit(cache=True)
+@stage_kernel()
 def reduced_regressor_into(P, P_dot, u, rates, geo, a, v, Y):  # type: ignore[no-untyped-def]
     """Y (4 x 10) = Y_c with Y_c beta = M_c(q) a + C_c(q, eta_dot) v, Eq. (14)'s left side."""
     k = geo[0] / (2.0 * geo[1])
@@ -226,7 +226,7 @@ def _add_link_inertia(M, h, J, P, o, ux, uy, k, level):  # type: ignore[no-untyp
             M[i, j] += h * (w_i * g_j + g_i * w_j) + J * w_i * w_j
 
 
-@njit(cache=True)
+@stage_kernel()
 def reduced_inertia_into(P, u, geo, beta, M):  # type: ignore[no-untyped-def]
     """M = M_c(q) = S^T M S (4 x 4) for planar parameters beta."""
     k = geo[0] / (2.0 * geo[1])
@@ -259,7 +259,7 @@ def _solve2(m00, m01, m10, m11, y0, y1):  # type: ignore[no-untyped-def]
     return (m11 * y0 - m01 * y1) / det, (m00 * y1 - m10 * y0) / det
 
 
-@njit(cache=True)
+@stage_kernel()
 def solve_extended_jacobian_into(P, y, x):  # type: ignore[no-untyped-def]
     """x (not y) with J_e x = y. J_e = [[A, B], [C, 0]]: rows (ee, arm base), columns (wheels, arm)."""
     x[0], x[1] = _solve2(P[ARM_BASE, 0, 0], P[ARM_BASE, 0, 1], P[ARM_BASE, 1, 0], P[ARM_BASE, 1, 1], y[2], y[3])
@@ -288,7 +288,7 @@ def solve_extended_jacobian_transpose(P, w):  # type: ignore[no-untyped-def]
     return z
 
 
-@njit(cache=True)
+@stage_kernel()
 def extended_jacobian_det(P):  # type: ignore[no-untyped-def]
     """det J_e = det B det C for J_e = [[A, B], [C, 0]] (2 x 2 blocks)."""
     det_B = P[EE, 0, 2] * P[EE, 1, 3] - P[EE, 0, 3] * P[EE, 1, 2]
@@ -314,7 +314,7 @@ def extended_jacobian_dot(P_dot):  # type: ignore[no-untyped-def]
     return J
 
 
-@njit(cache=True)
+@stage_kernel()
 def forward_dynamics_into(P, P_dot, u, rates, geo, beta, eta_dot, tau, F, work, out):  # type: ignore[no-untyped-def]
     """out = eta_ddot = M_c^-1 (tau + J^T F - C_c eta_dot), Eq. (14) with B_c = I, E_c = J^T, G_c = 0."""
     reduced_inertia_into(P, u, geo, beta, work.M)
@@ -334,7 +334,7 @@ def forward_dynamics(P, P_dot, u, rates, geo, beta, eta_dot, tau, F):  # type: i
     return out
 
 
-@njit(cache=True)
+@stage_kernel()
 def nullspace_velocity_into(q, eta_dot, geo, q_dot):  # type: ignore[no-untyped-def]
     """q_dot = S(q) eta_dot, Eq. (7), into q_dot (7,)."""
     r, b, d = geo[0], geo[1], geo[2]

@@ -16,7 +16,7 @@ from numba import njit
 
 from app.control.laws import FORCE_ESTIMATE, LawWork, control_law_into, law_work
 from app.model import planar
-from app.model.linalg import borrowed, quadratic_form
+from app.model.linalg import put_into, quadratic_form, stage_kernel
 
 N_STATE = 21
 Q, ETA, F_HAT, PSI_HAT = slice(0, 7), slice(7, 11), slice(11, 13), slice(13, 21)
@@ -84,8 +84,8 @@ def workspace():  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True)
-def lyapunov(w, M_c, e, F_tilde, psi_tilde, law):  # type: ignore[no-untyped-def]
+@stage_kernel()
+def lyapunov(w, M_c, e, F, F_hat, psi, psi_hat, law):  # type: ignore[no-untyped-def]
     """V of (28), (36) or (47): 1/2 s^T M_x s + e^T Lambda K e [+ 1/2 F~^T K_f F~] [+ 1/2 Psi~^T K_u Psi~].
 
     A diagnostic of the simulator, not part of any controller: it uses the true M_x
@@ -96,13 +96,15 @@ def lyapunov(w, M_c, e, F_tilde, psi_tilde, law):  # type: ignore[no-untyped-def
         eKe += law.lam[i] * law.K[i] * e[i] * e[i]
     V = 0.5 * quadratic_form(M_c, w) + eKe
     if law.force_source == FORCE_ESTIMATE:
-        V += 0.5 * np.sum(law.Kf * F_tilde * F_tilde)
+        for i in range(2):
+            V += 0.5 * law.Kf[i] * (F[i] - F_hat[i]) ** 2
     if law.adapts:
-        V += 0.5 * np.sum(law.Ku * psi_tilde * psi_tilde)
+        for i in range(8):
+            V += 0.5 * law.Ku[i] * (psi[i] - psi_hat[i]) ** 2
     return V
 
 
-@njit(cache=True)
+@stage_kernel()
 def derivative_into(y, ref, F, F_sensor, law, plant, ws, y_dot):  # type: ignore[no-untyped-def]
     """y_dot of the closed loop into y_dot (the torques applied are left in ws.law.tau)."""
     q, eta_dot = y[0:7], y[7:11]
@@ -128,7 +130,7 @@ def closed_loop_derivative(y, ref, F, F_sensor, law, plant):  # type: ignore[no-
     return y_dot, ws.law.tau
 
 
-@njit(cache=True)
+@stage_kernel()
 def check_state(y, limits):  # type: ignore[no-untyped-def]
     """STATUS_* for a state: finite and not blowing up, away from the singularity, inside the limits."""
     for i in range(N_STATE):
@@ -145,7 +147,7 @@ def check_state(y, limits):  # type: ignore[no-untyped-def]
     return STATUS_OK
 
 
-@njit(cache=True)
+@stage_kernel()
 def rk4_step_into(y, h, refs, forces, sensors, law, plant, ws, y_next):  # type: ignore[no-untyped-def]
     """One classical RK4 step of size h from y into y_next; refs, forces, sensors at the 3 stage times."""
     k, ys = ws.k, ws.y_stage
@@ -159,13 +161,9 @@ def rk4_step_into(y, h, refs, forces, sensors, law, plant, ws, y_next):  # type:
         y_next[j] = y[j] + c * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
 
 
-@njit(cache=True)
+@stage_kernel()
 def _integrate(y, y_next, hs, refs, forces, sensors, log_after, law, plant, limits, ws, rows):  # type: ignore[no-untyped-def]
     """The loop of `rk4_steps` on arrays it owns; returns (steps_done, status, rows_done)."""
-    # Borrow the arguments (their owner, the caller, keeps them alive): the stages then pass
-    # arrays with no reference counting (see linalg.borrowed). rows is written, never borrowed.
-    ws, law, plant, y, y_next = borrowed((ws, law, plant, y, y_next))
-    refs, forces, sensors = borrowed((refs, forces, sensors))
     r = 0
     for i in range(hs.shape[0]):
         rk4_step_into(y, hs[i], refs[i], forces[i], sensors[i], law, plant, ws, y_next)
@@ -174,7 +172,7 @@ def _integrate(y, y_next, hs, refs, forces, sensors, log_after, law, plant, limi
             status = STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
         if status != STATUS_OK:
             return i, status, r
-        y[:] = y_next
+        put_into(y, 0, y_next)
         if log_after[i]:
             outputs_into(y, refs[i, 2], forces[i, 2], sensors[i, 2], law, plant, ws, rows[r])
             r += 1
@@ -201,7 +199,7 @@ def rk4_steps(y0, hs, refs, forces, sensors, log_after, law, plant, limits):  # 
     return y, done, status, rows, r, (y if status == STATUS_OK else y_next)
 
 
-@njit(cache=True)
+@stage_kernel()
 def outputs_into(y, ref, F, F_sensor, law, plant, ws, out):  # type: ignore[no-untyped-def]
     """One recorder row (OUTPUT_COLUMNS) for state y, into out."""
     q, eta_dot = y[0:7], y[7:11]
@@ -210,20 +208,20 @@ def outputs_into(y, ref, F, F_sensor, law, plant, ws, out):  # type: ignore[no-u
     control_law_into(kin, eta_dot, y[11:13], y[13:21], F_sensor, ref[0], ref[1], ref[2], law, lw)
     planar.reduced_inertia_into(kin.P, kin.u, plant.geo, plant.beta, ws.M)
     planar.solve_extended_jacobian_into(kin.P, lw.s, lw.w)
-    V = lyapunov(lw.w, ws.M, lw.e, F - y[11:13], plant.psi - y[13:21], law)
-    out[0:7] = q
-    out[7:11] = kin.X
-    out[11:15] = ref[0]
-    out[15:17] = F
-    out[17:19] = lw.F_used
-    out[19:27] = y[13:21] if law.adapts else law.psi_nominal
-    out[27:31] = lw.tau
+    V = lyapunov(lw.w, ws.M, lw.e, F, y[11:13], plant.psi, y[13:21], law)
+    put_into(out, 0, q)
+    put_into(out, 7, kin.X)
+    put_into(out, 11, ref[0])
+    put_into(out, 15, F)
+    put_into(out, 17, lw.F_used)
+    put_into(out, 19, y[13:21] if law.adapts else law.psi_nominal)
+    put_into(out, 27, lw.tau)
     out[31] = V
-    out[32:36] = eta_dot
-    out[36:40] = lw.e
-    out[40:44] = lw.e_dot
-    out[44:48] = lw.s
-    out[48:50] = y[11:13]
+    put_into(out, 32, eta_dot)
+    put_into(out, 36, lw.e)
+    put_into(out, 40, lw.e_dot)
+    put_into(out, 44, lw.s)
+    put_into(out, 48, y[11:13])
     out[50] = planar.extended_jacobian_det(kin.P)
     out[51] = 0.5 * quadratic_form(ws.M, eta_dot)
 
