@@ -77,28 +77,35 @@ def test_an_estimated_run_has_no_psi_chart_and_the_size_fits_a_course_page(tmp_p
 
 
 @pytest.fixture(scope="module")
-def page(published: tuple[Path, Recording]) -> Iterator[tuple[Any, list[str], list[str]]]:
-    """The published file opened from file:// with every non-file request aborted."""
+def chromium_browser() -> Iterator[Any]:
+    """One Chromium for the module's pages (one sync Playwright at a time: a second inside it is refused)."""
     sync_api = pytest.importorskip("playwright.sync_api")
     require_chromium()
-    blocked: list[str] = []
-    errors: list[str] = []
     with sync_api.sync_playwright() as pw:
         browser = launch_chromium(pw)
-        page = browser.new_page(viewport={"width": 1600, "height": 900})
-
-        def route(r: Any) -> None:
-            if r.request.url.startswith(("file:", "data:", "blob:")):
-                r.continue_()
-            else:
-                blocked.append(r.request.url)
-                r.abort()
-
-        page.route("**/*", route)
-        page.on("pageerror", lambda exc: errors.append(str(exc)))
-        page.goto(published[0].as_uri())
-        yield page, blocked, errors
+        yield browser
         browser.close()
+
+
+@pytest.fixture(scope="module")
+def page(published: tuple[Path, Recording], chromium_browser: Any) -> Iterator[tuple[Any, list[str], list[str]]]:
+    """The published file opened from file:// with every non-file request aborted."""
+    blocked: list[str] = []
+    errors: list[str] = []
+    page = chromium_browser.new_page(viewport={"width": 1600, "height": 900})
+
+    def route(r: Any) -> None:
+        if r.request.url.startswith(("file:", "data:", "blob:")):
+            r.continue_()
+        else:
+            blocked.append(r.request.url)
+            r.abort()
+
+    page.route("**/*", route)
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.goto(published[0].as_uri())
+    yield page, blocked, errors
+    page.close()
 
 
 def _time(page: Any) -> float:
@@ -162,32 +169,28 @@ _CLOCK_LOG = """() => {
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_playback_follows_the_clock_at_1x(tmp_path: Path) -> None:
+def test_playback_follows_the_clock_at_1x(tmp_path: Path, chromium_browser: Any) -> None:
     """#18 item 7: at 1x the replay keeps to the wall clock (SwiftShader draws few frames: it drops the
     others) instead of showing every frame late; the wall clock is the page's performance.now(). A
     20 s run: the player does not loop while it is watched."""
-    sync_api = pytest.importorskip("playwright.sync_api")
-    require_chromium()
     Simulation(Scenario(duration=20.0)).run().write_csv(tmp_path / "run.csv")
     assert main(["publish", str(tmp_path / "run.csv"), "--out", str(tmp_path / "run.html"), "--quiet"]) == 0
-    with sync_api.sync_playwright() as pw:
-        browser = launch_chromium(pw)
-        try:
-            page_ = browser.new_page(viewport={"width": 1600, "height": 900})
-            page_.route("**/*", lambda r: r.continue_() if r.request.url.startswith(("file:", "data:")) else r.abort())
-            page_.goto((tmp_path / "run.html").as_uri())
-            wait_for(lambda: _time(page_) > 0.05, what="the replay to start playing")
-            page_.evaluate(_CLOCK_LOG)
-            wait_for(lambda: page_.evaluate("() => window.__mmClock.length") >= 2, what="the player's time moving")
-            start = page_.evaluate("() => window.__mmClock[0][0]")
-            wait_for(lambda: page_.evaluate("() => performance.now()") - start > 8000, what="8 s of playing")
-            log = page_.evaluate("() => window.__mmClock")
-        finally:
-            browser.close()
-        (w0, v0), (w1, v1) = log[0], log[-1]
-        played, wall = v1 - v0, (w1 - w0) / 1000.0
-        assert all(b[1] >= a[1] for a, b in itertools.pairwise(log)), "the player looped or went back"
-        assert wall > 5.0 and 0.7 < played / wall < 1.3, (played, wall, len(log))
+    page_ = chromium_browser.new_page(viewport={"width": 1600, "height": 900})
+    try:
+        page_.route("**/*", lambda r: r.continue_() if r.request.url.startswith(("file:", "data:")) else r.abort())
+        page_.goto((tmp_path / "run.html").as_uri())
+        wait_for(lambda: _time(page_) > 0.05, what="the replay to start playing")
+        page_.evaluate(_CLOCK_LOG)
+        wait_for(lambda: page_.evaluate("() => window.__mmClock.length") >= 2, what="the player's time moving")
+        start = page_.evaluate("() => window.__mmClock[0][0]")
+        wait_for(lambda: page_.evaluate("() => performance.now()") - start > 8000, what="8 s of playing")
+        log = page_.evaluate("() => window.__mmClock")
+    finally:
+        page_.close()
+    (w0, v0), (w1, v1) = log[0], log[-1]
+    played, wall = v1 - v0, (w1 - w0) / 1000.0
+    assert all(b[1] >= a[1] for a, b in itertools.pairwise(log)), "the player looped or went back"
+    assert wall > 5.0 and 0.7 < played / wall < 1.3, (played, wall, len(log))
 
 
 @pytest.mark.browser
