@@ -34,6 +34,15 @@ LESSONS = discover_lessons()
 FIVE = next(lesson for lesson in LESSONS if lesson.number == 5)
 
 
+@pytest.fixture(autouse=True)
+def notices_stay(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A seat's notice stays up 60 s, not 8 s: on a loaded machine the software-rendered page can take
+    longer than 8 s to draw the status line a link wrote (seen in CI: lesson 5 loaded, notice never read)."""
+    import app.ui.seat
+
+    monkeypatch.setattr(app.ui.seat, "SEAT_NOTICE_SECONDS", 60.0)
+
+
 @pytest.fixture(scope="module")
 def browser() -> Iterator[tuple[AppServer, Any]]:
     lab = AppServer(Scenario(), port=0, lessons=LESSONS, rates=Rates(scene=10.0, plots=2.0, paths=0.5, status=4.0))

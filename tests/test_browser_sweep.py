@@ -132,7 +132,8 @@ def test_a_small_sweep_draws_a_map_while_the_robot_moves_and_a_cell_loads(page: 
         lambda: np.allclose(session.runner.query(lambda s: (float(s.law.K[0]), float(s.law.Kf[0]))), (200.0, 0.01)),
         what="the cell's K and K_f in the live simulation",
     )
-    assert session.runner.snapshot.generation > generation  # restarted at t = 0 with the cell's scenario
+    # restarted at t = 0 with the cell's scenario (the snapshot saying so is published at the next tick)
+    wait_for(lambda: session.runner.snapshot.generation > generation, what="the restart's snapshot")
 
     _choose(pg, "cell", "K = 50, K_f = 0.001")
     _click(pg, pg.get_by_role("button", name="Compare with this cell"))
