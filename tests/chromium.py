@@ -131,3 +131,30 @@ def app_page(
 def _camera_ready(lab: Any) -> bool:
     clients = list(lab.clients().values())
     return bool(clients) and clients[0].camera._state.update_timestamp > 0
+
+
+def input_for(page: Any, label_prefix: str, timeout: float = 30.0) -> Any:
+    """The input a viser label points at (`<label for=uuid>`); waits up to `timeout` s for the label."""
+    label = page.locator("label", has_text=label_prefix).first
+    label.wait_for(timeout=timeout * 1000)
+    return page.locator(f'[id="{label.get_attribute("for")}"]')
+
+
+def sim_time(page: Any, timeout: float = 30.0) -> float:
+    """The page's *sim time [s]* readout."""
+    return float(input_for(page, "sim time [s]", timeout).input_value(timeout=timeout * 1000))
+
+
+def platform_centroid(page: Any, timeout: float = 30.0, least: float = 0.0005) -> Any:
+    """Where the platform's blue is on the 3D canvas [px] (fails if less than `least` of it is blue)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    png = page.locator("canvas").first.screenshot(timeout=timeout * 1000)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)
+    assert blue.mean() > least, "no robot on the canvas"
+    ys, xs = np.nonzero(blue)
+    return np.array([xs.mean(), ys.mean()])

@@ -8,7 +8,6 @@ its reason, the chart of every seat's ‖e_ee‖. Set MM_LAB_SCREENSHOT_DIR=docs
 from __future__ import annotations
 
 import functools
-import io
 import os
 import time
 from pathlib import Path
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import launch_chromium, platform_centroid, require_chromium
 from live_app import lab_mode
 from viser_wire import WireSwarm
 
@@ -37,18 +36,6 @@ SHOTS = os.environ.get("MM_LAB_SCREENSHOT_DIR")
 wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.1)
 
 
-def _platform_centroid(page: Any) -> np.ndarray:
-    """Where the platform's blue is on the 3D canvas [px] (fails if there is none)."""
-    from PIL import Image
-
-    png = page.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000)
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
-    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)
-    assert blue.mean() > 0.0005, "no robot on the canvas"
-    ys, xs = np.nonzero(blue)
-    return np.array([xs.mean(), ys.mean()])
-
-
 def _spotlight_moves_the_students_robot(page: Any, lab: AppServer, student: Any) -> None:
     """The teacher's own run paused under a still camera: Grace's robot, spotlit, moves on the canvas."""
     mode = lab_mode(lab)
@@ -60,18 +47,18 @@ def _spotlight_moves_the_students_robot(page: Any, lab: AppServer, student: Any)
         set_value(seat.panels.follow, False)  # type: ignore[attr-defined]  # a lab seat is a Seat
     own.runner.paused = True
     time.sleep(1.5)  # the last frames of the teacher's own run drawn
-    still = _platform_centroid(page)
+    still = platform_centroid(page, TIMEOUT)
     time.sleep(1.5)
-    assert np.linalg.norm(_platform_centroid(page) - still) < 3.0, "the teacher's paused robot moved"
+    assert np.linalg.norm(platform_centroid(page, TIMEOUT) - still) < 3.0, "the teacher's paused robot moved"
     page.get_by_role("tab", name="Class").click(timeout=TIMEOUT * 1000, force=True)
     page.get_by_label("spotlight", exact=True).click(timeout=TIMEOUT * 1000, force=True)
     page.get_by_role("option", name=f"{record.number}. Grace", exact=True).click(timeout=TIMEOUT * 1000)
     wait_for(lambda: own.spotlight is theirs, what="the spotlight on the student")
     wait_for(lambda: any(n.get("title") == "Spotlight" for n in student.notifications), what="the student's notice")
     time.sleep(1.0)  # the jump to the student's robot drawn
-    first = _platform_centroid(page)
+    first = platform_centroid(page, TIMEOUT)
     wait_for(
-        lambda: np.linalg.norm(_platform_centroid(page) - first) > 30.0,
+        lambda: np.linalg.norm(platform_centroid(page, TIMEOUT) - first) > 30.0,
         what="the spotlit student's robot moving on the teacher's canvas",
     )
     assert own.runner.paused and not theirs.runner.paused  # read only: the teacher's run stayed paused

@@ -17,7 +17,7 @@ from typing import Any
 
 import polling
 import pytest
-from chromium import close_notices, launch_chromium, require_chromium
+from chromium import close_notices, input_for, launch_chromium, require_chromium, sim_time
 from live_app import lab_mode, shared
 
 from app.sim.recorder import COLUMNS, read_csv
@@ -56,17 +56,6 @@ def open_page(browser: Any, url: str, errors: list[str]) -> tuple[Any, Any]:
     return context, page
 
 
-def input_for(page: Any, label_prefix: str) -> Any:
-    """The input a viser label points at (`<label for=uuid>`)."""
-    label = page.locator("label", has_text=label_prefix).first
-    label.wait_for(timeout=TIMEOUT * 1000)
-    return page.locator(f'[id="{label.get_attribute("for")}"]')
-
-
-def sim_time(page: Any) -> float:
-    return float(input_for(page, "sim time [s]").input_value(timeout=TIMEOUT * 1000))
-
-
 def shot(page: Any, name: str, tmp: Path) -> Path:
     close_notices(page)  # every one (lab mode shows two: WebGL's and the teacher notice)
     path = Path(SHOTS or tmp) / name
@@ -88,7 +77,7 @@ def test_lab_mode_two_students_two_simulations(browser: Any, tmp_path: Path) -> 
         wait_for(lambda: len(lab_mode(lab).by_client) == 2, what="two sessions")
         for page in pages:
             page.get_by_text("Your own simulation").wait_for(timeout=TIMEOUT * 1000)
-            wait_for(lambda: sim_time(page) > 1.0, what="each page's clock running")  # noqa: B023 (called at once)
+            wait_for(lambda: sim_time(page, TIMEOUT) > 1.0, what="each page's clock running")  # noqa: B023 (called at once)
         # student 1 pauses: only their clock stops
         pages[0].get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
         wait_for(lambda: sum(s.runner.paused for s in lab_mode(lab).by_client.values()) == 1, what="one session paused")
@@ -112,9 +101,9 @@ def test_presenter_viewer_is_locked_downloads_and_unlocks(browser: Any, tmp_path
     context, page = open_page(browser, lab.urls()[0], errors)
     try:
         page.get_by_text("Watching the teacher").wait_for(timeout=TIMEOUT * 1000)
-        wait_for(lambda: sim_time(page) > 2.0, what="the shared clock running")
+        wait_for(lambda: sim_time(page, TIMEOUT) > 2.0, what="the shared clock running")
         page.get_by_role("tab", name="Force").click(timeout=TIMEOUT * 1000)
-        slider = input_for(page, "F_x [N]")
+        slider = input_for(page, "F_x [N]", TIMEOUT)
         wait_for(lambda: slider.locator("[data-disabled]").count() > 0, what="F_x shown disabled")
         page.get_by_role("tab", name="Run").click(timeout=TIMEOUT * 1000)
         assert page.get_by_role("button", name="Pause").is_disabled()

@@ -9,11 +9,10 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path
-from typing import Any
 
 import polling
 import pytest
-from chromium import close_notices, launch_chromium, require_chromium
+from chromium import close_notices, input_for, launch_chromium, require_chromium, sim_time
 from live_app import lab_mode
 
 from app.sim.scenario import Scenario
@@ -30,17 +29,6 @@ RATES = Rates(scene=10.0, camera=5.0, plots=3.0, paths=1.0, status=3.0)
 wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.05)
 
 
-def input_for(page: Any, label_prefix: str) -> Any:
-    """The input a viser label points at (`<label for=uuid>`)."""
-    label = page.locator("label", has_text=label_prefix).first
-    label.wait_for(timeout=TIMEOUT * 1000)
-    return page.locator(f'[id="{label.get_attribute("for")}"]')
-
-
-def sim_time(page: Any) -> float:
-    return float(input_for(page, "sim time [s]").input_value(timeout=TIMEOUT * 1000))
-
-
 def test_a_lab_student_reloads_and_gets_their_run_back(tmp_path: Path) -> None:
     lab = AppServer(Scenario(), port=0, lessons=[], mode="lab", rates=RATES).start()
     mode = lab_mode(lab)
@@ -55,19 +43,19 @@ def test_a_lab_student_reloads_and_gets_their_run_back(tmp_path: Path) -> None:
             page.get_by_text("Your own simulation").wait_for(timeout=TIMEOUT * 1000)
             wait_for(lambda: len(mode._tokens) == 1, what="the page's seat token")  # its script reported in
             session = next(iter(mode.by_client.values()))
-            name = input_for(page, "your name")
+            name = input_for(page, "your name", TIMEOUT)
             name.fill("Ada", timeout=TIMEOUT * 1000)
             name.press("Enter", timeout=TIMEOUT * 1000)
             wait_for(lambda: mode.roll.connected()[0].name == "Ada", what="the name in the class roll")
             number = mode.roll.connected()[0].number
             page.get_by_role("tab", name="Force").click(timeout=TIMEOUT * 1000)
-            thumb = input_for(page, "F_x [N]").locator("[role=slider]")
+            thumb = input_for(page, "F_x [N]", TIMEOUT).locator("[role=slider]")
             thumb.focus(timeout=TIMEOUT * 1000)
             for _ in range(3):
                 thumb.press("ArrowRight", timeout=TIMEOUT * 1000)
             wait_for(lambda: session.commands.scenario.force_x > Scenario().force_x, what="F_x raised")
             page.get_by_role("tab", name="Run").click(timeout=TIMEOUT * 1000)
-            wait_for(lambda: sim_time(page) > 1.0, what="the clock running")
+            wait_for(lambda: sim_time(page, TIMEOUT) > 1.0, what="the clock running")
             page.get_by_role("button", name="Pause").click(timeout=TIMEOUT * 1000)
             wait_for(lambda: session.runner.paused, what="the run paused")
             t_paused, force_x = session.runner.snapshot.t, session.commands.scenario.force_x
@@ -78,14 +66,14 @@ def test_a_lab_student_reloads_and_gets_their_run_back(tmp_path: Path) -> None:
                 what="the reloaded page's seat taking the run back",
             )
             page.get_by_text("welcome back").first.wait_for(timeout=TIMEOUT * 1000)
-            wait_for(lambda: abs(sim_time(page) - t_paused) < 0.02, what="its paused clock shown (not t = 0)")
-            assert input_for(page, "your name").input_value(timeout=TIMEOUT * 1000) == "Ada"
+            wait_for(lambda: abs(sim_time(page, TIMEOUT) - t_paused) < 0.02, what="its paused clock shown (not t = 0)")
+            assert input_for(page, "your name", TIMEOUT).input_value(timeout=TIMEOUT * 1000) == "Ada"
             mine = next(s for s in mode.by_client.values() if s.runner is session.runner)
             assert mine.commands.scenario.force_x == force_x and len(mode.by_client) == 1
             (record,) = mode.roll.connected()
             assert (record.number, record.name) == (number, "Ada")  # the class view's same student
             page.get_by_role("tab", name="Force").click(timeout=TIMEOUT * 1000)
-            thumb = input_for(page, "F_x [N]").locator("[role=slider]")
+            thumb = input_for(page, "F_x [N]", TIMEOUT).locator("[role=slider]")
             wait_for(lambda: float(thumb.get_attribute("aria-valuenow") or 0) == force_x, what="its F_x shown")
             page.get_by_role("tab", name="Run").click(timeout=TIMEOUT * 1000)
             close_notices(page)

@@ -8,7 +8,6 @@ playhead in the page. Set MM_LAB_REPLAY_SCREENSHOT=FILE.png to save a screenshot
 from __future__ import annotations
 
 import functools
-import io
 import os
 import time
 from collections.abc import Iterator
@@ -18,7 +17,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import launch_chromium, platform_centroid, require_chromium
 from live_app import panel, shared
 
 from app.cli import main
@@ -60,18 +59,6 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[AppServer, A
             server.stop()
 
 
-def _platform_centroid(page: Any) -> np.ndarray:
-    """Where the platform's blue is on the 3D canvas [px] (fails if there is none)."""
-    from PIL import Image
-
-    png = page.locator("canvas").first.screenshot(timeout=TIMEOUT * 1000)
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
-    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > 120)
-    assert blue.mean() > 0.001, "no robot on the canvas"
-    ys, xs = np.nonzero(blue)
-    return np.array([xs.mean(), ys.mean()])
-
-
 def _chart_ends(page: Any) -> list[float]:
     return [float(v) for v in page.evaluate(CHART_ENDS_JS) if v is not None]
 
@@ -84,7 +71,7 @@ def test_the_replay_page_moves_the_robot_when_scrubbed_and_played(app: tuple[App
     page.get_by_role("button", name="Run this scenario live").wait_for(timeout=TIMEOUT * 1000)
     set_value(seat.panels.follow, False)  # a still camera: what moves on the canvas is the robot
     time.sleep(1.5)
-    start = _platform_centroid(page)
+    start = platform_centroid(page, TIMEOUT, least=0.001)
     label = page.locator("label", has_text="timeline").first
     track = page.locator(f'[id="{label.get_attribute("for")}"]')
     box = track.bounding_box()
@@ -92,18 +79,27 @@ def test_the_replay_page_moves_the_robot_when_scrubbed_and_played(app: tuple[App
     wait_for(lambda: session.runner.snapshot.t > 3.0, what="the playhead near the end")
     t_shown = session.runner.snapshot.t
     wait_for(lambda: any(abs(x - t_shown) < 0.02 for x in _chart_ends(page)), what="the charts to end there")
-    wait_for(lambda: np.linalg.norm(_platform_centroid(page) - start) > 40.0, what="the robot drawn elsewhere")
-    scrubbed = _platform_centroid(page)
+    wait_for(
+        lambda: np.linalg.norm(platform_centroid(page, TIMEOUT, least=0.001) - start) > 40.0,
+        what="the robot drawn elsewhere",
+    )
+    scrubbed = platform_centroid(page, TIMEOUT, least=0.001)
     # Back near the start, then play: the robot moves on its own, the charts follow the playhead.
     page.mouse.click(box["x"] + 0.05 * box["width"], box["y"] + 0.5 * box["height"])
     wait_for(lambda: session.runner.snapshot.t < 0.6, what="back near the start")
-    wait_for(lambda: np.linalg.norm(_platform_centroid(page) - scrubbed) > 40.0, what="the robot drawn back")
-    near_start = _platform_centroid(page)
+    wait_for(
+        lambda: np.linalg.norm(platform_centroid(page, TIMEOUT, least=0.001) - scrubbed) > 40.0,
+        what="the robot drawn back",
+    )
+    near_start = platform_centroid(page, TIMEOUT, least=0.001)
     page.mouse.click(800, 880)  # the 3D view: the keys are the page's
     page.keyboard.press(" ")
     wait_for(lambda: "Replaying" in body.inner_text(), what="the replay to play")
     wait_for(lambda: max(_chart_ends(page), default=0.0) > 2.0, what="the charts to follow the replay")
-    wait_for(lambda: np.linalg.norm(_platform_centroid(page) - near_start) > 40.0, what="the robot to move on its own")
+    wait_for(
+        lambda: np.linalg.norm(platform_centroid(page, TIMEOUT, least=0.001) - near_start) > 40.0,
+        what="the robot to move on its own",
+    )
     wait_for(lambda: "End of the recording" in body.inner_text(), what="the end of the file")
     if SCREENSHOT:
         set_value(seat.timeline.slider, 2.4)
