@@ -141,6 +141,9 @@ def test_presses_on_the_end_effector_hold_and_pull(page: tuple[AppServer, Any, l
     runner = shared(lab).runner
     wait_for(lambda: runner.snapshot.t > 2.0 and shared(lab).frames > 10, what="the robot moving")
     wait_for(lambda: not shared(lab).scene._framing, what="the camera framed")
+    # a person presses on what the page shows: wait until the page has drawn the ball (CI: the first
+    # press, aimed at the server's projection before SwiftShader drew the ball, once missed)
+    wait_for(lambda: _ball_on_page(pg) is not None, what="the ball drawn on the page")
     assert runner.snapshot.scenario.trajectory == "paper" and runner.speed == 1.0
     holds, misses = 0, []
     for angle in np.linspace(0.0, 2 * np.pi, PRESSES, endpoint=False):
