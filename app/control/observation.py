@@ -1,11 +1,12 @@
 """`obs`: what a student's `control(obs)` reads in one RK4 stage (the contract of `app.student`).
 
-Building one is cheap: one compiled call for the kinematics (X, X_dot, J_e, J_e_dot). The model
-terms M_x, C_x (Eq. (22), nominal Psi) and the regressor Y are compiled calls made only when the
-controller reads them, M_x and C_x together and at most once per stage. Every array is either
-made fresh for this call (q, eta_dot, state, X, J_e, ...) or shared and read-only (the reference,
-the sensor reading, the gains, psi_nominal, E_x), so a controller cannot change the simulator's
-state through `obs`. (Kernels get owned arrays: numba takes ~4x longer to accept a slice.)
+Building one is cheap: a fresh flat buffer (`app.control.obs_buffer`) that one compiled call fills
+with the kinematics (X, X_dot, J_e, J_e_dot), and views of it. The model terms M_x, C_x (Eq. (22),
+nominal Psi) and the regressor Y are compiled calls made only when the controller reads them, M_x
+and C_x together and at most once per stage. Every array is either made fresh for this
+observation (q, eta_dot, state, X, J_e, ..., M_x, each call's Y) or shared and read-only (the
+reference, the sensor reading, the gains, psi_nominal, E_x), so a controller cannot change the
+simulator's state, or another stage's `obs`, through `obs`.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from app.model import task_space
+from app.control import obs_buffer
 
+N_PSI = 8  #: the paper's Psi: m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2
+_SHAPE_4 = (4,)
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
 E_X = np.vstack([np.eye(2), np.zeros((2, 2))])
 E_X.flags.writeable = False
@@ -30,8 +33,8 @@ def read_only(a: np.ndarray) -> np.ndarray:
 class ControllerModel(NamedTuple):
     """What a student's controller is told: the URDF's kinematics and Psi, and the gains as set."""
 
-    geo: np.ndarray  #: [r, b, d, L_a, L_1, L_2] from the URDF
-    Pi: np.ndarray  #: (10, 8) beta = Pi Psi
+    geo: np.ndarray  #: [r, b, d, L_a, L_1, L_2] from the URDF (the kernels' own copy)
+    Pi: np.ndarray  #: (10, 8) beta = Pi Psi (the kernels' own copy)
     psi_nominal: np.ndarray  #: (8,) the URDF's Psi (read-only)
     beta_nominal: np.ndarray  #: (10,) Pi psi_nominal
     lam: np.ndarray  #: (4,) read-only
@@ -43,9 +46,10 @@ class ControllerModel(NamedTuple):
     def make(
         cls, geo: np.ndarray, Pi: np.ndarray, psi_nominal: np.ndarray, gains: tuple[np.ndarray, ...]
     ) -> ControllerModel:
-        """Read-only copies of everything a controller may read."""
+        """Read-only copies of everything a controller may read; writable copies of what the kernels take."""
         lam, K, Kf, Ku = (read_only(np.array(g, dtype=float)) for g in gains)
         psi = read_only(np.array(psi_nominal, dtype=float))
+        geo, Pi = np.array(geo, dtype=float), np.array(Pi, dtype=float)
         return cls(geo, Pi, psi, Pi @ psi, lam, K, Kf, Ku)
 
 
@@ -66,7 +70,7 @@ class Observation:
         "Xd",
         "Xd_ddot",
         "Xd_dot",
-        "_bodies",
+        "_buf",
         "_model",
         "eta_dot",
         "lam",
@@ -82,30 +86,51 @@ class Observation:
         self, t: float, y: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, state: np.ndarray, model: ControllerModel
     ) -> None:
         """Observe plant state y = [q (7), eta_dot (4)] at time t; ref (3, 4) = X_d and derivatives."""
+        buf = np.empty(obs_buffer.size(len(state)))
+        buf[obs_buffer.Q] = y[0:7]
+        buf[obs_buffer.ETA] = y[7:11]
+        buf[obs_buffer.STATE :] = state
+        obs_buffer.observe_into(model.geo, buf)
+        self._show(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
+
+    @classmethod
+    def of(
+        cls, t: float, buf: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, model: ControllerModel
+    ) -> Observation:
+        """The observation of a buffer `obs_buffer.observe_state_into` filled (fresh, this observation's own)."""
+        obs = cls.__new__(cls)
+        Xd, Xd_dot, Xd_ddot = ref
+        obs._show(t, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
+        return obs
+
+    def _show(
+        self,
+        t: float,
+        buf: np.ndarray,
+        Xd: np.ndarray,
+        Xd_dot: np.ndarray,
+        Xd_ddot: np.ndarray,
+        F_sensor: np.ndarray,
+        model: ControllerModel,
+    ) -> None:
         self.t = t
-        self.q = y[0:7].copy()
-        self.eta_dot = y[7:11].copy()
-        self.X, self.X_dot, self.J_e, self.J_e_dot, P, P_dot, u, rates = task_space.task_kinematics(
-            self.q, self.eta_dot, model.geo
-        )
-        self.Xd, self.Xd_dot, self.Xd_ddot = ref[0], ref[1], ref[2]
+        self.q, self.eta_dot = buf[obs_buffer.Q], buf[obs_buffer.ETA]
+        self.X, self.X_dot = buf[obs_buffer.X], buf[obs_buffer.X_DOT]
+        self.J_e, self.J_e_dot = buf[obs_buffer.J_E].reshape(4, 4), buf[obs_buffer.J_E_DOT].reshape(4, 4)
+        self.state = buf[obs_buffer.STATE :]
+        self.Xd, self.Xd_dot, self.Xd_ddot = Xd, Xd_dot, Xd_ddot
         self.F_sensor = F_sensor
-        self.state = state.copy()
         self.lam, self.K, self.Kf, self.Ku = model.lam, model.K, model.Kf, model.Ku
         self.psi_nominal = model.psi_nominal
-        self._bodies = (P, P_dot, u, rates)
+        self._buf = buf
         self._model = model
         self.M_x_: np.ndarray | None = None
         self.C_x_: np.ndarray | None = None
 
-    def bodies(self) -> tuple[np.ndarray, ...]:
-        """The body Jacobians P, P_dot, link directions and rates (for the plant's step)."""
-        return self._bodies
-
     def _task_model(self) -> None:
-        P, P_dot, u, rates = self._bodies
-        m = self._model
-        self.M_x_, self.C_x_ = task_space.task_inertia_coriolis(P, P_dot, u, rates, m.geo, m.beta_nominal)
+        buf = self._buf
+        obs_buffer.task_model_of(buf, self._model.geo, self._model.beta_nominal)
+        self.M_x_, self.C_x_ = buf[obs_buffer.M_X].reshape(4, 4), buf[obs_buffer.C_X].reshape(4, 4)
 
     @property
     def M_x(self) -> np.ndarray:
@@ -130,8 +155,12 @@ class Observation:
 
     def regressor(self, X_dot_r: np.ndarray, X_ddot_r: np.ndarray) -> np.ndarray:
         """Y (4, 8) with Y psi = M_x(psi) X_ddot_r + C_x(psi) X_dot_r + G_x(psi), Property 6."""
-        P, P_dot, u, rates = self._bodies
+        a, b = np.ascontiguousarray(X_dot_r, dtype=float), np.ascontiguousarray(X_ddot_r, dtype=float)
+        if a.shape != _SHAPE_4:
+            a = a.reshape(4)  # a (4, 1) column or a (1, 4) row; anything else raises, as numpy says
+        if b.shape != _SHAPE_4:
+            b = b.reshape(4)
+        Y = np.empty((4, N_PSI))
         m = self._model
-        a = np.ascontiguousarray(X_dot_r, dtype=float).reshape(4)
-        b = np.ascontiguousarray(X_ddot_r, dtype=float).reshape(4)
-        return task_space.task_regressor(P, P_dot, u, rates, m.geo, m.Pi, a, b)
+        obs_buffer.regressor_of(self._buf, m.geo, m.Pi, obs_buffer.writable(a), obs_buffer.writable(b), Y)
+        return Y

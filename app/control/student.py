@@ -24,7 +24,7 @@ import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -120,6 +120,31 @@ class Command:
     psi_hat: np.ndarray | None  #: (8,) or None when not returned
 
 
+class Returned(NamedTuple):
+    """control(obs)'s return as arrays of the contract's shapes (`LoadedController.returned`)."""
+
+    tau: np.ndarray  #: (4,)
+    state_dot: np.ndarray  #: (n_states,)
+    F_hat: np.ndarray | None  #: (2,) or None when not returned
+    psi_hat: np.ndarray | None  #: (8,) or None when not returned
+
+
+_NO_STATES = np.zeros(0)
+
+
+def _writable(a: np.ndarray) -> np.ndarray:
+    return a if a.flags.writeable else a.copy()
+
+
+def _exact(value: Any, n: int) -> np.ndarray | None:
+    """value as a C-contiguous writable float (n,) array, or None when it is not one without a reshape."""
+    try:
+        a = np.ascontiguousarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return _writable(a) if a.shape == (n,) else None
+
+
 @dataclass(frozen=True)
 class LoadedController:
     """One successful load of a controller file."""
@@ -161,7 +186,32 @@ class LoadedController:
 
     def command(self, obs: Any) -> Command:
         """control(obs), checked against the contract."""
-        out = self.call(self.control, obs, "control(obs)")
+        return self.checked(self.call(self.control, obs, "control(obs)"))
+
+    def returned(self, out: Any) -> Returned:
+        """What control(obs) returned as the contract's arrays, as `checked` would give them, except
+        that a non-finite value is not looked for: the caller looks (in compiled code) and calls
+        `checked` to raise the error. The arrays are C-contiguous, writable float64 (copies if not)."""
+        if type(out) is dict:
+            tau, state_dot = _exact(out.get("tau"), 4), out.get("state_dot")
+            state_dot = _NO_STATES if state_dot is None and self.n_states == 0 else _exact(state_dot, self.n_states)
+            F_hat, psi_hat = out.get("F_hat"), out.get("psi_hat")
+            F_hat_a = None if F_hat is None else _exact(F_hat, 2)
+            psi_hat_a = None if psi_hat is None else _exact(psi_hat, 8)
+            if not (
+                tau is None or state_dot is None or (F_hat is not None and F_hat_a is None)
+                or (psi_hat is not None and psi_hat_a is None)
+            ):  # fmt: skip
+                return Returned(tau, state_dot, F_hat_a, psi_hat_a)
+        cmd = self.checked(out)  # anything unusual: the full check (it reshapes a column, says what is wrong)
+        F_hat = None if cmd.F_hat is None else _writable(np.ascontiguousarray(cmd.F_hat))
+        psi_hat = None if cmd.psi_hat is None else _writable(np.ascontiguousarray(cmd.psi_hat))
+        return Returned(
+            _writable(np.ascontiguousarray(cmd.tau)), _writable(np.ascontiguousarray(cmd.state_dot)), F_hat, psi_hat
+        )
+
+    def checked(self, out: Any) -> Command:
+        """What control(obs) returned, checked against the contract (ControllerError if it breaks it)."""
         if out is None:
             raise ControllerError(self._at_control("control(obs) returned None (a missing `return`?)"))
         get = out.get if isinstance(out, dict) else (lambda key: getattr(out, key, None))

@@ -66,6 +66,30 @@ def rmatvec_into(A, x, out):  # type: ignore[no-untyped-def]
         out[j] = acc
 
 
+@stage_kernel()
+def matmul_into(A, B, out):  # type: ignore[no-untyped-def]
+    """out = A B for small dense matrices (no allocation; out must not be A or B)."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
+            out[i, j] = 0.0
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+
+
+@stage_kernel()
+def matmul_tn_into(A, B, out):  # type: ignore[no-untyped-def]
+    """out = A^T B for small dense matrices (no allocation; out must not be A or B)."""
+    for i in range(A.shape[1]):
+        for j in range(B.shape[1]):
+            out[i, j] = 0.0
+        for k in range(A.shape[0]):
+            a = A[k, i]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+
+
 @njit(cache=True)
 def matvec(A, x):  # type: ignore[no-untyped-def]
     """A x for small dense A."""

@@ -276,15 +276,20 @@ def solve_extended_jacobian(P, y):  # type: ignore[no-untyped-def]
     return x
 
 
+@stage_kernel()
+def solve_extended_jacobian_transpose_into(P, w, z):  # type: ignore[no-untyped-def]
+    """z (not w) with J_e^T z = w, for J_e = [[A, B], [C, 0]] (A, B = P_ee's columns, C = P_arm_base's)."""
+    z[0], z[1] = _solve2(P[EE, 0, 2], P[EE, 1, 2], P[EE, 0, 3], P[EE, 1, 3], w[2], w[3])
+    r0 = w[0] - P[EE, 0, 0] * z[0] - P[EE, 1, 0] * z[1]
+    r1 = w[1] - P[EE, 0, 1] * z[0] - P[EE, 1, 1] * z[1]
+    z[2], z[3] = _solve2(P[ARM_BASE, 0, 0], P[ARM_BASE, 1, 0], P[ARM_BASE, 0, 1], P[ARM_BASE, 1, 1], r0, r1)
+
+
 @njit(cache=True)
 def solve_extended_jacobian_transpose(P, w):  # type: ignore[no-untyped-def]
     """z with J_e^T z = w."""
-    A, B, C = P[EE, :, 0:2], P[EE, :, 2:4], P[ARM_BASE, :, 0:2]
     z = np.empty(4)
-    z[0], z[1] = _solve2(B[0, 0], B[1, 0], B[0, 1], B[1, 1], w[2], w[3])
-    r0 = w[0] - A[0, 0] * z[0] - A[1, 0] * z[1]
-    r1 = w[1] - A[0, 1] * z[0] - A[1, 1] * z[1]
-    z[2], z[3] = _solve2(C[0, 0], C[1, 0], C[0, 1], C[1, 1], r0, r1)
+    solve_extended_jacobian_transpose_into(P, w, z)
     return z
 
 

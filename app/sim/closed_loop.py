@@ -237,15 +237,18 @@ def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-unt
 def kernels_cached(controller_file: bool = False) -> bool:
     """Whether numba has a cached build of the loop (False: the first run compiles, ~30 s).
 
-    `controller_file`: also of the kernels a controller file's loop calls one by one (the task-space
-    model its observation reads: app.model.task_space), which the built-in loop only inlines.
+    `controller_file`: also of the kernels a controller file's loop calls (its stage, app.sim.student_stage,
+    and what its observation reads: app.control.obs_buffer and the task-space model, app.model.task_space).
     """
     kernels: list[Any] = [rk4_steps]
     if controller_file:
+        from app.control import obs_buffer
         from app.model import task_space
+        from app.sim import student_stage
 
-        kernels += [task_space.task_kinematics, task_space.task_inertia_coriolis, task_space.task_regressor]
-        kernels += [task_space.plant_rates]
+        kernels += [obs_buffer.observe_into, obs_buffer.task_model_of, obs_buffer.regressor_of]
+        kernels += [task_space.task_model_into, task_space.task_regressor_into]
+        kernels += [student_stage.stage_into, student_stage.begin_into, student_stage.rates_into]
     for kernel in kernels:
         try:
             index = kernel._cache._cache_file._index_path  # numba internals

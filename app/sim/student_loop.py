@@ -1,10 +1,11 @@
 """The closed loop with a student's Python controller: plant and controller states by one RK4.
 
-The compiled loop (`app.sim.closed_loop.rk4_steps`) cannot call Python, so this path integrates
-in Python around compiled pieces: `obs` (`app.control.observation`), the controller's command,
-the plant's rates (`app.model.task_space.plant_rates`). It takes the same step plan and inputs
-and follows the same arithmetic and stop rules as the compiled loop, so a file implementing a
-built-in law reproduces it to round-off. State w = [q (7), eta_dot (4), the controller's states].
+The compiled loop (`app.sim.closed_loop.rk4_steps`) cannot call Python, so this one calls the
+file's `control(obs)` in every RK4 stage and, between two calls, one compiled kernel
+(`app.sim.student_stage.stage_into`: the plant's rates, the RK4 arithmetic, the checks, the next
+`obs` buffer). It takes the same step plan and inputs and follows the same arithmetic and stop
+rules as the compiled loop, so a file implementing a built-in law reproduces it to round-off.
+State w = [q (7), eta_dot (4), the controller's states].
 
 Recorder rows are the compiled loop's (`closed_loop_outputs`) with the controller's returns in
 the controller columns: tau (as applied), f_x_hat/f_y_hat and f_x_est/f_y_est = F_hat (0 when the
@@ -20,16 +21,19 @@ from typing import NamedTuple
 
 import numpy as np
 
+from app.control import obs_buffer
 from app.control.controllers import ControllerSpec, ForceSource
 from app.control.laws import LawParams
 from app.control.observation import ControllerModel, Observation
 from app.control.student import Command, ControllerError, LoadedController
-from app.model import task_space
 from app.sim import closed_loop as cl
+from app.sim import student_stage as stage
 
 STATUS_CONTROLLER = 4
 CONTROLLER_STATUS_NAME = "controller_error"
 N_PLANT = 11
+_NODE = (0, 1, 1, 2)  #: the input row of each RK4 stage: t, t + h/2, t + h/2, t + h
+_CONTROL = "control(obs)"
 _TAU = slice(cl.OUTPUT_COLUMNS.index("tau_r"), cl.OUTPUT_COLUMNS.index("tau_2") + 1)
 #: Columns that come from the controller: NaN in a row whose controller call failed.
 _CONTROLLER_COLUMNS = [
@@ -68,6 +72,7 @@ class StudentLoop:
         self.plant = plant
         self.limits = limits
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
+        self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
 
     @property
     def spec(self) -> ControllerSpec:
@@ -97,14 +102,11 @@ class StudentLoop:
 
     def derivative(self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray) -> np.ndarray:
         """w_dot: the plant under the controller's torques (motors saturate at tau_max), its states."""
-        obs, cmd = self.command(t, w, ref, F_sensor)
-        tau = np.minimum(np.maximum(cmd.tau, -self.law.tau_max), self.law.tau_max)
-        P, P_dot, u, rates = obs.bodies()
-        q, eta_dot = w[0:7].copy(), w[7:11].copy()  # not obs.q: the controller may have written to it
-        q_dot, eta_ddot = task_space.plant_rates(
-            q, eta_dot, P, P_dot, u, rates, self.plant.geo, self.plant.beta, tau, F
-        )
-        return np.concatenate((q_dot, eta_ddot, cmd.state_dot))
+        _, cmd = self.command(t, w, ref, F_sensor)
+        w_dot = np.empty(w.shape[0])
+        own = np.array(w, dtype=float)  # not obs.q: the controller may have written to it
+        stage.rates_into(self._ws, own, cmd.tau, cmd.state_dot, np.array(F, dtype=float), w_dot)
+        return w_dot
 
     def steps(
         self,
@@ -124,47 +126,59 @@ class StudentLoop:
         completes a step (`complete`) once the budget is spent: a slow file answers in time.
         """
         end = None if budget is None else time.perf_counter() + budget
-        w = w0.copy()
         rows = np.empty((int(np.count_nonzero(log_after)), len(cl.OUTPUT_COLUMNS)))
         r = 0
         seen = refs.copy()  # the controller sees read-only copies; the kernels get the originals
         seen.flags.writeable = False
         readings = sensors.copy()
         readings.flags.writeable = False
-        f = self.derivative
+        pushes = np.array(forces, dtype=float)  # the kernel's own (C-contiguous, writable)
+        ws, (w, w_next) = self._ws, stage.states(self._ws)
+        size = obs_buffer.size(self.controller.n_states)
+        buf = np.empty(size)
+        stage.begin_into(ws, np.array(w0, dtype=float), buf)
+        ctrl, model = self.controller, self.model
+        control, returned = ctrl.control, ctrl.returned
+        status = cl.STATUS_OK
         for i in range(hs.shape[0]):
             h, t = hs[i], starts[i]
+            times = (t, t + 0.5 * h, t + 0.5 * h, t + h)
+            ref, reading = seen[i], readings[i]
             try:
-                k1 = f(t, w, seen[i, 0], forces[i, 0], readings[i, 0])
-                k2 = f(t + 0.5 * h, w + 0.5 * h * k1, seen[i, 1], forces[i, 1], readings[i, 1])
-                k3 = f(t + 0.5 * h, w + 0.5 * h * k2, seen[i, 1], forces[i, 1], readings[i, 1])
-                k4 = f(t + h, w + h * k3, seen[i, 2], forces[i, 2], readings[i, 2])
+                for s in range(4):
+                    node = _NODE[s]
+                    out = ctrl.call(control, Observation.of(times[s], buf, ref[node], reading[node], model), _CONTROL)
+                    tau, state_dot, F_hat, psi_hat = returned(out)
+                    if self.returns is None:
+                        self.returns = (F_hat is not None, psi_hat is not None)
+                    buf = np.empty(size)
+                    status = stage.stage_into(
+                        ws,
+                        tau,
+                        state_dot,
+                        stage.NO_F_HAT if F_hat is None else F_hat,
+                        stage.NO_PSI_HAT if psi_hat is None else psi_hat,
+                        pushes,
+                        i,
+                        s,
+                        h,
+                        buf,
+                    )
+                    if status == stage.BAD_RETURN:
+                        ctrl.checked(out)  # raises the ControllerError that says which value
+                        raise ControllerError(f"{ctrl.path}: control(obs) returned a non-finite value")
             except ControllerError as exc:
-                return Steps(w, i, STATUS_CONTROLLER, rows, r, w, str(exc))
-            w_next = w + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            status = self._check(w, w_next)
+                return Steps(w.copy(), i, STATUS_CONTROLLER, rows, r, w.copy(), str(exc))
             if status != cl.STATUS_OK:
-                return Steps(w, i, status, rows, r, w_next, None)
-            w = w_next
+                return Steps(w.copy(), i, status, rows, r, w_next.copy(), None)
             if log_after[i]:
-                rows[r], error = self.outputs(t + h, w, refs[i, 2], forces[i, 2], sensors[i, 2])
+                rows[r], error = self.outputs(t + h, w.copy(), refs[i, 2], forces[i, 2], sensors[i, 2])
                 r += 1
                 if error is not None:
-                    return Steps(w, i + 1, STATUS_CONTROLLER, rows, r, w, error)
+                    return Steps(w.copy(), i + 1, STATUS_CONTROLLER, rows, r, w.copy(), error)
             if end is not None and complete is not None and complete[i] and time.perf_counter() > end:
-                return Steps(w, i + 1, cl.STATUS_OK, rows, r, w, None)
-        return Steps(w, hs.shape[0], cl.STATUS_OK, rows, r, w, None)
-
-    def _check(self, w: np.ndarray, w_next: np.ndarray) -> int:
-        """The compiled loop's check_state on the plant, plus finite controller states."""
-        y = np.zeros(cl.N_STATE)
-        y[:N_PLANT] = w_next[:N_PLANT]
-        status = int(cl.check_state(y, self.limits))
-        if status == cl.STATUS_OK and not np.isfinite(w_next[N_PLANT:]).all():
-            status = cl.STATUS_NONFINITE
-        if status == cl.STATUS_OK and np.sin(w[6]) * np.sin(w_next[6]) < 0.0:
-            status = cl.STATUS_SINGULAR  # theta_2 jumped across 0 or pi within one step
-        return status
+                return Steps(w.copy(), i + 1, cl.STATUS_OK, rows, r, w.copy(), None)
+        return Steps(w.copy(), hs.shape[0], cl.STATUS_OK, rows, r, w.copy(), None)
 
     def outputs(
         self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True
