@@ -11,10 +11,10 @@ they cost a fraction of a microsecond to enter and never allocate.
 
 from __future__ import annotations
 
-import numpy as np
+from numba import types
 
 from app.model import planar, task_space
-from app.model.linalg import matvec_into, stage_kernel
+from app.model.linalg import ANY_VECTOR, MATRIX, VECTOR, compile_only, matvec_into, stage_kernel
 from app.model.planar import ARM_BASE, EE
 
 #: Where each part starts: q, eta_dot, X, X_dot, J_e, J_e_dot (what `obs` shows), then P, P_dot,
@@ -81,6 +81,6 @@ def regressor_of(buf, geo, Pi, X_dot_r, X_ddot_r, Y):  # type: ignore[no-untyped
     )
 
 
-def writable(a: np.ndarray) -> np.ndarray:
-    """a, or a copy of it when it is read-only (the kernels are compiled for writable arrays only)."""
-    return a if a.flags.writeable else a.copy()
+def compiled() -> None:
+    """Compile `regressor_of` for any float64 vectors X_dot_r, X_ddot_r (a controller's own arrays)."""
+    compile_only(regressor_of, types.none(VECTOR, VECTOR, MATRIX, ANY_VECTOR, ANY_VECTOR, MATRIX))

@@ -18,7 +18,8 @@ import numpy as np
 from app.control import obs_buffer
 
 N_PSI = 8  #: the paper's Psi: m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2
-_SHAPE_4 = (4,)
+_SHAPE_4, _SHAPE_Y = (4,), (4, N_PSI)
+_F64 = np.dtype(np.float64)
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
 E_X = np.vstack([np.eye(2), np.zeros((2, 2))])
 E_X.flags.writeable = False
@@ -155,12 +156,12 @@ class Observation:
 
     def regressor(self, X_dot_r: np.ndarray, X_ddot_r: np.ndarray) -> np.ndarray:
         """Y (4, 8) with Y psi = M_x(psi) X_ddot_r + C_x(psi) X_dot_r + G_x(psi), Property 6."""
-        a, b = np.ascontiguousarray(X_dot_r, dtype=float), np.ascontiguousarray(X_ddot_r, dtype=float)
-        if a.shape != _SHAPE_4:
-            a = a.reshape(4)  # a (4, 1) column or a (1, 4) row; anything else raises, as numpy says
-        if b.shape != _SHAPE_4:
-            b = b.reshape(4)
-        Y = np.empty((4, N_PSI))
+        a, b = X_dot_r, X_ddot_r
+        if not (type(a) is np.ndarray and a.dtype is _F64 and a.shape == _SHAPE_4):
+            a = np.ascontiguousarray(a, dtype=float).reshape(4)  # a list, a (4, 1) column; else numpy's error
+        if not (type(b) is np.ndarray and b.dtype is _F64 and b.shape == _SHAPE_4):
+            b = np.ascontiguousarray(b, dtype=float).reshape(4)
+        Y = np.empty(_SHAPE_Y)
         m = self._model
-        obs_buffer.regressor_of(self._buf, m.geo, m.Pi, obs_buffer.writable(a), obs_buffer.writable(b), Y)
+        obs_buffer.regressor_of(self._buf, m.geo, m.Pi, a, b, Y)
         return Y

@@ -24,7 +24,7 @@ import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -120,29 +120,16 @@ class Command:
     psi_hat: np.ndarray | None  #: (8,) or None when not returned
 
 
-class Returned(NamedTuple):
-    """control(obs)'s return as arrays of the contract's shapes (`LoadedController.returned`)."""
-
-    tau: np.ndarray  #: (4,)
-    state_dot: np.ndarray  #: (n_states,)
-    F_hat: np.ndarray | None  #: (2,) or None when not returned
-    psi_hat: np.ndarray | None  #: (8,) or None when not returned
-
-
+#: control(obs)'s return as arrays of the contract's shapes: tau, state_dot, F_hat, psi_hat (None: not returned).
+Returned = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]
 _NO_STATES = np.zeros(0)
+_F64 = np.dtype(np.float64)
+_TAU_SHAPE, _F_HAT_SHAPE, _PSI_SHAPE = (4,), (2,), (8,)
 
 
-def _writable(a: np.ndarray) -> np.ndarray:
-    return a if a.flags.writeable else a.copy()
-
-
-def _exact(value: Any, n: int) -> np.ndarray | None:
-    """value as a C-contiguous writable float (n,) array, or None when it is not one without a reshape."""
-    try:
-        a = np.ascontiguousarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return _writable(a) if a.shape == (n,) else None
+def _plain(value: Any, shape: tuple[int, ...]) -> bool:
+    """Whether value is a float64 ndarray of this shape (the returns that need no conversion)."""
+    return type(value) is np.ndarray and value.dtype is _F64 and value.shape == shape
 
 
 @dataclass(frozen=True)
@@ -189,26 +176,21 @@ class LoadedController:
         return self.checked(self.call(self.control, obs, "control(obs)"))
 
     def returned(self, out: Any) -> Returned:
-        """What control(obs) returned as the contract's arrays, as `checked` would give them, except
-        that a non-finite value is not looked for: the caller looks (in compiled code) and calls
-        `checked` to raise the error. The arrays are C-contiguous, writable float64 (copies if not)."""
+        """What control(obs) returned as the contract's float64 arrays (tau, state_dot, F_hat, psi_hat),
+        as `checked` would give them except that a non-finite value is not looked for: the caller
+        looks (in compiled code) and calls `checked` to raise the error that names it."""
         if type(out) is dict:
-            tau, state_dot = _exact(out.get("tau"), 4), out.get("state_dot")
-            state_dot = _NO_STATES if state_dot is None and self.n_states == 0 else _exact(state_dot, self.n_states)
-            F_hat, psi_hat = out.get("F_hat"), out.get("psi_hat")
-            F_hat_a = None if F_hat is None else _exact(F_hat, 2)
-            psi_hat_a = None if psi_hat is None else _exact(psi_hat, 8)
-            if not (
-                tau is None or state_dot is None or (F_hat is not None and F_hat_a is None)
-                or (psi_hat is not None and psi_hat_a is None)
+            get = out.get
+            tau, state_dot, F_hat, psi_hat = get("tau"), get("state_dot"), get("F_hat"), get("psi_hat")
+            if state_dot is None and self.n_states == 0:
+                state_dot = _NO_STATES
+            if (
+                _plain(tau, _TAU_SHAPE) and _plain(state_dot, (self.n_states,))
+                and (F_hat is None or _plain(F_hat, _F_HAT_SHAPE)) and (psi_hat is None or _plain(psi_hat, _PSI_SHAPE))
             ):  # fmt: skip
-                return Returned(tau, state_dot, F_hat_a, psi_hat_a)
-        cmd = self.checked(out)  # anything unusual: the full check (it reshapes a column, says what is wrong)
-        F_hat = None if cmd.F_hat is None else _writable(np.ascontiguousarray(cmd.F_hat))
-        psi_hat = None if cmd.psi_hat is None else _writable(np.ascontiguousarray(cmd.psi_hat))
-        return Returned(
-            _writable(np.ascontiguousarray(cmd.tau)), _writable(np.ascontiguousarray(cmd.state_dot)), F_hat, psi_hat
-        )
+                return tau, state_dot, F_hat, psi_hat
+        cmd = self.checked(out)  # anything else: the full check (it converts lists, reshapes a column, ...)
+        return cmd.tau, cmd.state_dot, cmd.F_hat, cmd.psi_hat
 
     def checked(self, out: Any) -> Command:
         """What control(obs) returned, checked against the contract (ControllerError if it breaks it)."""

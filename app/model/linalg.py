@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 #: numba's private option that compiles a function without its runtime (reference counts, allocation).
 _NO_RUNTIME: dict[str, Any] = {"_nrt": False}
@@ -28,6 +28,24 @@ _NO_RUNTIME: dict[str, Any] = {"_nrt": False}
 def stage_kernel(inline: str = "never") -> Callable[[Callable[..., Any]], Any]:
     """The decorator of the RK4 stage's kernels: njit, cached, without numba's runtime (see above)."""
     return njit(cache=True, inline=inline, **_NO_RUNTIME)  # type: ignore[no-any-return, call-overload]
+
+
+#: Array types of kernels compiled for one signature (`compile_only`): vectors and matrices of
+#: their own, and any float64 vector of a caller's (a read-only, strided one converts to it).
+VECTOR = types.Array(types.float64, 1, "C")
+MATRIX = types.Array(types.float64, 2, "C")
+ANY_VECTOR = types.Array(types.float64, 1, "A", readonly=True)
+
+
+def compile_only(kernel: Any, signature: Any) -> None:
+    """Compile kernel for this signature (from numba's cache if there) and for no other.
+
+    A call then converts its arguments to the signature, e.g. any float64 vector to ANY_VECTOR,
+    instead of compiling a new version for a read-only or strided array a student's code made.
+    """
+    if tuple(signature.args) not in kernel.overloads:  # once per process
+        kernel.compile(signature)
+        kernel.disable_compile()
 
 
 @stage_kernel(inline="always")

@@ -73,6 +73,7 @@ class StudentLoop:
         self.limits = limits
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
         self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
+        stage.compiled()
 
     @property
     def spec(self) -> ControllerSpec:
@@ -132,7 +133,7 @@ class StudentLoop:
         seen.flags.writeable = False
         readings = sensors.copy()
         readings.flags.writeable = False
-        pushes = np.array(forces, dtype=float)  # the kernel's own (C-contiguous, writable)
+        pushes = np.array(forces, dtype=float, order="C")  # the kernel's own
         ws, (w, w_next) = self._ws, stage.states(self._ws)
         size = obs_buffer.size(self.controller.n_states)
         buf = np.empty(size)

@@ -16,11 +16,13 @@ without numba's runtime (`app.model.linalg.stage_kernel`) and allocate nothing.
 from __future__ import annotations
 
 import numpy as np
+from numba import types
 
+from app.control import obs_buffer
 from app.control.laws import LawParams
 from app.control.obs_buffer import N_PLANT, observe_state_into
 from app.model import planar
-from app.model.linalg import stage_kernel
+from app.model.linalg import ANY_VECTOR, VECTOR, compile_only, stage_kernel
 from app.sim import closed_loop as cl
 
 #: A stage whose returned arrays hold a non-finite value (`LoadedController.checked` says which).
@@ -168,3 +170,11 @@ def stage_into(ws, tau, state_dot, F_hat, psi_hat, forces, i, s, h, buf):  # typ
             w_stage[j] = w_next[j]
         observe_state_into(w, geo, buf)
     return status
+
+
+def compiled() -> None:
+    """Compile the kernels the loop calls with a file's arrays, each for the one signature it takes."""
+    forces = types.Array(types.float64, 3, "C")
+    returns = (ANY_VECTOR, ANY_VECTOR, ANY_VECTOR, ANY_VECTOR)
+    compile_only(stage_into, types.int64(VECTOR, *returns, forces, types.int64, types.int64, types.float64, VECTOR))
+    obs_buffer.compiled()
