@@ -24,7 +24,7 @@ import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -127,7 +127,7 @@ _F64 = np.dtype(np.float64)
 _TAU_SHAPE, _F_HAT_SHAPE, _PSI_SHAPE = (4,), (2,), (8,)
 
 
-def _plain(value: Any, shape: tuple[int, ...]) -> bool:
+def _plain(value: Any, shape: tuple[int, ...]) -> TypeGuard[np.ndarray]:
     """Whether value is a float64 ndarray of this shape (the returns that need no conversion)."""
     return type(value) is np.ndarray and value.dtype is _F64 and value.shape == shape
 
