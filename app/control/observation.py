@@ -19,6 +19,16 @@ from app.control import obs_buffer
 
 N_PSI = 8  #: the paper's Psi: m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2
 _SHAPE_4, _SHAPE_Y = (4,), (4, N_PSI)
+_Q, _ETA, _X, _X_DOT, _STATE = (
+    obs_buffer.Q,
+    obs_buffer.ETA,
+    obs_buffer.X,
+    obs_buffer.X_DOT,
+    slice(obs_buffer.STATE, None),
+)
+_J_E, _J_E_DOT, _J_SHAPE = obs_buffer.J_E, obs_buffer.J_E_DOT, (4, 4)
+_GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
+_new = object.__new__
 _F64 = np.dtype(np.float64)
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
 E_X = np.vstack([np.eye(2), np.zeros((2, 2))])
@@ -90,17 +100,23 @@ class Observation:
         buf = np.empty(obs_buffer.size(len(state)))
         buf[obs_buffer.Q] = y[0:7]
         buf[obs_buffer.ETA] = y[7:11]
-        buf[obs_buffer.STATE :] = state
+        buf[_STATE] = state
         obs_buffer.observe_into(model.geo, buf)
         self._show(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
 
     @classmethod
     def of(
-        cls, t: float, buf: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, model: ControllerModel
+        cls,
+        t: float,
+        buf: np.ndarray,
+        Xd: np.ndarray,
+        Xd_dot: np.ndarray,
+        Xd_ddot: np.ndarray,
+        F_sensor: np.ndarray,
+        model: ControllerModel,
     ) -> Observation:
-        """The observation of a buffer `obs_buffer.observe_state_into` filled (fresh, this observation's own)."""
-        obs = cls.__new__(cls)
-        Xd, Xd_dot, Xd_ddot = ref
+        """The observation of a buffer `obs_buffer.observe_state_into` filled (fresh: this observation's own)."""
+        obs = _new(cls)
         obs._show(t, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
         return obs
 
@@ -115,13 +131,12 @@ class Observation:
         model: ControllerModel,
     ) -> None:
         self.t = t
-        self.q, self.eta_dot = buf[obs_buffer.Q], buf[obs_buffer.ETA]
-        self.X, self.X_dot = buf[obs_buffer.X], buf[obs_buffer.X_DOT]
-        self.J_e, self.J_e_dot = buf[obs_buffer.J_E].reshape(4, 4), buf[obs_buffer.J_E_DOT].reshape(4, 4)
-        self.state = buf[obs_buffer.STATE :]
+        self.q, self.eta_dot, self.X, self.X_dot = buf[_Q], buf[_ETA], buf[_X], buf[_X_DOT]
+        self.J_e, self.J_e_dot = buf[_J_E].reshape(_J_SHAPE), buf[_J_E_DOT].reshape(_J_SHAPE)
+        self.state = buf[_STATE]
         self.Xd, self.Xd_dot, self.Xd_ddot = Xd, Xd_dot, Xd_ddot
         self.F_sensor = F_sensor
-        self.lam, self.K, self.Kf, self.Ku = model.lam, model.K, model.Kf, model.Ku
+        self.lam, self.K, self.Kf, self.Ku = model[_GAINS]
         self.psi_nominal = model.psi_nominal
         self._buf = buf
         self._model = model

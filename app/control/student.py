@@ -161,15 +161,23 @@ class LoadedController:
     def call(self, fn: Callable[[Any], Any], arg: Any, what: str, kind: float = CALL_CONTROL) -> Any:
         """fn(arg); any exception (KeyboardInterrupt and SystemExit too) becomes a one-line
         ControllerError naming the file and line."""
+        clock = CALL_CLOCK  # stamped inline, not with _STAMP: this runs in every RK4 stage
+        if clock is not None:
+            clock[1] = kind
+            clock[0] = time.monotonic()
         try:
-            with _STAMP[kind]:
-                return fn(arg)
+            value = fn(arg)
         except BaseException as exc:  # whatever the file raises ends its run, never the process
+            if clock is not None:
+                clock[0] = 0.0
             if isinstance(exc, MemoryError) and MEMORY_MB:
                 text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
             else:
                 text = f"raised {describe(exc)}"
             raise ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__) from None
+        if clock is not None:
+            clock[0] = 0.0
+        return value
 
     def command(self, obs: Any) -> Command:
         """control(obs), checked against the contract."""

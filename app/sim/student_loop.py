@@ -72,6 +72,7 @@ class StudentLoop:
         self.plant = plant
         self.limits = limits
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
+        self._row_laws: dict[tuple[bool, bool], LawParams] = {}  #: row_law by (F_hat, psi_hat) returned
         self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
         stage.compiled()
 
@@ -129,51 +130,54 @@ class StudentLoop:
         end = None if budget is None else time.perf_counter() + budget
         rows = np.empty((int(np.count_nonzero(log_after)), len(cl.OUTPUT_COLUMNS)))
         r = 0
-        seen = refs.copy()  # the controller sees read-only copies; the kernels get the originals
-        seen.flags.writeable = False
-        readings = sensors.copy()
-        readings.flags.writeable = False
+        # What the controller sees: read-only copies (X_d, X_d_dot, X_d_ddot of step i's stage input k
+        # at row 9 i + 3 k; the sensor at 3 i + k); the kernels get the originals.
+        seen, readings = refs.reshape(-1, 4).copy(), sensors.reshape(-1, 2).copy()
+        seen.flags.writeable = readings.flags.writeable = False
         pushes = np.array(forces, dtype=float, order="C")  # the kernel's own
         ws, (w, w_next) = self._ws, stage.states(self._ws)
         size = obs_buffer.size(self.controller.n_states)
         buf = np.empty(size)
         stage.begin_into(ws, np.array(w0, dtype=float), buf)
-        ctrl, model = self.controller, self.model
-        control, returned = ctrl.control, ctrl.returned
+        ctrl, model, returns = self.controller, self.model, self.returns
+        control, call, returned, observe, stage_into = (
+            ctrl.control,
+            ctrl.call,
+            ctrl.returned,
+            Observation.of,
+            stage.stage_into,
+        )
         status = cl.STATUS_OK
         for i in range(hs.shape[0]):
             h, t = hs[i], starts[i]
-            times = (t, t + 0.5 * h, t + 0.5 * h, t + h)
-            ref, reading = seen[i], readings[i]
+            a, b = 9 * i, 3 * i
+            first = seen[a], seen[a + 1], seen[a + 2], readings[b]
+            mid = seen[a + 3], seen[a + 4], seen[a + 5], readings[b + 1]
+            last = seen[a + 6], seen[a + 7], seen[a + 8], readings[b + 2]
+            t_mid = t + 0.5 * h
             try:
-                for s in range(4):
-                    node = _NODE[s]
-                    out = ctrl.call(control, Observation.of(times[s], buf, ref[node], reading[node], model), _CONTROL)
+                for s, t_s, (Xd, Xd_dot, Xd_ddot, F_sensor) in (
+                    (0, t, first),
+                    (1, t_mid, mid),
+                    (2, t_mid, mid),
+                    (3, t + h, last),
+                ):
+                    out = call(control, observe(t_s, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model), _CONTROL)
                     tau, state_dot, F_hat, psi_hat = returned(out)
-                    if self.returns is None:
-                        self.returns = (F_hat is not None, psi_hat is not None)
+                    if returns is None:
+                        returns = self.returns = (F_hat is not None, psi_hat is not None)
                     buf = np.empty(size)
-                    status = stage.stage_into(
-                        ws,
-                        tau,
-                        state_dot,
-                        stage.NO_F_HAT if F_hat is None else F_hat,
-                        stage.NO_PSI_HAT if psi_hat is None else psi_hat,
-                        pushes,
-                        i,
-                        s,
-                        h,
-                        buf,
-                    )
+                    F_hat = stage.NO_F_HAT if F_hat is None else F_hat
+                    psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
+                    status = stage_into(ws, tau, state_dot, F_hat, psi_hat, pushes, i, s, h, buf)
                     if status == stage.BAD_RETURN:
-                        ctrl.checked(out)  # raises the ControllerError that says which value
-                        raise ControllerError(f"{ctrl.path}: control(obs) returned a non-finite value")
+                        raise _refused(ctrl, out)
             except ControllerError as exc:
                 return Steps(w.copy(), i, STATUS_CONTROLLER, rows, r, w.copy(), str(exc))
             if status != cl.STATUS_OK:
                 return Steps(w.copy(), i, status, rows, r, w_next.copy(), None)
             if log_after[i]:
-                rows[r], error = self.outputs(t + h, w.copy(), refs[i, 2], forces[i, 2], sensors[i, 2])
+                rows[r], error = self._recorded(t + h, w, last, refs[i, 2], forces[i, 2], sensors[i, 2])
                 r += 1
                 if error is not None:
                     return Steps(w.copy(), i + 1, STATUS_CONTROLLER, rows, r, w.copy(), error)
@@ -185,16 +189,61 @@ class StudentLoop:
         self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True
     ) -> tuple[np.ndarray, str | None]:
         """One recorder row for state w, and the controller's error (its columns NaN) if it failed."""
-        error = None
-        cmd = None
-        if call:
-            try:
-                ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
-                ro_ref.flags.writeable = ro_sensor.flags.writeable = False
-                _, cmd = self.command(t, w, ro_ref, ro_sensor)
-            except ControllerError as exc:
-                error = str(exc)
-        return record_row(self.law, self.plant, w, ref, F, F_sensor, cmd), error
+        if not call:
+            return record_row(self.law, self.plant, w, ref, F, F_sensor, None), None
+        ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
+        ro_ref.flags.writeable = ro_sensor.flags.writeable = False
+        return self._recorded(t, np.array(w, dtype=float), (*ro_ref, ro_sensor), ref, F, F_sensor)
+
+    def _recorded(
+        self,
+        t: float,
+        w: np.ndarray,
+        seen: tuple[np.ndarray, ...],
+        ref: np.ndarray,
+        F: np.ndarray,
+        F_sensor: np.ndarray,
+    ) -> tuple[np.ndarray, str | None]:
+        """outputs() calling the controller at state w (C float64) on `seen` = (X_d, X_d_dot, X_d_ddot, F_sensor)."""
+        buf = np.empty(obs_buffer.size(self.controller.n_states))
+        obs_buffer.observe_state_into(w, self.model.geo, buf)
+        ctrl = self.controller
+        try:
+            out = ctrl.call(ctrl.control, Observation.of(t, buf, *seen, self.model), _CONTROL)
+            tau, state_dot, F_hat, psi_hat = ctrl.returned(out)
+            finite = stage.returns_finite(
+                tau,
+                state_dot,
+                stage.NO_F_HAT if F_hat is None else F_hat,
+                stage.NO_PSI_HAT if psi_hat is None else psi_hat,
+            )
+            if not finite:
+                raise _refused(ctrl, out)
+        except ControllerError as exc:
+            return record_row(self.law, self.plant, w, ref, F, F_sensor, None), str(exc)
+        returns = (F_hat is not None, psi_hat is not None)
+        if self.returns is None:
+            self.returns = returns
+        law_now = self._row_laws.get(returns)
+        if law_now is None:
+            law_now = self._row_laws[returns] = row_law(self.law, *returns)
+        cmd = Command(tau, state_dot, F_hat, psi_hat)
+        return record_row(self.law, self.plant, w, ref, F, F_sensor, cmd, law_now), None
+
+
+def _refused(controller: LoadedController, out: object) -> ControllerError:
+    """The error for a return with a non-finite value, as the full check names it."""
+    try:
+        controller.checked(out)
+    except ControllerError as exc:
+        return exc
+    return ControllerError(f"{controller.path}: control(obs) returned a non-finite value")
+
+
+def row_law(law: LawParams, force: bool, psi: bool) -> LawParams:
+    """The law a recorder row is computed with: F_hat and psi_hat as the file returns them, tau unsaturated."""
+    source = int(ForceSource.ESTIMATE if force else ForceSource.NONE)
+    return law._replace(force_source=source, adapts=psi, tau_max=np.full(4, np.inf))
 
 
 def record_row(
@@ -205,20 +254,19 @@ def record_row(
     F: np.ndarray,
     F_sensor: np.ndarray,
     cmd: Command | None,
+    law_now: LawParams | None = None,
 ) -> np.ndarray:
-    """The recorder row of state w under the controller's command (None: no command, its columns NaN)."""
+    """The recorder row of state w under the controller's command (None: no command, its columns NaN);
+    `law_now`: its `row_law` (computed when not given)."""
     y = np.zeros(cl.N_STATE)
     y[:N_PLANT] = w[:N_PLANT]
     if cmd is not None and cmd.F_hat is not None:
         y[cl.F_HAT] = cmd.F_hat
     if cmd is not None and cmd.psi_hat is not None:
         y[cl.PSI_HAT] = cmd.psi_hat
-    force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
-    law_now = law._replace(
-        force_source=int(ForceSource.ESTIMATE if force else ForceSource.NONE),
-        adapts=psi,
-        tau_max=np.full(4, np.inf),
-    )
+    if law_now is None:
+        force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
+        law_now = row_law(law, force, psi)
     row = cl.closed_loop_outputs(y, ref, F, F_sensor, law_now, plant)
     if cmd is None:
         row[_CONTROLLER_COLUMNS] = np.nan

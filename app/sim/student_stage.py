@@ -100,6 +100,12 @@ def _finite(a):  # type: ignore[no-untyped-def]
 
 
 @stage_kernel()
+def returns_finite(tau, state_dot, F_hat, psi_hat):  # type: ignore[no-untyped-def]
+    """Whether every value the file returned is finite."""
+    return _finite(tau) and _finite(state_dot) and _finite(F_hat) and _finite(psi_hat)
+
+
+@stage_kernel()
 def rates_into(ws, w, tau, state_dot, F, w_dot):  # type: ignore[no-untyped-def]
     """w_dot at state w: the plant (7), (14) under tau saturated at +-tau_max and force F, then state_dot."""
     q, eta_dot = w[0:7], w[7:N_PLANT]
@@ -148,7 +154,7 @@ def stage_into(ws, tau, state_dot, F_hat, psi_hat, forces, i, s, h, buf):  # typ
     Returns BAD_RETURN (nothing done) when a returned array holds a non-finite value; after stage 3
     the status of the step's result (cl.STATUS_*): w becomes it only when it is STATUS_OK.
     """
-    if not (_finite(tau) and _finite(state_dot) and _finite(F_hat) and _finite(psi_hat)):
+    if not returns_finite(tau, state_dot, F_hat, psi_hat):
         return BAD_RETURN
     w, w_stage, w_next, k = _parts(ws)
     node = 0 if s == 0 else (1 if s < 3 else 2)
@@ -177,4 +183,5 @@ def compiled() -> None:
     forces = types.Array(types.float64, 3, "C")
     returns = (ANY_VECTOR, ANY_VECTOR, ANY_VECTOR, ANY_VECTOR)
     compile_only(stage_into, types.int64(VECTOR, *returns, forces, types.int64, types.int64, types.float64, VECTOR))
+    compile_only(returns_finite, types.boolean(*returns))
     obs_buffer.compiled()
