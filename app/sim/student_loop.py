@@ -193,13 +193,15 @@ class StudentLoop:
             return record_row(self.law, self.plant, w, ref, F, F_sensor, None), None
         ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
         ro_ref.flags.writeable = ro_sensor.flags.writeable = False
-        return self._recorded(t, np.array(w, dtype=float), (*ro_ref, ro_sensor), ref, F, F_sensor)
+        return self._recorded(
+            t, np.array(w, dtype=float), (ro_ref[0], ro_ref[1], ro_ref[2], ro_sensor), ref, F, F_sensor
+        )
 
     def _recorded(
         self,
         t: float,
         w: np.ndarray,
-        seen: tuple[np.ndarray, ...],
+        seen: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         ref: np.ndarray,
         F: np.ndarray,
         F_sensor: np.ndarray,
@@ -209,7 +211,9 @@ class StudentLoop:
         obs_buffer.observe_state_into(w, self.model.geo, buf)
         ctrl = self.controller
         try:
-            out = ctrl.call(ctrl.control, Observation.of(t, buf, *seen, self.model), _CONTROL)
+            out = ctrl.call(
+                ctrl.control, Observation.of(t, buf, seen[0], seen[1], seen[2], seen[3], self.model), _CONTROL
+            )
             tau, state_dot, F_hat, psi_hat = ctrl.returned(out)
             finite = stage.returns_finite(
                 tau,
