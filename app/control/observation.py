@@ -27,6 +27,7 @@ _Q, _ETA, _X, _X_DOT, _STATE = (
     slice(obs_buffer.STATE, None),
 )
 _J_E, _J_E_DOT, _J_SHAPE = obs_buffer.J_E, obs_buffer.J_E_DOT, (4, 4)
+_LAZY = {"q": (obs_buffer.Q, (7,)), "eta_dot": (obs_buffer.ETA, (4,)), "J_e_dot": (_J_E_DOT, _J_SHAPE)}
 _GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
 _new = object.__new__
 _F64 = np.dtype(np.float64)
@@ -131,9 +132,8 @@ class Observation:
         model: ControllerModel,
     ) -> None:
         self.t = t
-        self.q, self.eta_dot, self.X, self.X_dot = buf[_Q], buf[_ETA], buf[_X], buf[_X_DOT]
-        self.J_e, self.J_e_dot = buf[_J_E].reshape(_J_SHAPE), buf[_J_E_DOT].reshape(_J_SHAPE)
-        self.state = buf[_STATE]
+        self.X, self.X_dot, self.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
+        self.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (__getattr__)
         self.Xd, self.Xd_dot, self.Xd_ddot = Xd, Xd_dot, Xd_ddot
         self.F_sensor = F_sensor
         self.lam, self.K, self.Kf, self.Ku = model[_GAINS]
@@ -142,6 +142,15 @@ class Observation:
         self._model = model
         self.M_x_: np.ndarray | None = None
         self.C_x_: np.ndarray | None = None
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        """q, eta_dot, J_e_dot: views of this observation's buffer, made when first read (few laws read them)."""
+        where = _LAZY.get(name)
+        if where is None:
+            raise AttributeError(f"'Observation' object has no attribute {name!r}")
+        view = self._buf[where[0]].reshape(where[1])
+        object.__setattr__(self, name, view)
+        return view
 
     def _task_model(self) -> None:
         buf = self._buf

@@ -237,18 +237,20 @@ def closed_loop_outputs(y, ref, F, F_sensor, law, plant):  # type: ignore[no-unt
 def kernels_cached(controller_file: bool = False) -> bool:
     """Whether numba has a cached build of the loop (False: the first run compiles, ~30 s).
 
-    `controller_file`: also of the kernels a controller file's loop calls (its stage, app.sim.student_stage,
-    and what its observation reads: app.control.obs_buffer and the task-space model, app.model.task_space).
+    `controller_file`: also of the kernels a controller file's loop calls (its stage and row,
+    app.sim.student_stage and student_row, and what its observation reads: app.control.obs_buffer and
+    the task-space model, app.model.task_space).
     """
     kernels: list[Any] = [rk4_steps]
     if controller_file:
         from app.control import obs_buffer
         from app.model import task_space
-        from app.sim import student_stage
+        from app.sim import student_row, student_stage
 
-        kernels += [obs_buffer.observe_into, obs_buffer.task_model_of, obs_buffer.regressor_of]
+        kernels += [obs_buffer.observe_state_into, obs_buffer.task_model_of, obs_buffer.regressor_of]
         kernels += [task_space.task_model_into, task_space.task_regressor_into]
-        kernels += [student_stage.stage_into, student_stage.begin_into, student_stage.rates_into]
+        kernels += [student_stage.stage_into, student_stage.begin_into, student_stage.returns_finite]
+        kernels += [student_row.row_into]
     for kernel in kernels:
         try:
             index = kernel._cache._cache_file._index_path  # numba internals

@@ -27,6 +27,7 @@ from app.control.laws import LawParams
 from app.control.observation import ControllerModel, Observation
 from app.control.student import Command, ControllerError, LoadedController
 from app.sim import closed_loop as cl
+from app.sim import student_row
 from app.sim import student_stage as stage
 
 STATUS_CONTROLLER = 4
@@ -72,9 +73,10 @@ class StudentLoop:
         self.plant = plant
         self.limits = limits
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
-        self._row_laws: dict[tuple[bool, bool], LawParams] = {}  #: row_law by (F_hat, psi_hat) returned
+        self._row_ws = student_row.workspace(law, plant)
         self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
         stage.compiled()
+        student_row.compiled()
 
     @property
     def spec(self) -> ControllerSpec:
@@ -177,7 +179,7 @@ class StudentLoop:
             if status != cl.STATUS_OK:
                 return Steps(w.copy(), i, status, rows, r, w_next.copy(), None)
             if log_after[i]:
-                rows[r], error = self._recorded(t + h, w, last, refs[i, 2], forces[i, 2], sensors[i, 2])
+                error = self._recorded(t + h, w, last, refs[i, 2], forces[i, 2], sensors[i, 2], rows[r])
                 r += 1
                 if error is not None:
                     return Steps(w.copy(), i + 1, STATUS_CONTROLLER, rows, r, w.copy(), error)
@@ -193,9 +195,9 @@ class StudentLoop:
             return record_row(self.law, self.plant, w, ref, F, F_sensor, None), None
         ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
         ro_ref.flags.writeable = ro_sensor.flags.writeable = False
-        return self._recorded(
-            t, np.array(w, dtype=float), (ro_ref[0], ro_ref[1], ro_ref[2], ro_sensor), ref, F, F_sensor
-        )
+        row = np.empty(len(cl.OUTPUT_COLUMNS))
+        seen = (ro_ref[0], ro_ref[1], ro_ref[2], ro_sensor)
+        return row, self._recorded(t, np.array(w, dtype=float), seen, ref, F, F_sensor, row)
 
     def _recorded(
         self,
@@ -205,8 +207,9 @@ class StudentLoop:
         ref: np.ndarray,
         F: np.ndarray,
         F_sensor: np.ndarray,
-    ) -> tuple[np.ndarray, str | None]:
-        """outputs() calling the controller at state w (C float64) on `seen` = (X_d, X_d_dot, X_d_ddot, F_sensor)."""
+        row: np.ndarray,
+    ) -> str | None:
+        """outputs() into row: the controller called at w (C float64) on seen = (X_d, X_d_dot, X_d_ddot, F_sensor)."""
         buf = np.empty(obs_buffer.size(self.controller.n_states))
         obs_buffer.observe_state_into(w, self.model.geo, buf)
         ctrl = self.controller
@@ -215,24 +218,20 @@ class StudentLoop:
                 ctrl.control, Observation.of(t, buf, seen[0], seen[1], seen[2], seen[3], self.model), _CONTROL
             )
             tau, state_dot, F_hat, psi_hat = ctrl.returned(out)
-            finite = stage.returns_finite(
-                tau,
-                state_dot,
-                stage.NO_F_HAT if F_hat is None else F_hat,
-                stage.NO_PSI_HAT if psi_hat is None else psi_hat,
-            )
-            if not finite:
+            F_hat_or_0 = stage.NO_F_HAT if F_hat is None else F_hat
+            psi_hat_or_0 = stage.NO_PSI_HAT if psi_hat is None else psi_hat
+            if not stage.returns_finite(tau, state_dot, F_hat_or_0, psi_hat_or_0):
                 raise _refused(ctrl, out)
         except ControllerError as exc:
-            return record_row(self.law, self.plant, w, ref, F, F_sensor, None), str(exc)
-        returns = (F_hat is not None, psi_hat is not None)
+            row[:] = record_row(self.law, self.plant, w, ref, F, F_sensor, None)
+            return str(exc)
         if self.returns is None:
-            self.returns = returns
-        law_now = self._row_laws.get(returns)
-        if law_now is None:
-            law_now = self._row_laws[returns] = row_law(self.law, *returns)
-        cmd = Command(tau, state_dot, F_hat, psi_hat)
-        return record_row(self.law, self.plant, w, ref, F, F_sensor, cmd, law_now), None
+            self.returns = (F_hat is not None, psi_hat is not None)
+        force = int(ForceSource.ESTIMATE if F_hat is not None else ForceSource.NONE)
+        student_row.row_into(
+            self._row_ws, w, ref, F, F_sensor, tau, F_hat_or_0, psi_hat_or_0, force, psi_hat is not None, row
+        )
+        return None
 
 
 def _refused(controller: LoadedController, out: object) -> ControllerError:
@@ -258,20 +257,17 @@ def record_row(
     F: np.ndarray,
     F_sensor: np.ndarray,
     cmd: Command | None,
-    law_now: LawParams | None = None,
 ) -> np.ndarray:
-    """The recorder row of state w under the controller's command (None: no command, its columns NaN);
-    `law_now`: its `row_law` (computed when not given)."""
+    """The recorder row of state w under the controller's command (None: no command, its columns NaN)
+    (the loop computes its rows with `app.sim.student_row`, the same arithmetic compiled)."""
     y = np.zeros(cl.N_STATE)
     y[:N_PLANT] = w[:N_PLANT]
     if cmd is not None and cmd.F_hat is not None:
         y[cl.F_HAT] = cmd.F_hat
     if cmd is not None and cmd.psi_hat is not None:
         y[cl.PSI_HAT] = cmd.psi_hat
-    if law_now is None:
-        force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
-        law_now = row_law(law, force, psi)
-    row = cl.closed_loop_outputs(y, ref, F, F_sensor, law_now, plant)
+    force, psi = (cmd.F_hat is not None, cmd.psi_hat is not None) if cmd is not None else (False, False)
+    row = cl.closed_loop_outputs(y, ref, F, F_sensor, row_law(law, force, psi), plant)
     if cmd is None:
         row[_CONTROLLER_COLUMNS] = np.nan
     else:
