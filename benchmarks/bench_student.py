@@ -2,10 +2,11 @@
 
     PYTHONPATH=. python benchmarks/bench_student.py [--duration S] [--repeats N]
 
-Prints medians: building `obs` (the compiled kinematics), reading M_x/C_x and the regressor,
-the file's control(obs) with its checks, one whole RK4 stage, then headless runs of the
-15-line Theorem 3 (lessons/exercises/solutions/07_parameter_estimation.py) and the 10-line
-Theorem 2 as x real time, beside the compiled built-in law.
+Prints medians: building `obs` (a fresh buffer, the compiled kinematics, its views), reading
+M_x/C_x and the regressor, the file's control(obs) with its checks, the stage's compiled kernel,
+one RK4 step of the loop in this process, then headless runs of the 15-line Theorem 3
+(lessons/exercises/solutions/07_parameter_estimation.py) and the 10-line Theorem 2 as x real
+time (the file in its supervised worker), beside the compiled built-in law.
 """
 
 from __future__ import annotations
@@ -21,9 +22,10 @@ from pathlib import Path
 import numpy as np
 from machine import print_machine  # benchmarks/ is the script's own folder
 
-from app.control import student
+from app.control import obs_buffer, student
 from app.control.observation import ControllerModel, Observation
 from app.sim import controller_files
+from app.sim import student_stage as stage
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.student_loop import StudentLoop
@@ -31,6 +33,7 @@ from app.sim.student_loop import StudentLoop
 SOLUTIONS = Path(__file__).resolve().parents[1] / "lessons" / "exercises" / "solutions"
 FILES = {"Theorem 3 (15 lines)": "07_parameter_estimation.py", "Theorem 2 (10 lines)": "05_force_estimation.py"}
 BUILT_IN = {"Theorem 3 (15 lines)": "adaptive", "Theorem 2 (10 lines)": "estimated"}
+STEPS = 100  #: steps of the loop timed in this process (one request's worth)
 
 
 def per_call(fn: Callable[[], object], n: int = 5000, repeats: int = 7) -> float:
@@ -44,22 +47,52 @@ def pieces(path: Path) -> None:
     law = sim.law
     model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
     loop = StudentLoop(student.load(path), model, law, sim.plant, sim.limits)
-    ref = np.array(sim.reference.sample(np.array([0.0]))).reshape(3, 4)
+    starts, hs, ends = sim._plan(0, STEPS)
+    refs, forces, sensors = sim._inputs(starts, hs)
+    log_after = (ends > 0) & (ends % sim.log_every == 0)
+    ref = refs[0, 0].copy()
     ref.flags.writeable = False
     F_sensor = np.zeros(2)
+    F_sensor.flags.writeable = False
     w = loop.initial_state(sim.y[:7], sim.scenario)
-    obs = Observation(0.0, w[:11], ref, F_sensor, w[11:], model)
-    X, F = np.ones(4), np.zeros(2)
+    size = obs_buffer.size(loop.controller.n_states)
+
+    def observe() -> Observation:
+        buf = np.empty(size)
+        obs_buffer.observe_state_into(w, model.geo, buf)
+        return Observation.of(0.0, buf, ref[0], ref[1], ref[2], F_sensor, model)
+
+    obs = observe()
+    returns = loop.controller.returned(loop.controller.control(obs))
+    tau, state_dot = returns[0], returns[1]
+    F_hat = stage.NO_F_HAT if returns[2] is None else returns[2]
+    psi_hat = stage.NO_PSI_HAT if returns[3] is None else returns[3]
+    buf = np.empty(size)
+    stage.begin_into(loop._ws, w, buf)
+    pushes, X = np.array(forces), np.ones(4)
+
+    def checked() -> object:
+        out = loop.controller.call(loop.controller.control, obs, "control(obs)")
+        tau, state_dot, F_hat, psi_hat = loop.controller.returned(out)
+        F_hat = stage.NO_F_HAT if F_hat is None else F_hat
+        psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
+        return stage.returns_finite(tau, state_dot, F_hat, psi_hat)
+
     rows: dict[str, Callable[[], object]] = {
-        "obs built (kinematics)": lambda: Observation(0.0, w[:11], ref, F_sensor, w[11:], model),
+        "obs built (buffer, kinematics, views)": observe,
         "obs.M_x and obs.C_x (first read)": obs._task_model,
         "obs.regressor(X_dot_r, X_ddot_r)": lambda: obs.regressor(X, X),
         "control(obs) of the file": lambda: loop.controller.control(obs),
-        "control(obs) + the contract checks": lambda: loop.controller.command(obs),
-        "one RK4 stage (obs, control, plant)": lambda: loop.derivative(0.0, w, ref, F, F_sensor),
+        "control(obs) + the contract checks": checked,
+        "stage kernel (plant, RK4, next obs)": lambda: stage.stage_into(
+            loop._ws, tau, state_dot, F_hat, psi_hat, pushes, 0, 1, hs[0], buf
+        ),
     }
     for label, fn in rows.items():
-        print(f"{label:36s} {per_call(fn):6.1f} µs")
+        print(f"{label:40s} {per_call(fn):6.1f} µs")
+    args = (w, starts, hs, refs, forces, sensors, log_after, ends > 0)
+    step = statistics.median(timeit.repeat(lambda: loop.steps(*args), number=1, repeat=21)) / STEPS * 1e6
+    print(f"{'one RK4 step, the loop (4 stages, rows)':40s} {step:6.1f} µs = 4 x {step / 4:.1f} µs")
 
 
 def realtime(controller: str, duration: float, repeats: int) -> float:
