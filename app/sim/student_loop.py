@@ -108,8 +108,8 @@ class StudentLoop:
         """w_dot: the plant under the controller's torques (motors saturate at tau_max), its states."""
         _, cmd = self.command(t, w, ref, F_sensor)
         w_dot = np.empty(w.shape[0])
-        own = np.array(w, dtype=float)  # not obs.q: the controller may have written to it
-        stage.rates_into(self._ws, own, cmd.tau, cmd.state_dot, np.array(F, dtype=float), w_dot)
+        own = [np.array(a, dtype=float) for a in (w, cmd.tau, cmd.state_dot, F)]  # C, writable: one compiled form
+        stage.rates_into(self._ws, *own, w_dot)
         return w_dot
 
     def steps(
