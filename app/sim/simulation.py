@@ -39,7 +39,8 @@ _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
 #: Steps per request to a controller file's worker: a worker that has to be stopped loses at most
-#: this many steps of rows (0.1 s at dt = 1 ms), at ~1 % of the run's time in messages.
+#: this many steps of rows (0.1 s at dt = 1 ms), at ~4 % of the run's time in messages and the
+#: server's side of a request for the 15-line Theorem 3 at ~120 us a step (docs/performance.md).
 _FILE_CHUNK = 100
 
 
