@@ -7,10 +7,11 @@ file's `control(obs)` in every RK4 stage and, between two calls, one compiled ke
 rules as the compiled loop, so a file implementing a built-in law reproduces it to round-off.
 State w = [q (7), eta_dot (4), the controller's states].
 
-Recorder rows are the compiled loop's (`closed_loop_outputs`) with the controller's returns in
-the controller columns: tau (as applied), f_x_hat/f_y_hat and f_x_est/f_y_est = F_hat (0 when the
-file returns none), the *_hat parameters = psi_hat (the nominal Psi when it returns none); V is
-(28) with the F~ term when it returns F_hat and the Psi~ term when it returns psi_hat.
+Recorder rows are the compiled loop's (`closed_loop_outputs`; for a file's run compiled in
+`app.sim.student_row`) with the controller's returns in the controller columns: tau (as
+applied), f_x_hat/f_y_hat and f_x_est/f_y_est = F_hat (0 when the file returns none), the *_hat
+parameters = psi_hat (the nominal Psi when it returns none); V is (28) with the F~ term when it
+returns F_hat and the Psi~ term when it returns psi_hat.
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ from app.sim import student_stage as stage
 STATUS_CONTROLLER = 4
 CONTROLLER_STATUS_NAME = "controller_error"
 N_PLANT = 11
-_NODE = (0, 1, 1, 2)  #: the input row of each RK4 stage: t, t + h/2, t + h/2, t + h
 _CONTROL = "control(obs)"
 _TAU = slice(cl.OUTPUT_COLUMNS.index("tau_r"), cl.OUTPUT_COLUMNS.index("tau_2") + 1)
 #: Columns that come from the controller: NaN in a row whose controller call failed.
