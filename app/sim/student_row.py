@@ -46,6 +46,7 @@ def workspace(law: LawParams, plant: cl.PlantParams) -> np.ndarray:
 
 @stage_kernel(inline="always")
 def _law(ws, force_source, adapts):  # type: ignore[no-untyped-def]
+    """The row's LawParams as views of the workspace."""
     return LawParams(
         force_source,
         adapts,
@@ -62,6 +63,7 @@ def _law(ws, force_source, adapts):  # type: ignore[no-untyped-def]
 
 @stage_kernel(inline="always")
 def _law_work(ws):  # type: ignore[no-untyped-def]
+    """The law's scratch (`LawWork`) as views of the workspace."""
     a, b = LAW_WORK0, LAW_WORK0 + 40  # ten 4-vectors (X_dot, e, e_dot, X_dot_r, ..., w), then the rest
     return LawWork(
         ws[a : a + 4], ws[a + 4 : a + 8], ws[a + 8 : a + 12], ws[a + 12 : a + 16], ws[a + 16 : a + 20],
@@ -73,6 +75,7 @@ def _law_work(ws):  # type: ignore[no-untyped-def]
 
 @stage_kernel(inline="always")
 def _scratch(ws):  # type: ignore[no-untyped-def]
+    """The compiled loop's `Workspace` as views of the workspace."""
     k = KIN0
     kin = planar.Kinematics(
         ws[k : k + 4],

@@ -69,6 +69,7 @@ def _parts(ws):  # type: ignore[no-untyped-def]
 
 @stage_kernel(inline="always")
 def _kinematics(ws):  # type: ignore[no-untyped-def]
+    """The plant's body kinematics (`planar.Kinematics`) as views of the workspace."""
     return planar.Kinematics(
         ws[KIN0 : KIN0 + 4],
         ws[KIN0 + 4 : KIN0 + 52].reshape((6, 2, 4)),
@@ -80,6 +81,7 @@ def _kinematics(ws):  # type: ignore[no-untyped-def]
 
 @stage_kernel(inline="always")
 def _dynamics(ws):  # type: ignore[no-untyped-def]
+    """`planar.forward_dynamics_into`'s scratch as views of the workspace (its `zero` stays zero)."""
     d = DYN0
     return planar.DynamicsWork(
         ws[d : d + 16].reshape((4, 4)),
@@ -93,6 +95,7 @@ def _dynamics(ws):  # type: ignore[no-untyped-def]
 
 @stage_kernel(inline="always")
 def _finite(a):  # type: ignore[no-untyped-def]
+    """Whether every entry of the vector a is finite."""
     for i in range(a.shape[0]):  # noqa: SIM110  (a loop, which numba compiles to a few instructions)
         if not np.isfinite(a[i]):
             return False
