@@ -3,12 +3,37 @@ framed when it first reports (issue 11, A7), and a user's orbit or zoom is kept 
 
 from __future__ import annotations
 
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 import pytest
+from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage
 
 from app.ui.camera import CAMERA_OFFSET, FRAMING_SETTLE, USER_HOLD, FollowCamera
+
+
+class FakeConnection:
+    """viser's client connection as `app.ui.camera.translate` uses it: the camera messages it queues."""
+
+    def __init__(self, camera: FakeCamera) -> None:
+        self.camera = camera
+
+    def queue_message(self, message: Any) -> None:
+        if isinstance(message, SetCameraPositionMessage):
+            self.camera.writes += 1
+        elif not isinstance(message, SetCameraLookAtMessage):
+            raise AssertionError(f"not a camera message: {message!r}")
+
+
+class FakeState:
+    """viser's camera state: what the page reported last, or what the server wrote since."""
+
+    def __init__(self, camera: FakeCamera) -> None:
+        self.position = np.array([3.0, 3.0, 3.0])  # a page's default view: far from the robot
+        self.look_at = np.zeros(3)
+        self.update_timestamp = 0.0
+        self.client = SimpleNamespace(_websock_connection=FakeConnection(camera))
 
 
 class FakeCamera:
@@ -17,14 +42,9 @@ class FakeCamera:
 
     def __init__(self) -> None:
         self.reported = False
-        self._position = np.array([3.0, 3.0, 3.0])  # a page's default view: far from the robot
-        self._look_at = np.zeros(3)
-        self.writes = 0
+        self.writes = 0  #: position writes (the setter's, and `translate`'s messages)
         self.callbacks: list[Any] = []
-
-    @property
-    def _state(self) -> Any:
-        return self  # position and look_at, readable as reported
+        self._state = FakeState(self)
 
     def on_update(self, callback: Any) -> None:
         self.callbacks.append(callback)
@@ -40,27 +60,27 @@ class FakeCamera:
     @property
     def position(self) -> np.ndarray:
         assert self.reported
-        return self._position.copy()
+        return self._state.position.copy()
 
     @position.setter
     def position(self, value: Any) -> None:
         value = np.asarray(value, dtype=float)
-        self._look_at = self._look_at + (value - self._position)
-        self._position = value
+        self._state.look_at = self._state.look_at + (value - self._state.position)
+        self._state.position = value
         self.writes += 1
 
     @property
     def look_at(self) -> np.ndarray:
         assert self.reported
-        return self._look_at.copy()
+        return self._state.look_at.copy()
 
     @look_at.setter
     def look_at(self, value: Any) -> None:
-        self._look_at = np.asarray(value, dtype=float)
+        self._state.look_at = np.asarray(value, dtype=float)
 
     def user_sets(self, offset: np.ndarray) -> None:
         """The user orbits/zooms: the page reports a new offset from the same look_at."""
-        self._position = self._look_at + offset
+        self._state.position = self._state.look_at + offset
         self.report()
 
 

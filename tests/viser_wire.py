@@ -277,6 +277,17 @@ class WireSwarm:
         self.clients += clients
         return clients
 
+    def add(self, client: WireClient) -> WireClient:
+        """Connect a client made elsewhere (e.g. a subclass that records more) and keep it reading."""
+
+        async def open_one() -> None:
+            await client.connect()
+            self._tasks[id(client)] = asyncio.get_running_loop().create_task(client.read_forever())
+
+        self.run(open_one())
+        self.clients.append(client)
+        return client
+
     def disconnect(self, clients: list[WireClient]) -> None:
         """Close these connections (as a browser tab closing would)."""
 

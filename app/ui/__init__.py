@@ -3,7 +3,10 @@
 server.py       AppServer (start/stop) and serve() (blocking): binds the port, hands browsers to its mode
 modes/          one object per classroom mode behind `Mode`: OpenMode, PresenterMode (shared.py),
                 LabMode (lab.py) and its WaitingLine (waiting_line.py); Stage (base.py)
-render_loop.py  RenderLoop: one thread rendering every live session at the scene rate
+render_loop.py  RenderLoop: one thread rendering every live session at the scene rate, one wake per round
+shared_frames.py the shared scene's frames encoded once for every viewer (viser's producer, replaced);
+                one_wake: a round's per-viewer messages sent after one wake of viser's event loop
+rota.py         rates that adapt to the room: viewers' cameras and locked panels in turn, within budgets
 session.py      Session: one simulation (SimThread + Commands) with its scene, plots and seats (SeatView)
 seat.py         Seat: one control panel on a session (shared, or one per browser), its lock and downloads
 commands.py     Commands: what GUI callbacks may do (validated settings, load, reset, pause, compare)
@@ -15,7 +18,8 @@ panels.py       the control panel (Run, Controller, Force, Plant tabs, one build
 lessons_view.py the Lessons tab
 sweep_tab.py    the Sweep tab: two settings of the schema, a map, its cells loaded live or as the twin
 sweep_desk.py   SweepDesk: one simulation's background sweep (one worker process), progress and map
-scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle, follow camera
+scene.py        the 3D scene: URDF robot, force arrows, paths, trails, drag handle
+camera.py       the follow camera (FollowCamera) and its cheap translation write
 plots.py        the uPlot charts
 status.py       the status line (pure functions of a Snapshot)
 publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)

@@ -20,6 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import viser
+from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage
+
+from app.ui.rota import Rota
 
 #: Camera position relative to the point it looks at (behind-right of the robot, above) [m].
 CAMERA_OFFSET = np.array([-0.25, -1.6, 1.15])
@@ -39,6 +42,24 @@ USER_HOLD = 1.5
 #: `_steer`) is the user's. Small: each write cancels the motion the page is still smoothing, so the
 #: first report after a drag or wheel step shows only a few centimetres of it.
 USER_MOVE = 0.003
+
+
+def translate(camera: viser.CameraHandle, shift: np.ndarray) -> None:
+    """Move a camera and the point it looks at by `shift` [m]: what `camera.position = ...` does.
+
+    viser's setter recomputes the camera's orientation from scratch (a rotation built from matrices,
+    about 0.2 ms) although a translation leaves it as it is; at 30 Hz per viewer that was most of
+    what a viewer of the shared run cost (benchmarks/bench_presenter.py). The two messages are the
+    setter's, queued one after the other.
+    """
+    state = camera._state
+    connection = state.client._websock_connection
+    position = np.asarray(state.position, dtype=float) + shift
+    look_at = np.asarray(state.look_at, dtype=float) + shift
+    state.position, state.look_at = position, look_at
+    connection.queue_message(SetCameraPositionMessage((float(position[0]), float(position[1]), float(position[2]))))
+    connection.queue_message(SetCameraLookAtMessage((float(look_at[0]), float(look_at[1]), float(look_at[2]))))
+    state.update_timestamp = time.time()
 
 
 def _norm(v: np.ndarray) -> float:
@@ -69,6 +90,9 @@ class FollowCamera:
         self._time = 0.0
         self.clients: dict[int, _Viewer] = {}
         self.pinned: set[int] = set()  #: clients whose camera stays put (they pull on the robot)
+        self.drivers: set[int] = set()  #: clients followed at every update (the teacher); the others in turn
+        self.writes_per_call = 1 << 30  #: viewers besides the drivers steered per update (app.ui.rota)
+        self._rota = Rota()
 
     def frame(self, client: viser.ClientHandle) -> None:
         """Place a new client's camera at CAMERA_OFFSET from the robot once it reports its camera."""
@@ -94,7 +118,10 @@ class FollowCamera:
             gain = 1.0 - math.exp(-min(now - self._time, 1.0) / FOLLOW_TAU)
             self.look = self.look + gain * (target - self.look)
         self._time = now
-        for client, wants in self._viewers():
+        viewers = list(self._viewers())
+        ahead = [v for v in viewers if v[0].client_id in self.drivers]
+        others = [v for v in viewers if v[0].client_id not in self.drivers]
+        for client, wants in ahead + self._rota.turn(others, self.writes_per_call):
             viewer = self.clients.get(client.client_id)
             if viewer is None:
                 viewer = self.clients[client.client_id] = _Viewer(connected=now)
@@ -140,8 +167,11 @@ class FollowCamera:
         if viewer.until is not None and now >= viewer.until:
             viewer.until = None
         if viewer.until is not None:
-            camera.position = self.look + CAMERA_OFFSET  # moves look_at along (viser keeps the offset)
-            camera.look_at = self.look
+            if np.allclose(offset, CAMERA_OFFSET, rtol=0.0, atol=1e-9):  # framed already: only follow
+                translate(camera, self.look + CAMERA_OFFSET - np.asarray(camera.position, dtype=float))
+            else:
+                camera.position = self.look + CAMERA_OFFSET  # moves look_at along (viser keeps the offset)
+                camera.look_at = self.look
             viewer.written = CAMERA_OFFSET.copy()
             return
         if not wants:
@@ -153,7 +183,7 @@ class FollowCamera:
             return
         shift = self.look + viewer.written - np.asarray(camera.position, dtype=float)
         if float(np.max(np.abs(shift))) > 1e-3:
-            camera.position = self.look + viewer.written
+            translate(camera, shift)
             viewer.shift = shift
 
     @staticmethod

@@ -11,9 +11,12 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+
+import viser
 
 from app.ui.session import Session
+from app.ui.shared_frames import one_wake
 
 #: A session whose render fails this many times in a row is no longer rendered.
 RENDER_FAILURES = 10
@@ -28,11 +31,20 @@ class RenderLoop:
         sessions: the live sessions now (asked every round).
         watched: whether any browser is connected.
         rate: rounds per second [Hz].
+        clients: the browsers connected now; what a round queues for them is sent after one wake of
+            viser's event loop (`shared_frames.one_wake`), not one per message.
     """
 
-    def __init__(self, sessions: Callable[[], Sequence[Session]], watched: Callable[[], bool], rate: float) -> None:
+    def __init__(
+        self,
+        sessions: Callable[[], Sequence[Session]],
+        watched: Callable[[], bool],
+        rate: float,
+        clients: Callable[[], Iterable[viser.ClientHandle]] = tuple,
+    ) -> None:
         self._sessions = sessions
         self._watched = watched
+        self._clients = clients
         self.period = 1.0 / rate
         self.errors = 0  #: renders that raised, since the start
         self._halt = threading.Event()
@@ -54,7 +66,8 @@ class RenderLoop:
             start = time.perf_counter()
             try:
                 if self._watched():
-                    self.round(start)
+                    with one_wake(self._clients()):
+                        self.round(start)
             except Exception:
                 self._count_error()
             self._halt.wait(max(0.0, self.period - (time.perf_counter() - start)))

@@ -32,6 +32,7 @@ from app.model.robot import RobotModel, load_robot
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.simulation import warm_up
+from app.ui import shared_frames
 from app.ui.controller_choices import ControllerChoices
 from app.ui.controller_watch import FileWatcher
 from app.ui.lock import default_mode
@@ -87,7 +88,7 @@ class AppServer:
         self.wait_for_client = wait_for_client
         self._halt = threading.Event()
         self.server: viser.ViserServer | None = None
-        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene)
+        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene, self._connected_clients)
         #: Re-loads the scenario's controller file when it is saved (sessions restart on it).
         choices = ControllerChoices.for_recording if replay is not None else ControllerChoices.for_scenario
         self.watcher = FileWatcher(choices(self.scenario).files)
@@ -103,6 +104,7 @@ class AppServer:
         lessons = list(self._lessons) if self._lessons is not None else _discover()
         robot = self.robot = self.robot or load_robot()
         start_lesson = _find_lesson(lessons, self.lesson_slug) if self.lesson_slug else None
+        shared_frames.install()
         self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         try:
             server.gui.configure_theme(
@@ -162,6 +164,9 @@ class AppServer:
         self.stop()
 
     # -- clients ---------------------------------------------------------------------------------
+    def _connected_clients(self) -> list[viser.ClientHandle]:
+        return [] if self.server is None else list(self.server.get_clients().values())
+
     def _watched(self) -> bool:
         server = self.server
         return server is not None and bool(server.get_clients())

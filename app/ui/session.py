@@ -22,6 +22,7 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
+from app.ui import rota
 from app.ui.commands import Commands
 from app.ui.controller_watch import ReloadFollower
 from app.ui.keys import KeyHandler
@@ -67,6 +68,11 @@ class SeatView(Protocol):
     @property
     def follow(self) -> bool:
         """Whether its camera follows the robot."""
+        ...
+
+    @property
+    def locked(self) -> bool:
+        """Whether it only watches (a presenter-mode viewer): its panel and camera get their turn."""
         ...
 
     @property
@@ -145,6 +151,7 @@ class Session:
         self._cursor: float | None = None  #: the timeline's cursor last drawn
         self._handles = True  #: drag handles shown (not during a replay: no force reaches a recording)
         self._due = {"camera": 0.0, "plots": 0.0, "paths": 0.0, "status": 0.0}
+        self._panel_rota = rota.Rota()
         self.scene = RobotScene(target, robot, self._drag_events() if own_handle else None, viewers=self.viewers)
         plot_panel = target.gui.add_panel()
         with plot_panel.add_tab("Plots", viser.Icon.CHART_LINE):
@@ -189,6 +196,12 @@ class Session:
     def _page_size(self, width: int, height: int, client: Any) -> None:
         self.page_fit.fit(width, height, client)
         self.presentations.resize(width, height, client)
+
+    def _refreshed(self, seats: list[SeatView]) -> list[SeatView]:
+        """The seats whose panels are refreshed now: every driving one, the locked ones in turn (app.ui.rota)."""
+        locked = [s for s in seats if s.locked]
+        turns = rota.per_call(rota.PANEL_REFRESHES, self.rates.status)
+        return [s for s in seats if not s.locked] + self._panel_rota.turn(locked, turns)
 
     def viewers(self) -> Iterator[tuple[viser.ClientHandle, bool]]:
         """(client, follow?) for every browser watching this session."""
@@ -294,6 +307,8 @@ class Session:
         camera = now >= due["camera"]
         if camera:
             due["camera"] = now + 1.0 / rates.camera
+            self.scene.camera.drivers = {s.client.client_id for s in self.seats if s.client and not s.locked}
+            self.scene.camera.writes_per_call = rota.per_call(rota.CAMERA_WRITES, rates.camera)
         # One atomic block per session and frame: viser wakes its event loop once (at the end),
         # not once per message; every wake-up costs a GIL hand-over, and with one thread per
         # student those add up (benchmarks/bench_lab.py).
@@ -318,7 +333,7 @@ class Session:
                 due["status"] = now + 1.0 / rates.status
                 lesson = self.commands.lesson
                 scored = self.runner.sim.recorder.array() if lesson and lesson.challenge_bound else None
-                for seat in self.seats:
+                for seat in self._refreshed(self.seats):
                     seat.refresh(own, self.arm_limits, scored)
                 if self.presentations.active():
                     self.presentations.show_status(status_markdown(live, self.arm_limits))
