@@ -42,7 +42,7 @@ def pieces(path: Path) -> None:
     """µs per piece of one RK4 stage at the paper's initial state (in this process, as a worker runs them)."""
     sim = Simulation(Scenario(controller="none", duration=1.0))
     law = sim.law
-    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, law.gains)
     loop = StudentLoop(student.load(path), model, law, sim.plant, sim.limits)
     ref = np.array(sim.reference.sample(np.array([0.0]))).reshape(3, 4)
     ref.flags.writeable = False

@@ -1,8 +1,11 @@
-"""Controller gains Lambda, K, K_f, K_u (diagonal) with the paper's section 5 defaults."""
+"""Controller gains Lambda, K, K_f, K_u (diagonal): the one container they travel in, Scenario to law.
+
+Their defaults (the paper's section 5) are the Scenario's (app.sim.scenario), written there once.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,9 +24,8 @@ def _diag(value: float | tuple[float, ...] | list[float] | np.ndarray, n: int, n
     return arr
 
 
-@dataclass(frozen=True)
-class Gains:
-    """Diagonals of the gain matrices. Scalars mean the same value on every axis.
+class Gains(NamedTuple):
+    """Diagonals of the gain matrices, per axis (a NamedTuple: the compiled law reads it as it is).
 
     Attributes:
         lam: Lambda of Eq. (24), [1/s], 4 axes (x_ee, y_ee, x_p, y_p).
@@ -32,14 +34,14 @@ class Gains:
         Ku: K_u of Eq. (45), 8 parameters (Psi order).
     """
 
-    lam: np.ndarray = field(default_factory=lambda: np.full(4, 2.0))
-    K: np.ndarray = field(default_factory=lambda: np.full(4, 100.0))
-    Kf: np.ndarray = field(default_factory=lambda: np.full(2, 5e-3))
-    Ku: np.ndarray = field(default_factory=lambda: np.full(8, 2.0))
+    lam: np.ndarray
+    K: np.ndarray
+    Kf: np.ndarray
+    Ku: np.ndarray
 
     @classmethod
-    def make(cls, lam: object = 2.0, K: object = 100.0, Kf: object = 5e-3, Ku: object = 2.0) -> Gains:
-        """Validated gains from scalars or per-axis sequences."""
+    def make(cls, lam: object, K: object, Kf: object, Ku: object) -> Gains:
+        """Validated gains from scalars or per-axis sequences (a scalar means the same on every axis)."""
         return cls(
             lam=_diag(lam, 4, "Lambda"),  # type: ignore[arg-type]
             K=_diag(K, 4, "K"),  # type: ignore[arg-type]

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from app.control.controllers import ForceSource
+from app.control.gains import Gains
 from app.model import planar
 from app.model.linalg import matvec_into, rmatvec_into, stage_kernel
 from app.model.planar import ARM_BASE, EE, N_BETA, row_dot
@@ -30,11 +31,29 @@ class LawParams(NamedTuple):
     geo: np.ndarray  #: [r, b, d, L_a, L_1, L_2] from the URDF
     Pi: np.ndarray  #: (10, 8) beta = Pi Psi for the URDF's link centres of mass
     psi_nominal: np.ndarray  #: (8,) the model used when not adapting
-    lam: np.ndarray  #: (4,) Lambda diagonal
-    K: np.ndarray  #: (4,) K diagonal
-    Kf: np.ndarray  #: (2,) K_f diagonal
-    Ku: np.ndarray  #: (8,) K_u diagonal
+    gains: Gains  #: the Scenario's Lambda, K, K_f, K_u diagonals
     tau_max: np.ndarray  #: (4,) motor torque limits [N m]; inf = none
+
+    # Read-only views of `gains` for Python callers (the compiled law reads law.gains itself).
+    @property
+    def lam(self) -> np.ndarray:
+        """(4,) Lambda diagonal."""
+        return self.gains.lam
+
+    @property
+    def K(self) -> np.ndarray:
+        """(4,) K diagonal."""
+        return self.gains.K
+
+    @property
+    def Kf(self) -> np.ndarray:
+        """(2,) K_f diagonal."""
+        return self.gains.Kf
+
+    @property
+    def Ku(self) -> np.ndarray:
+        """(8,) K_u diagonal."""
+        return self.gains.Ku
 
 
 class LawWork(NamedTuple):
@@ -114,12 +133,13 @@ def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot
     tau = Y_c Psi + J_e^T K s - J^T F_hat needs no inverse transpose.
     """
     X, P, P_dot, u, rates = kin
+    gains = law.gains
     for i in range(2):
         work.X_dot[i] = row_dot(P, EE, i, eta_dot)
         work.X_dot[2 + i] = row_dot(P, ARM_BASE, i, eta_dot)
     # The helpers get single arrays: passing a tuple costs a reference count per member.
     filtered_error_into(
-        X, work.X_dot, Xd, Xd_dot, Xd_ddot, law.lam, work.e, work.e_dot, work.X_dot_r, work.X_ddot_r, work.s
+        X, work.X_dot, Xd, Xd_dot, Xd_ddot, gains.lam, work.e, work.e_dot, work.X_dot_r, work.X_ddot_r, work.s
     )
     reference_velocity_into(P, P_dot, work.X_dot_r, work.X_ddot_r, work.eta_dot_r, work.eta_ddot_r, work.rhs)
     planar.reduced_regressor_into(P, P_dot, u, rates, law.geo, work.eta_ddot_r, work.eta_dot_r, work.Y)
@@ -135,16 +155,16 @@ def control_law_into(kin, eta_dot, F_hat, psi_hat, F_sensor, Xd, Xd_dot, Xd_ddot
         else:
             work.F_used[i] = 0.0
         # force_adaptation, (34)/(44): E_x^T s = s_ee
-        work.F_hat_dot[i] = -work.s[i] / law.Kf[i] if law.force_source == FORCE_ESTIMATE else 0.0
+        work.F_hat_dot[i] = -work.s[i] / gains.Kf[i] if law.force_source == FORCE_ESTIMATE else 0.0
     matvec_into(work.Y, work.beta, work.tau)  # Y_c Psi = Y_beta (Pi Psi): two small products
-    _torque_into(P, law.K, law.tau_max, work.s, work.F_used, work.tau)
+    _torque_into(P, gains.K, law.tau_max, work.s, work.F_used, work.tau)
     if law.adapts:
         # parameter_adaptation, (45): Y^T s = Pi^T Y_beta^T J_e^-1 s
         planar.solve_extended_jacobian_into(P, work.s, work.w)
         rmatvec_into(work.Y, work.w, work.Yw)
         rmatvec_into(law.Pi, work.Yw, work.psi_hat_dot)
         for i in range(8):
-            work.psi_hat_dot[i] /= law.Ku[i]
+            work.psi_hat_dot[i] /= gains.Ku[i]
     else:
         for i in range(8):
             work.psi_hat_dot[i] = 0.0

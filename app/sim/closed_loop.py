@@ -91,16 +91,17 @@ def lyapunov(w, M_c, e, F, F_hat, psi, psi_hat, law):  # type: ignore[no-untyped
     A diagnostic of the simulator, not part of any controller: it uses the true M_x
     (s^T M_x s = w^T M_c w with w = J_e^-1 s and the true M_c), the true force and the true Psi.
     """
+    gains = law.gains
     eKe = 0.0
     for i in range(4):
-        eKe += law.lam[i] * law.K[i] * e[i] * e[i]
+        eKe += gains.lam[i] * gains.K[i] * e[i] * e[i]
     V = 0.5 * quadratic_form(M_c, w) + eKe
     if law.force_source == FORCE_ESTIMATE:
         for i in range(2):
-            V += 0.5 * law.Kf[i] * (F[i] - F_hat[i]) ** 2
+            V += 0.5 * gains.Kf[i] * (F[i] - F_hat[i]) ** 2
     if law.adapts:
         for i in range(8):
-            V += 0.5 * law.Ku[i] * (psi[i] - psi_hat[i]) ** 2
+            V += 0.5 * gains.Ku[i] * (psi[i] - psi_hat[i]) ** 2
     return V
 
 

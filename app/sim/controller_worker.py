@@ -61,7 +61,7 @@ class _Runs:
 
     def make_loop(self, law: Any, plant: Any, limits: Any) -> StudentLoop:
         assert self.controller is not None, "no file loaded"
-        model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+        model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, law.gains)
         old = self.loop
         self.loop = StudentLoop(self.controller, model, law, plant, limits)
         if old is not None:

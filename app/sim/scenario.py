@@ -9,19 +9,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from app.control.controllers import CONTROLLERS, is_controller_file
+from app.control.controllers import CONTROLLERS, is_controller_file, sensor_note
 from app.control.gains import Gains
+from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
 from app.model.dynamics import SINGULAR_SIN_THETA2
+from app.sim.forces import force_types
 from app.sim.recorder import COLUMNS
-from app.sim.settings import SCENARIO_SETTINGS
+from app.sim.schema import Setting, declare, declared
 
-_VECTOR_FIELDS = tuple(s.field for s in SCENARIO_SETTINGS if s.kind == "vector")
 #: Memory per recorder row [bytes]: one float64 per column.
 ROW_BYTES = 8 * len(COLUMNS)
 
@@ -32,35 +34,202 @@ PAPER_Q0: tuple[float, ...] = (0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4, -ma
 _FORCE_ALIASES = {"external": "drag"}
 #: A run's rows are held in memory: refuse one that would need more than this many [rows].
 MAX_ROWS = 5_000_000
+#: The force sliders' range [N].
+_F = (-150.0, 150.0)
+
+
+def _controllers() -> Sequence[str]:
+    return tuple(CONTROLLERS)
+
+
+def _trajectories() -> Sequence[str]:
+    return tuple(TRAJECTORIES)
+
+
+def _forces() -> Sequence[str]:
+    return force_types(live=True)
+
+
+def _headless_forces() -> Sequence[str]:
+    return force_types(live=False)
+
+
+def _gain(
+    default: float, label: str, help: str, unit: str, n: int, flag: str, metavar: str, gui: tuple[float, float], eq: str
+) -> Any:
+    """A diagonal gain of the Controller tab: 1 value (x identity) or n, positive, on a log slider."""
+    return declare((default,), label, help, kind="vector", unit=unit, lo=0.0, lo_open=True, sizes=(1, n), flag=flag,
+                   metavar=metavar, tab="Controller", gui_range=gui, log=True, eq=eq)  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything that defines a run. Defaults are the paper's section 5 with Theorem 3."""
+    """Everything that defines a run. Defaults are the paper's section 5 with Theorem 3.
 
-    controller: str = "adaptive"  #: none | measured | estimated | adaptive | path/to/file.py (app.control.student)
-    trajectory: str = "paper"  #: paper | circle | exciting | hold
-    force: str = "constant"  #: none | constant | sine | square | drag (the live handle)
-    force_x: float = 50.0  #: F_0 x component [N]
-    force_y: float = 20.0  #: F_0 y component [N]
-    force_period: float = 10.0  #: period of the sine and square forces [s]
-    duration: float = 30.0  #: simulated time [s]
-    dt: float = 1e-3  #: RK4 step [s]
-    log_dt: float = 1e-2  #: recorder period [s]
-    lam: tuple[float, ...] = (2.0,)  #: Lambda diagonal (1 value = scalar x I)
-    K: tuple[float, ...] = (100.0,)  #: K diagonal
-    Kf: tuple[float, ...] = (5e-3,)  #: K_f diagonal
-    Ku: tuple[float, ...] = (2.0,)  #: K_u diagonal
-    payload: float = 0.0  #: point mass at the end-effector the controller is not told about [kg]
-    param_scale: float = 1.0  #: plant masses and inertias x this, unknown to the controller
-    sensor_noise: float = 0.0  #: force sensor noise, standard deviation per axis [N] (measured)
-    sensor_bias: tuple[float, float] = (0.0, 0.0)  #: force sensor bias [N] (measured)
-    torque_limit: float = math.inf  #: per-motor torque limit [N m]; inf = none
-    q0: tuple[float, ...] = PAPER_Q0  #: initial configuration
-    psi_hat0: tuple[float, ...] | None = None  #: initial Psi_hat (adaptive); None = zeros
-    singular_sin: float = SINGULAR_SIN_THETA2  #: stop when |sin(theta_2)| drops below this
-    seed: int = 0  #: sensor-noise seed
-    extra: dict[str, Any] = field(default_factory=dict)  #: free-form notes carried into outputs
+    Each field is a setting, declared here once (`app.sim.schema.declare`): its default, and what the
+    Scenario's validation, `mm-lab run`'s flag, a link's parameter and the panel's widget make of it.
+    Fields are in the order of `mm-lab run --help` (and the docs' generated usage).
+    """
+
+    controller: str = declare(
+        "adaptive",
+        "controller",
+        "which of the paper's four controllers runs",
+        kind="choice",
+        choices=_controllers,
+        flag="--controller",
+        tab="Controller",
+    )
+    trajectory: str = declare(
+        "paper",
+        "trajectory",
+        "the desired motion X_d(t) of the end-effector and the platform point",
+        kind="choice",
+        choices=_trajectories,
+        flag="--trajectory",
+        tab="Run",
+    )
+    force: str = declare(
+        "constant",
+        "force",
+        "the external force F(t) on the end-effector",
+        kind="choice",
+        choices=_forces,
+        cli_choices=_headless_forces,
+        flag="--force",
+        tab="Force",
+    )
+    force_x: float = declare(
+        50.0, "F_x", "F_0 x component", unit="N", flag="--force-x", metavar="N", tab="Force", gui_range=_F, step=1.0
+    )
+    force_y: float = declare(
+        20.0, "F_y", "F_0 y component", unit="N", flag="--force-y", metavar="N", tab="Force", gui_range=_F, step=1.0
+    )
+    force_period: float = declare(
+        10.0,
+        "period",
+        "period of the sine and square forces",
+        unit="s",
+        lo=0.0,
+        lo_open=True,
+        flag="--force-period",
+        metavar="S",
+        tab="Force",
+        gui_range=(1.0, 30.0),
+        step=0.5,
+    )
+    duration: float = declare(
+        30.0, "duration", "simulated time", unit="s", lo=0.0, lo_open=True, hi=86400.0, flag="--duration", metavar="S"
+    )
+    dt: float = declare(1e-3, "dt", "RK4 step", unit="s", lo=0.0, lo_open=True, hi=0.05, flag="--dt", metavar="S")
+    log_dt: float = declare(
+        1e-2,
+        "log_dt",
+        "CSV row period (a whole multiple of dt)",
+        unit="s",
+        lo=0.0,
+        lo_open=True,
+        flag="--log-dt",
+        metavar="S",
+    )
+    lam: tuple[float, ...] = _gain(
+        2.0, "Λ", "how fast errors decay on s = 0", "1/s", 4, "--lambda", "L", (0.2, 20.0), "Eq. (24)"
+    )
+    K: tuple[float, ...] = _gain(100.0, "K", "feedback on s", "N s/m", 4, "--k", "K", (10.0, 1e4), "Eq. (26)")
+    Kf: tuple[float, ...] = _gain(
+        5e-3, "K_f", "F̂ moves at rate s / K_f (smaller: faster)", "", 2, "--kf", "KF", (1e-8, 1e-1), "Eq. (34)"
+    )
+    Ku: tuple[float, ...] = _gain(
+        2.0, "K_u", "Ψ̂ moves at rate Yᵀs / K_u (larger: slower)", "", 8, "--ku", "KU", (0.1, 100.0), "Eq. (45)"
+    )
+    payload: float = declare(
+        0.0,
+        "payload",
+        "point mass at the end-effector the controller is not told about",
+        unit="kg",
+        lo=0.0,
+        hi=1000.0,
+        flag="--payload",
+        metavar="KG",
+        tab="Plant",
+        gui_range=(0.0, 10.0),
+        step=0.1,
+    )
+    param_scale: float = declare(
+        1.0,
+        "mass ×",
+        "every plant mass and inertia × this, unknown to the controller",
+        lo=0.01,
+        hi=100.0,
+        flag="--param-scale",
+        metavar="X",
+        tab="Plant",
+        gui_range=(0.25, 3.0),
+        step=0.05,
+    )
+    sensor_noise: float = declare(
+        0.0,
+        "sensor σ",
+        "force sensor noise, standard deviation per axis",
+        unit="N",
+        lo=0.0,
+        flag="--sensor-noise",
+        metavar="N",
+        tab="Plant",
+        gui_range=(0.0, 20.0),
+        step=0.5,
+        cli_help=sensor_note,
+    )
+    sensor_bias: tuple[float, float] = declare(
+        (0.0, 0.0),
+        "sensor bias",
+        "force sensor bias",
+        kind="vector",
+        unit="N",
+        sizes=(2,),
+        flag="--sensor-bias",
+        metavar=("FX", "FY"),
+        tab="Plant",
+        gui_range=(-20.0, 20.0),
+        step=0.5,
+        components=("sensor bias x [N]", "sensor bias y [N]"),
+        cli_help=sensor_note,
+    )
+    torque_limit: float = declare(
+        math.inf,
+        "torque limit",
+        "per-motor torque limit",
+        unit="N m",
+        lo=0.0,
+        lo_open=True,
+        allow_inf=True,
+        flag="--torque-limit",
+        metavar="NM",
+    )
+    seed: int = declare(0, "seed", "sensor-noise seed", kind="int", lo=0.0, flag="--seed")
+    psi_hat0: tuple[float, ...] | None = declare(
+        None,
+        "Ψ̂(0)",
+        "initial Ψ̂ of the adaptive controller, in the order m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2; default zeros",
+        kind="vector",
+        sizes=(8,),
+        optional=True,
+        flag="--psi-hat0",
+        metavar="P",
+    )
+    # -- files and lessons only (no flag, no widget) ----------------------------------------------
+    q0: tuple[float, ...] = declare(
+        PAPER_Q0, "q(0)", "initial configuration [x_c, y_c, φ, θ_r, θ_l, θ_1, θ_2]", kind="vector", sizes=(7,)
+    )
+    singular_sin: float = declare(
+        SINGULAR_SIN_THETA2,
+        "singular |sin θ₂|",
+        "stop when |sin θ₂| drops below this",
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
+    )
+    extra: dict[str, Any] = field(default_factory=dict)  #: free-form notes carried into outputs (not a setting)
 
     def __post_init__(self) -> None:
         if self.force in _FORCE_ALIASES:
@@ -73,7 +242,7 @@ class Scenario:
         self.gains()  # validates the gains
 
     def _check_together(self) -> None:
-        """The rules that involve more than one field (each field's own range is in app.sim.settings)."""
+        """The rules that involve more than one field (each field's own range is on its declaration)."""
         if self.duration < self.dt:
             raise ConfigError(f"duration ({self.duration} s) must be at least one step dt ({self.dt} s)")
         ratio = self.log_dt / self.dt
@@ -129,4 +298,7 @@ class Scenario:
         return cls(**kw)
 
 
+#: The Settings of the Scenario's fields, in field order (app.sim.settings adds the live app's knobs).
+SCENARIO_SETTINGS: tuple[Setting, ...] = declared(Scenario)
+_VECTOR_FIELDS = tuple(s.field for s in SCENARIO_SETTINGS if s.kind == "vector")
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)

@@ -92,7 +92,6 @@ class Simulation:
         g = self.robot.geometry
         student = is_controller_file(sc.controller)
         spec = self.student.spec if student and self.student else controller_spec("none" if student else sc.controller)
-        gains = sc.gains()
         psi_nominal = psi_from_model(self.robot.model)
         self.law = LawParams(
             force_source=int(spec.force_source),
@@ -100,10 +99,7 @@ class Simulation:
             geo=g.as_array(),
             Pi=psi_to_beta(g.L_c1, g.L_c2),
             psi_nominal=psi_nominal,
-            lam=gains.lam,
-            K=gains.K,
-            Kf=gains.Kf,
-            Ku=gains.Ku,
+            gains=sc.gains(),
             tau_max=np.full(4, sc.torque_limit),
         )
         plant_model = PlantModification(sc.payload, sc.param_scale).apply(self.robot)

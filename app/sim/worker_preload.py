@@ -35,7 +35,7 @@ def warm() -> None:
     """
     sim = Simulation(Scenario(controller="none"))
     law = sim.law
-    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, law.gains)
     ctrl = LoadedController(Path("<warm-up>"), "warm-up", 0, _control, None, 0.0)
     loop = StudentLoop(ctrl, model, law, sim.plant, sim.limits)
     starts, hs, _ = sim._plan(0, 2)

@@ -20,6 +20,7 @@ from typing import Any
 import viser
 
 from app.control.controllers import sensor_note
+from app.control.gains import Gains
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
 from app.ui.commands import Commands
@@ -274,7 +275,8 @@ def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> di
         "(the plots get a chart of both errors); choosing restarts both at t = 0",
     )
     gains = add_tab_settings(gui, "Controller", value, bounds, skip=("controller",))
-    paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint="Λ=2, K=100, K_f=5e-3, K_u=2")
+    paper = ", ".join(f"{setting(n).label}={getattr(PAPER, n)[0]:g}" for n in Gains._fields)
+    paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint=paper)
     widgets = {"controller": controller, **gains}
     return {
         "controller": controller.handles[0],
@@ -367,7 +369,7 @@ def _wire(p: Panels, commands: Commands) -> None:
     )
 
     def on_paper(_: Any) -> None:
-        sc = commands.change(lam=PAPER.lam, K=PAPER.K, Kf=PAPER.Kf, Ku=PAPER.Ku)
+        sc = commands.change(**{n: getattr(PAPER, n) for n in Gains._fields})
         p.show(sc)
 
     p.paper_gains.on_click(live(on_paper))
