@@ -1,10 +1,16 @@
-"""The docs' "how to add" recipes (docs/architecture.md), done for real: a force profile and a controller are one
-entry each, and what they mean (steady or not, its title, whether it reads the sensor) lives on them, never
-switched on their names elsewhere."""
+"""The docs' "how to add" recipes (docs/architecture.md), done for real: a setting is one Scenario field, a force
+profile and a controller are one entry each, and what they mean (steady or not, its title, whether it reads the
+sensor) lives on them, never switched on their names elsewhere."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+import re
+import subprocess
+import sys
+import textwrap
+from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -19,6 +25,46 @@ from app.sim.forces import FORCE_PROFILES, ForceSettings
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.ui.publish.page import scenario_rows
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _recipe_field() -> str:
+    """The field that docs/architecture.md's "How to add a setting" tells a reader to add, verbatim."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    recipe = text[text.index("**How to add a setting.**") :]
+    block = re.search(r"```python\n(.*?)```", recipe[: recipe.index("**How to add a force profile.**")], re.S)
+    assert block is not None, "the setting recipe shows its field in a python block"
+    return textwrap.indent(block.group(1), "    ")  # a field of the class body
+
+
+def test_a_new_setting_is_one_scenario_field(tmp_path: Path) -> None:
+    """The recipe performed: the docs' field added to Scenario (in a process of its own, as if scenario.py had been
+    edited) gets a flag with help and default, validation, the CSV's scenario line and --from, a sweep axis, a link
+    parameter and a bounded, locked, wired widget, with nothing else edited."""
+    source = _recipe_field()
+    name = re.match(r"\s*(\w+):", source).group(1)  # type: ignore[union-attr]
+    assert name not in {f.name for f in fields(Scenario)}  # new, not an existing field moved
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "recipe_setting.py"), source, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    value, flag = got["value"], got["flag"]
+    assert (got["field"], flag, value) == ("sensor_lag", "--sensor-lag", 0.25)
+    assert got["run"] == got["serve"] == value and got["default"] == 0.0  # the flag, on run and serve
+    assert got["help"].startswith("--sensor-lag S sensor lag [s]: time constant") and "default 0" in got["help"]
+    assert "sensor_lag must be >= 0 and <= 1 [s], got 1e+09" in got["too_high"]  # validation, from the declaration
+    assert "sensor_lag must be" in got["from_dict_too_low"]
+    assert got["csv_line"] == got["read_csv"] == got["from"] == value  # the CSV's scenario line, replayed
+    assert got["sweep"] == "sensor_lag" and got["sweep_tab"]  # mm-lab sweep --vary and the Sweep tab's axes
+    assert got["link"] == {"sensor_lag": value} and got["link_query"] == "?sensor-lag=0.25"  # a link parameter
+    assert any(n.startswith("sensor-lag='-5'") for n in got["link_bad"]), got["link_bad"]
+    assert got["label"] == "sensor lag [s]" and got["range"] == [0.0, 0.5]  # the Plant tab's slider
+    assert got["locked_with_the_panel"] and got["set"] == value  # a locked panel disables it; it sets the run
 
 
 @dataclass(frozen=True)

@@ -140,3 +140,18 @@ def test_every_cli_error_has_one_prefix(argv: list[str], capsys: pytest.CaptureF
         main(argv)
     err = capsys.readouterr().err.strip()
     assert info.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("mm-lab: error: "), err
+
+
+def test_a_setting_is_declared_on_its_field_and_the_gains_travel_in_one_container() -> None:
+    """One declaration per setting (its default and its Setting on the Scenario field); Gains has no defaults of
+    its own, and the law gets the Scenario's gains as one Gains."""
+    from app.control.gains import Gains
+    from app.sim.schema import SETTING_KEY
+
+    for f in dataclasses.fields(Scenario):
+        if f.name != "extra":
+            assert f.metadata[SETTING_KEY].label == setting(f.name).label, f.name
+    assert Gains._field_defaults == {}
+    law = Simulation(Scenario(Kf=(1e-3, 2e-3), duration=0.01)).law
+    assert isinstance(law.gains, Gains) and np.array_equal(law.gains.Kf, [1e-3, 2e-3])
+    assert np.array_equal(law.gains.K, Scenario().gains().K)

@@ -11,6 +11,9 @@ import numpy as np
 
 from app.errors import ConfigError
 
+#: How many axes each gain's diagonal has (a scalar stands for all of them).
+AXES: dict[str, int] = {"lam": 4, "K": 4, "Kf": 2, "Ku": 8}
+
 
 def _diag(value: float | tuple[float, ...] | list[float] | np.ndarray, n: int, name: str) -> np.ndarray:
     """A scalar gain means gain x identity; a sequence gives the diagonal per axis."""
@@ -43,8 +46,8 @@ class Gains(NamedTuple):
     def make(cls, lam: object, K: object, Kf: object, Ku: object) -> Gains:
         """Validated gains from scalars or per-axis sequences (a scalar means the same on every axis)."""
         return cls(
-            lam=_diag(lam, 4, "Lambda"),  # type: ignore[arg-type]
-            K=_diag(K, 4, "K"),  # type: ignore[arg-type]
-            Kf=_diag(Kf, 2, "K_f"),  # type: ignore[arg-type]
-            Ku=_diag(Ku, 8, "K_u"),  # type: ignore[arg-type]
+            lam=_diag(lam, AXES["lam"], "Lambda"),  # type: ignore[arg-type]
+            K=_diag(K, AXES["K"], "K"),  # type: ignore[arg-type]
+            Kf=_diag(Kf, AXES["Kf"], "K_f"),  # type: ignore[arg-type]
+            Ku=_diag(Ku, AXES["Ku"], "K_u"),  # type: ignore[arg-type]
         )

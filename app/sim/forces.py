@@ -285,7 +285,7 @@ class ForceSettings(Protocol):
 
 
 #: Every force profile by name, and how to build it from the scenario's settings. A new profile is
-#: its class and one entry here (plus a Setting in app.sim.settings for each parameter it adds).
+#: its class and one entry here (plus a declared Scenario field for each parameter it adds).
 FORCE_PROFILES: dict[str, Callable[[ForceSettings], ForceProfile]] = {
     NoForce.name: lambda s: NoForce(),
     ConstantForce.name: lambda s: ConstantForce((s.force_x, s.force_y)),

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from app.control.controllers import CONTROLLERS, is_controller_file, sensor_note
-from app.control.gains import Gains
+from app.control.gains import AXES, Gains
 from app.control.references import TRAJECTORIES
 from app.errors import ConfigError
 from app.model.dynamics import SINGULAR_SIN_THETA2
@@ -57,7 +57,7 @@ def _headless_forces() -> Sequence[str]:
 def _gain(
     default: float, label: str, help: str, unit: str, n: int, flag: str, metavar: str, gui: tuple[float, float], eq: str
 ) -> Any:
-    """A diagonal gain of the Controller tab: 1 value (x identity) or n, positive, on a log slider."""
+    """A diagonal gain of the Controller tab (app.control.gains): 1 value (x identity) or n, positive, log slider."""
     return declare((default,), label, help, kind="vector", unit=unit, lo=0.0, lo_open=True, sizes=(1, n), flag=flag,
                    metavar=metavar, tab="Controller", gui_range=gui, log=True, eq=eq)  # fmt: skip
 
@@ -133,14 +133,14 @@ class Scenario:
         metavar="S",
     )
     lam: tuple[float, ...] = _gain(
-        2.0, "Λ", "how fast errors decay on s = 0", "1/s", 4, "--lambda", "L", (0.2, 20.0), "Eq. (24)"
+        2.0, "Λ", "how fast errors decay on s = 0", "1/s", AXES["lam"], "--lambda", "L", (0.2, 20.0), "Eq. (24)"
     )
-    K: tuple[float, ...] = _gain(100.0, "K", "feedback on s", "N s/m", 4, "--k", "K", (10.0, 1e4), "Eq. (26)")
+    K: tuple[float, ...] = _gain(100.0, "K", "feedback on s", "N s/m", AXES["K"], "--k", "K", (10.0, 1e4), "Eq. (26)")
     Kf: tuple[float, ...] = _gain(
-        5e-3, "K_f", "F̂ moves at rate s / K_f (smaller: faster)", "", 2, "--kf", "KF", (1e-8, 1e-1), "Eq. (34)"
+        5e-3, "K_f", "F̂ moves at rate s / K_f (smaller: faster)", "", AXES["Kf"], "--kf", "KF", (1e-8, 1e-1), "Eq. (34)"
     )
     Ku: tuple[float, ...] = _gain(
-        2.0, "K_u", "Ψ̂ moves at rate Yᵀs / K_u (larger: slower)", "", 8, "--ku", "KU", (0.1, 100.0), "Eq. (45)"
+        2.0, "K_u", "Ψ̂ moves at rate Yᵀs / K_u (larger: slower)", "", AXES["Ku"], "--ku", "KU", (0.1, 100.0), "Eq. (45)"
     )
     payload: float = declare(
         0.0,

@@ -1,9 +1,9 @@
-"""The panel's widget of each declared Setting (app/sim/settings.py): made, bounded, shown and read alike.
+"""The panel's widget of each declared Setting (app.sim.settings): made, bounded, shown and read alike.
 
 A Setting becomes a dropdown (choice), a log slider with a value box (log), or a slider per GUI
 component (one for a scalar, or for a gain's scalar value; several for a vector such as the sensor
 bias). Its range and options are registered with `Bounds` here, so the panel keeps no table of
-ranges of its own: a new slider is one `Setting(...)` declaration.
+ranges of its own: a new slider is one declared Scenario field (or a live `Setting(...)`).
 """
 
 from __future__ import annotations
