@@ -1,12 +1,18 @@
-"""Controller gains Lambda, K, K_f, K_u (diagonal) with the paper's section 5 defaults."""
+"""Controller gains Lambda, K, K_f, K_u (diagonal): the one container they travel in, Scenario to law.
+
+Their defaults (the paper's section 5) are the Scenario's (app.sim.scenario), written there once.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from app.errors import ConfigError
+
+#: How many axes each gain's diagonal has (a scalar stands for all of them).
+AXES: dict[str, int] = {"lam": 4, "K": 4, "Kf": 2, "Ku": 8}
 
 
 def _diag(value: float | tuple[float, ...] | list[float] | np.ndarray, n: int, name: str) -> np.ndarray:
@@ -21,9 +27,8 @@ def _diag(value: float | tuple[float, ...] | list[float] | np.ndarray, n: int, n
     return arr
 
 
-@dataclass(frozen=True)
-class Gains:
-    """Diagonals of the gain matrices. Scalars mean the same value on every axis.
+class Gains(NamedTuple):
+    """Diagonals of the gain matrices, per axis (a NamedTuple: the compiled law reads it as it is).
 
     Attributes:
         lam: Lambda of Eq. (24), [1/s], 4 axes (x_ee, y_ee, x_p, y_p).
@@ -32,17 +37,17 @@ class Gains:
         Ku: K_u of Eq. (45), 8 parameters (Psi order).
     """
 
-    lam: np.ndarray = field(default_factory=lambda: np.full(4, 2.0))
-    K: np.ndarray = field(default_factory=lambda: np.full(4, 100.0))
-    Kf: np.ndarray = field(default_factory=lambda: np.full(2, 5e-3))
-    Ku: np.ndarray = field(default_factory=lambda: np.full(8, 2.0))
+    lam: np.ndarray
+    K: np.ndarray
+    Kf: np.ndarray
+    Ku: np.ndarray
 
     @classmethod
-    def make(cls, lam: object = 2.0, K: object = 100.0, Kf: object = 5e-3, Ku: object = 2.0) -> Gains:
-        """Validated gains from scalars or per-axis sequences."""
+    def make(cls, lam: object, K: object, Kf: object, Ku: object) -> Gains:
+        """Validated gains from scalars or per-axis sequences (a scalar means the same on every axis)."""
         return cls(
-            lam=_diag(lam, 4, "Lambda"),  # type: ignore[arg-type]
-            K=_diag(K, 4, "K"),  # type: ignore[arg-type]
-            Kf=_diag(Kf, 2, "K_f"),  # type: ignore[arg-type]
-            Ku=_diag(Ku, 8, "K_u"),  # type: ignore[arg-type]
+            lam=_diag(lam, AXES["lam"], "Lambda"),  # type: ignore[arg-type]
+            K=_diag(K, AXES["K"], "K"),  # type: ignore[arg-type]
+            Kf=_diag(Kf, AXES["Kf"], "K_f"),  # type: ignore[arg-type]
+            Ku=_diag(Ku, AXES["Ku"], "K_u"),  # type: ignore[arg-type]
         )
