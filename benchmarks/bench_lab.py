@@ -102,8 +102,11 @@ def row(n: str, r: dict[str, float]) -> str:
     )
 
 
-def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) -> list[str]:
-    """n real pages among the raw clients: their clocks as read from the page."""
+def browsers(
+    url: str, n: int, seconds: float, pid: int, raw: list[WireClient], screenshots: Path | None = None
+) -> list[str]:
+    """n real pages among the raw clients: their clocks as read from the page (and their views saved
+    as PNGs in `screenshots`, three per page, 1 s apart)."""
     from playwright.sync_api import sync_playwright
 
     lines = []
@@ -131,6 +134,12 @@ def browsers(url: str, n: int, seconds: float, pid: int, raw: list[WireClient]) 
                 time.sleep(0.5)
             r = window.close()
             fps = [page.evaluate(RAF_FPS) for page in pages]
+            if screenshots is not None:
+                screenshots.mkdir(parents=True, exist_ok=True)
+                for shot in range(3):
+                    for k, page in enumerate(pages):
+                        page.screenshot(path=str(screenshots / f"page{k + 1}-{shot}.png"))
+                    time.sleep(1.0)
             lines.append(row(f"{len(raw)}+{n}", r))
             for k, (trace, f) in enumerate(zip(samples, fps, strict=True)):
                 w, t = np.array(trace).T

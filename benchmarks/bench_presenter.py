@@ -13,7 +13,8 @@ Starts `python -m app serve --presenter` (the real command) in a subprocess, the
 Per N it prints the server's CPU [% of one core, all its processes], the viewers' frames/s (10th
 percentile / median), the probes' robot redraws/s and clock, frame lateness and drag latency
 (median / 90th percentile) and the load average. --browsers K adds K real pages (headless
-Chromium) to the last count and reads their sim-time readout and drawn frames/s.
+Chromium) to the last count while the teacher keeps dragging and reads their sim-time readout and
+drawn frames/s (--screenshots DIR: each page's view, to look at).
 
 Run: PYTHONPATH=. python benchmarks/bench_presenter.py [--counts 1 30 60 120 200] [--seconds 10]
 Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
@@ -177,6 +178,7 @@ def main() -> int:
     parser.add_argument("--counts", type=int, nargs="+", default=[1, 30, 60, 120, 200], help="raw viewers")
     parser.add_argument("--seconds", type=float, default=10.0, help="measuring window per count [s]")
     parser.add_argument("--browsers", type=int, default=0, help="real pages added to the last count")
+    parser.add_argument("--screenshots", type=Path, help="save each real page's view mid-drag here (PNG)")
     parser.add_argument("--serve", nargs=argparse.REMAINDER, default=[], help="more `mm-lab serve` options")
     args = parser.parse_args()
     print_machine()
@@ -215,9 +217,14 @@ def main() -> int:
             line = measure(proc.pid, viewers, probes, teacher, args.seconds)
             print(line + (f"   ({joined} joined in {join:.1f} s)" if joined > 0 else ""), flush=True)
         if args.browsers:
-            print(f"with {args.browsers} real pages (headless Chromium, the same cores) among {len(viewers)} viewers:")
-            for line in browsers(url, args.browsers, args.seconds, proc.pid, list(probes)):
-                print(line, flush=True)
+            print(f"with {args.browsers} real pages (headless Chromium, the same cores) among {len(viewers)} viewers,")
+            print("the teacher dragging throughout:")
+            teacher.start()
+            try:
+                for line in browsers(url, args.browsers, args.seconds, proc.pid, list(probes), args.screenshots):
+                    print(line, flush=True)
+            finally:
+                teacher.stop()
     finally:
         swarm.close()
         proc.terminate()
