@@ -242,7 +242,10 @@ def test_an_unreachable_scheduler_exits_2_with_one_line(tmp_path: Path) -> None:
 
 def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
     out, runs = tmp_path / "cut.csv", tmp_path / "runs"
-    argv = ["-m", "app", "sweep", "--vary", "k=50,60,70,80,90,100,110,120", "--duration", "20", "--workers", "2"]
+    # 12 runs of 200 s (about a second each here): the first run's file comes seconds before the last
+    # (with 8 runs of 20 s the whole sweep took 0.4 s and sometimes ended before the Ctrl-C)
+    values = ",".join(str(k) for k in range(50, 170, 10))
+    argv = ["-m", "app", "sweep", "--vary", f"k={values}", "--duration", "200", "--workers", "2"]
     proc = subprocess.Popen(
         [sys.executable, *argv, "--out", str(out), "--runs-dir", str(runs)],
         env=ENV,
@@ -261,7 +264,7 @@ def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
     rows = read_sweep(out).rows
     assert proc.returncode == 130 and "interrupted" in err
-    assert 1 <= len(rows) < 8 and all(r["status"] == "ok" for r in rows)
+    assert 1 <= len(rows) < 12 and all(r["status"] == "ok" for r in rows)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.csv", "runs"]  # no temporary file left
 
 

@@ -17,6 +17,7 @@ only post to the SimThreads.
 
 from __future__ import annotations
 
+import gc
 import socket
 import sys
 import threading
@@ -252,3 +253,6 @@ def serve(
         print("\nstopping…", flush=True)
     finally:
         app.stop()
+        # Everything is stopped; the interpreter's last collections would walk every object the
+        # server made (0.5 s here, over 10 s once on a loaded CI machine): exit without them.
+        gc.freeze()
