@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ctrl_c import ctrl_c_default
 from dask_cluster import ENV, free_port, local_cluster
 
 from app.cli import build_parser, main
@@ -252,6 +253,7 @@ def test_ctrl_c_keeps_the_rows_done(tmp_path: Path) -> None:
         start_new_session=True,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=ctrl_c_default,
     )
     try:
         deadline = time.monotonic() + 60

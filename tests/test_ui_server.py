@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
+from ctrl_c import ctrl_c_default
 from live_app import panel, shared
 from viser_wire import WireClient, WireSwarm
 
@@ -405,6 +406,7 @@ def test_serve_command_stops_on_ctrl_c() -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        preexec_fn=ctrl_c_default,
     )
     try:
         assert proc.stdout is not None
