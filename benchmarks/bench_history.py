@@ -19,7 +19,7 @@ from machine import print_machine  # benchmarks/ is the script's own folder
 from app.sim import history
 from app.sim.recorder import COLUMNS
 from app.sim.scenario import Scenario
-from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
+from app.ui.run.sim_thread import LIVE_LOG_SECONDS, SimThread
 
 SIMULATED = 150.0  #: [s]
 REPORT_EVERY = 10.0  #: [s]

@@ -49,7 +49,7 @@ def main() -> int:
 
     from app.sim import controller_files as student
     from app.sim.scenario import Scenario
-    from app.ui.panels import COMPARE_OFF, set_value
+    from app.ui.panel.panels import COMPARE_OFF, set_value
     from app.ui.server import AppServer
 
     student.trust(THEOREM_3)

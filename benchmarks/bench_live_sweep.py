@@ -29,8 +29,8 @@ from machine import print_machine  # benchmarks/ is the script's own folder
 from app.sim.scenario import Scenario
 from app.sim.sweep import Engine
 from app.sim.sweep_engines import LocalEngine, SerialEngine
+from app.ui.run.sweep_desk import SweepDesk, axis_setting, make_axis
 from app.ui.server import AppServer
-from app.ui.sweep_desk import SweepDesk, axis_setting, make_axis
 
 ROOT = Path(__file__).resolve().parents[1]
 

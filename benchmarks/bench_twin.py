@@ -14,7 +14,7 @@ import time
 from machine import print_machine  # benchmarks/ is the script's own folder
 
 from app.sim.scenario import Scenario
-from app.ui.sim_thread import SimThread
+from app.ui.run.sim_thread import SimThread
 
 SIMULATED = 10.0  #: [s]
 REPEATS = 7

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from app.ui.modes import LabMode, OpenMode, PresenterMode, SharedMode
-from app.ui.seat import Seat
+from app.ui.panel.seat import Seat
 from app.ui.server import AppServer
 from app.ui.session import Session
 

@@ -55,7 +55,7 @@ def cli_and_files(name: str, flag: str, value: float, out: Path) -> dict[str, An
     from app.sim.recorder import read_csv
     from app.sim.scenario import Scenario
     from app.sim.simulation import Simulation
-    from app.ui.sweep_desk import AXIS_SETTINGS
+    from app.ui.run.sweep_desk import AXIS_SETTINGS
 
     parser = build_parser()
     run = scenario_from_args(parser.parse_args(["run", flag, str(value)]))
@@ -88,8 +88,8 @@ def link_and_panel(name: str, flag: str, value: float) -> dict[str, Any]:
     from polling import wait_for
 
     from app.sim.scenario import Scenario
-    from app.ui.links import link_query, parse_link
-    from app.ui.panels import set_value
+    from app.ui.panel.links import link_query, parse_link
+    from app.ui.panel.panels import set_value
     from app.ui.server import AppServer
 
     key = flag.lstrip("-")

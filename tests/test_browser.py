@@ -25,10 +25,10 @@ from live_app import panel, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui import palette
-from app.ui.panels import COMPARE_OFF
-from app.ui.plots import CHARTS
+from app.ui.panel.panels import COMPARE_OFF
 from app.ui.server import AppServer, Rates
+from app.ui.view import palette
+from app.ui.view.plots import CHARTS
 
 #: viser 1.1.1's scene-node drag calls preventDefault in a passive pointer listener: Chromium logs
 #: this console error on every grab (harmless: the drag and the locked camera work).

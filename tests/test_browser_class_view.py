@@ -21,7 +21,7 @@ from live_app import lab_mode
 from viser_wire import WireSwarm
 
 from app.sim.scenario import Scenario
-from app.ui.class_view import NO_SPOTLIGHT
+from app.ui.modes.class_view import NO_SPOTLIGHT
 from app.ui.server import AppServer, Rates
 from app.ui.widgets import set_value
 

@@ -118,7 +118,7 @@ def test_presenter_viewer_is_locked_downloads_and_unlocks(browser: Any, tmp_path
         assert rec.data.shape[1] == len(COLUMNS) and rec.scenario["controller"] == "adaptive"
         # the teacher types the passcode in the same kind of page
         page.get_by_text("Teacher: unlock the controls").click(timeout=TIMEOUT * 1000)
-        passcode = page.get_by_label("passcode", exact=True)  # its label names it (app.ui.page links them)
+        passcode = page.get_by_label("passcode", exact=True)  # its label names it (app.ui.page.page links them)
         passcode.fill("2718", timeout=TIMEOUT * 1000)
         page.get_by_role("button", name="Unlock").click(timeout=TIMEOUT * 1000)
         wait_for(lambda: page.get_by_role("button", name="Pause").is_enabled(), what="the controls to unlock")

@@ -19,7 +19,7 @@ from live_app import shared
 
 from app.lesson import discover_lessons
 from app.sim.scenario import Scenario
-from app.ui.link_panel import COPIED, COPY_BUTTON, LINK_LABEL
+from app.ui.panel.link_panel import COPIED, COPY_BUTTON, LINK_LABEL
 from app.ui.server import AppServer, Rates
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -38,9 +38,9 @@ FIVE = next(lesson for lesson in LESSONS if lesson.number == 5)
 def notices_stay(monkeypatch: pytest.MonkeyPatch) -> None:
     """A seat's notice stays up 60 s, not 8 s: on a loaded machine the software-rendered page can take
     longer than 8 s to draw the status line a link wrote (seen in CI: lesson 5 loaded, notice never read)."""
-    import app.ui.seat
+    import app.ui.panel.seat
 
-    monkeypatch.setattr(app.ui.seat, "SEAT_NOTICE_SECONDS", 60.0)
+    monkeypatch.setattr(app.ui.panel.seat, "SEAT_NOTICE_SECONDS", 60.0)
 
 
 @pytest.fixture(scope="module")

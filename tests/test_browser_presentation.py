@@ -24,8 +24,8 @@ from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui.panels import set_value
-from app.ui.presentation import DEFAULT_CHARTS, MAX_CHARTS
+from app.ui.page.presentation import DEFAULT_CHARTS, MAX_CHARTS
+from app.ui.panel.panels import set_value
 from app.ui.server import AppServer, Rates
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]

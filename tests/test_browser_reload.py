@@ -1,4 +1,4 @@
-"""A lab student reloads the page in a real browser and gets their own run back (app.ui.seat_token).
+"""A lab student reloads the page in a real browser and gets their own run back (app.ui.page.seat_token).
 
 Debian Chromium on SwiftShader, driven by playwright; one page, reloaded once. Set
 MM_LAB_SCREENSHOT_DIR to keep the screenshot (reload.png).

@@ -22,7 +22,7 @@ from live_app import panel, shared
 
 from app.cli import main
 from app.sim.recording_io import read_recording
-from app.ui.panels import set_value
+from app.ui.panel.panels import set_value
 from app.ui.server import AppServer, Rates
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]

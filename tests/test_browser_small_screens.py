@@ -17,7 +17,7 @@ from live_app import shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui.layout import PLOTS_NARROW
+from app.ui.page.layout import PLOTS_NARROW
 from app.ui.server import AppServer, Rates
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]

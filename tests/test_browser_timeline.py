@@ -24,9 +24,9 @@ from chromium import close_notices, launch_chromium, require_chromium
 from live_app import panel, shared
 
 from app.sim.scenario import Scenario
-from app.ui.panels import set_value
-from app.ui.plots import CHARTS
+from app.ui.panel.panels import set_value
 from app.ui.server import AppServer, Rates
+from app.ui.view.plots import CHARTS
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

@@ -1,4 +1,4 @@
-"""The follow camera (app.ui.camera) against a stand-in for viser's camera handle: a slow page is
+"""The follow camera (app.ui.view.camera) against a stand-in for viser's camera handle: a slow page is
 framed when it first reports (issue 11, A7), and a user's orbit or zoom is kept while following (A4)."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage
 
-from app.ui.camera import CAMERA_OFFSET, FRAMING_SETTLE, USER_HOLD, FollowCamera
+from app.ui.view.camera import CAMERA_OFFSET, FRAMING_SETTLE, USER_HOLD, FollowCamera
 
 
 class FakeConnection:
-    """viser's client connection as `app.ui.camera.translate` uses it: the camera messages it queues."""
+    """viser's client connection as `app.ui.view.camera.translate` uses it: the camera messages it queues."""
 
     def __init__(self, camera: FakeCamera) -> None:
         self.camera = camera

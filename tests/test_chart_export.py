@@ -20,9 +20,9 @@ from viser_wire import Download, WireClient, WireSwarm
 
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-from app.ui.chart_export import chart_bytes, chart_figure, chart_file_stem, chart_titles, window
-from app.ui.plots import CHARTS, COMPARE_TITLE, WINDOW, chart_data
+from app.ui.panel.chart_export import chart_bytes, chart_figure, chart_file_stem, chart_titles, window
 from app.ui.server import AppServer, Rates
+from app.ui.view.plots import CHARTS, COMPARE_TITLE, WINDOW, chart_data
 
 TEST_RATES = Rates(scene=15.0, camera=5.0, plots=4.0, paths=1.0, status=4.0)
 wait_for = functools.partial(polling.wait_for, timeout=30.0)

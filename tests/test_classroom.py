@@ -29,9 +29,9 @@ from app.cli import main
 from app.model.robot import load_robot
 from app.sim.recorder import COLUMNS, read_csv
 from app.sim.scenario import Scenario
-from app.ui.lock import COOLDOWN, TRIES_PER_CLIENT, TRIES_PER_MINUTE, PasscodeLock, default_mode, is_loopback
-from app.ui.plots import CHARTS
+from app.ui.panel.lock import COOLDOWN, TRIES_PER_CLIENT, TRIES_PER_MINUTE, PasscodeLock, default_mode, is_loopback
 from app.ui.server import AppServer, Rates
+from app.ui.view.plots import CHARTS
 
 #: Lighter push rates for tests (the features are the same; CI has 2 cores).
 #: uPlot charts every panel gets: the live charts and the (hidden) comparison chart.

@@ -20,9 +20,9 @@ from live_app import panel, shared
 from app.cli import main
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recording_io import RecordingFileError, read_recording
-from app.ui.replay import ReplayThread
+from app.ui.panel.status import status_markdown, warnings_for
+from app.ui.run.replay import ReplayThread
 from app.ui.server import AppServer
-from app.ui.status import status_markdown, warnings_for
 
 #: The first row (0-based, of 101) that is not finite, and its time [s].
 FIRST_BAD, T_BAD = 80, 0.8

@@ -25,7 +25,7 @@ from live_app import lab_mode, shared
 from viser_wire import WireClient, WireSwarm
 
 from app.sim.scenario import Scenario
-from app.ui.fair_share import STEP, TELL_GAP, Allowance, FairShare
+from app.ui.run.fair_share import STEP, TELL_GAP, Allowance, FairShare
 from app.ui.server import AppServer, Rates
 from app.ui.session import Session
 

@@ -1,11 +1,11 @@
-"""The pointer of a drag, seen through the camera, on the force's plane (app.ui.grab)."""
+"""The pointer of a drag, seen through the camera, on the force's plane (app.ui.view.grab)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from app.ui.grab import MAX_REACH, on_plane, reach
+from app.ui.view.grab import MAX_REACH, on_plane, reach
 
 
 def test_the_pointer_is_taken_where_its_ray_meets_the_plane() -> None:

@@ -15,7 +15,7 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import COLUMNS, Recorder
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-from app.ui.sim_thread import LIVE_LOG_SECONDS, SimThread
+from app.ui.run.sim_thread import LIVE_LOG_SECONDS, SimThread
 
 #: Noise-free, with force edges inside the window and both estimators running.
 SQUARE = Scenario(controller="adaptive", force="square", force_period=1.0)

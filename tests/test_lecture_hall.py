@@ -22,10 +22,10 @@ from viser.infra import _infra
 from viser_wire import WireClient, WireSwarm, decode_frame
 
 from app.sim.scenario import Scenario
-from app.ui import shared_frames
-from app.ui.camera import translate
-from app.ui.rota import Rota, per_call
 from app.ui.server import AppServer, Rates
+from app.ui.view.camera import translate
+from app.ui.wire import shared_frames
+from app.ui.wire.rota import Rota, per_call
 
 wait_for = functools.partial(polling.wait_for, timeout=60.0)
 TEST_RATES = Rates(scene=15.0, camera=5.0, plots=4.0, paths=1.0, status=4.0)

@@ -17,9 +17,9 @@ from viser_wire import WireClient, WireSwarm
 from app.lesson import discover_lessons
 from app.sim import controller_files as student
 from app.sim.scenario import Scenario
-from app.ui.controller_choices import ControllerChoices
-from app.ui.link_panel import COPIED, HELD_NOTICE, LINK_LABEL, NOT_COPIED
-from app.ui.links import LINK_SETTINGS, MAX_QUERY, link_query, page_address, parse_link, plan_link
+from app.ui.panel.link_panel import COPIED, HELD_NOTICE, LINK_LABEL, NOT_COPIED
+from app.ui.panel.links import LINK_SETTINGS, MAX_QUERY, link_query, page_address, parse_link, plan_link
+from app.ui.run.controller_choices import ControllerChoices
 from app.ui.server import AppServer, Rates
 
 LESSONS = discover_lessons()
@@ -122,7 +122,7 @@ def test_the_page_address_gives_the_base_and_the_query() -> None:
 
 
 def test_the_page_channel_accepts_only_its_own_tokens() -> None:
-    from app.ui.page_script import KEYS, parse_message, script_html
+    from app.ui.page.page_script import KEYS, parse_message, script_html
 
     assert parse_message("key:space|3") == ("key", "space")
     assert parse_message("url:?lesson=5|1") == ("url", "?lesson=5")

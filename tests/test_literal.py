@@ -20,10 +20,10 @@ from hypothesis import strategies as st
 from app.sim.recorder import COLUMNS, Recording
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
-from app.ui.controller_choices import ControllerChoices
 from app.ui.literal import literal, literal_code
-from app.ui.sim_thread import Snapshot
-from app.ui.status import replay_head, status_markdown
+from app.ui.panel.status import replay_head, status_markdown
+from app.ui.run.controller_choices import ControllerChoices
+from app.ui.run.sim_thread import Snapshot
 
 markdown_it = pytest.importorskip("markdown_it")
 

@@ -25,7 +25,7 @@ from app.sim import controller_files as student
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-from app.ui.panels import COMPARE_OFF, set_value
+from app.ui.panel.panels import COMPARE_OFF, set_value
 from app.ui.server import AppServer
 from app.ui.session import Session
 

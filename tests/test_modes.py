@@ -8,9 +8,9 @@ from typing import Any, cast
 import pytest
 
 from app.errors import ConfigError
-from app.ui.lock import MODES
 from app.ui.modes import DEFAULT_MAX_SIMS, LabMode, OpenMode, PresenterMode, make_mode
 from app.ui.modes.waiting_line import WaitingLine
+from app.ui.panel.lock import MODES
 
 
 @dataclass

@@ -12,9 +12,9 @@ import itertools
 import numpy as np
 import pytest
 
-from app.ui import palette
-from app.ui.plots import CHARTS, COMPARE_CHART
 from app.ui.publish.charts import ERRORS, FORCE, PSI, TORQUES
+from app.ui.view import palette
+from app.ui.view.plots import CHARTS, COMPARE_CHART
 
 #: ΔE76 between two same-style lines of a chart: ~2.3 is "just noticeable"; 12 is plainly another colour.
 MIN_DELTA_E = 12.0

@@ -10,9 +10,9 @@ from live_app import shared
 from viser_wire import WireSwarm
 
 from app.sim.scenario import Scenario
-from app.ui.keys import help_markdown
-from app.ui.page_script import KEY_HELP, parse_message, parse_size
-from app.ui.presentation import CHART_CHROME, PANEL_CHROME, WIDTH_BOUNDS, chart_height, panel_width
+from app.ui.page.page_script import KEY_HELP, parse_message, parse_size
+from app.ui.page.presentation import CHART_CHROME, PANEL_CHROME, WIDTH_BOUNDS, chart_height, panel_width
+from app.ui.panel.keys import help_markdown
 from app.ui.server import AppServer
 
 

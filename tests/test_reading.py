@@ -22,8 +22,8 @@ from live_app import panel
 
 from app.lesson import Lesson, lessons_dir, load_lesson_file
 from app.sim.scenario import Scenario
-from app.ui.lesson_math import DISPLAY_CLASS, INLINE_CLASS, formula_img, render_math
-from app.ui.lessons_view import lesson_markdown
+from app.ui.lessons.lesson_math import DISPLAY_CLASS, INLINE_CLASS, formula_img, render_math
+from app.ui.lessons.lessons_view import lesson_markdown
 from app.ui.server import AppServer, Rates
 
 LESSONS = sorted(lessons_dir().glob("[0-9][0-9]_*.py"))

@@ -147,7 +147,7 @@ def test_a_new_slider_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> Non
     from polling import wait_for
 
     from app.sim import settings
-    from app.ui.panels import set_value
+    from app.ui.panel.panels import set_value
     from app.ui.server import AppServer
 
     declared = tuple(

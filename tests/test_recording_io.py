@@ -13,7 +13,7 @@ from app.sim.recorder import COLUMNS, Recording
 from app.sim.recording_io import RecordingFileError, parse_recording, read_recording
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-from app.ui.export import _recording as live_download
+from app.ui.panel.export import _recording as live_download
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from app.control.references import make_reference
 from app.sim.divergence import REFERENCE_JUMP, reference_jump
 from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
-from app.ui.panels import set_value
+from app.ui.panel.panels import set_value
 from app.ui.server import AppServer
 
 wait_for = functools.partial(polling.wait_for, timeout=15.0)

@@ -25,15 +25,15 @@ from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import read_csv
 from app.sim.recording_io import read_recording
 from app.sim.scenario import Scenario
-from app.ui import export
-from app.ui.panels import set_value
-from app.ui.plots import WINDOW
-from app.ui.replay import ReplayThread
-from app.ui.replay_panel import ReplayControls
-from app.ui.seat import SYNC_HOLD, Seat
+from app.ui.panel import export
+from app.ui.panel.panels import set_value
+from app.ui.panel.replay_panel import ReplayControls
+from app.ui.panel.seat import SYNC_HOLD, Seat
+from app.ui.run.replay import ReplayThread
+from app.ui.run.sim_thread import SimThread
 from app.ui.server import AppServer
 from app.ui.session import Session
-from app.ui.sim_thread import SimThread
+from app.ui.view.plots import WINDOW
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
 _Q = [C[name] for name in ("x_c", "y_c", "phi", "theta_r", "theta_l", "theta_1", "theta_2")]

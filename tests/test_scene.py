@@ -10,7 +10,7 @@ import viser
 from viser.extras import ViserUrdf
 
 from app.model.robot import RobotModel, load_robot
-from app.ui.scene import RobotScene
+from app.ui.view.scene import RobotScene
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
-"""A page that reloads gets its own run back by the seat token the server gave its tab (app.ui.seat_token).
+"""A page that reloads gets its own run back by the seat token the server gave its tab (app.ui.page.seat_token).
 
 Raw websocket clients play the page script: they report a token (or none) through the page channel,
-as `app.ui.page_script` does, and read the token the server gives them from its HTML widget.
+as `app.ui.page.page_script` does, and read the token the server gives them from its HTML widget.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from viser_wire import WireClient, WireSwarm
 
 from app.sim.scenario import Scenario
 from app.ui.modes.open_notice import HELLO_SECONDS, MID_RUN_SECONDS
-from app.ui.page_script import SEAT_KEY, parse_message
-from app.ui.seat import LAB_BANNER
-from app.ui.seat_token import HOLD_SECONDS, keep_token_html, new_token
+from app.ui.page.page_script import SEAT_KEY, parse_message
+from app.ui.page.seat_token import HOLD_SECONDS, keep_token_html, new_token
+from app.ui.panel.seat import LAB_BANNER
 from app.ui.server import AppServer, Rates
 
 TEST_RATES = Rates(scene=10.0, camera=2.0, plots=2.0, paths=0.5, status=4.0)

@@ -19,7 +19,7 @@ from viser_wire import WireClient, WireSwarm
 from app.cli import build_parser, main
 from app.sim import controller_files
 from app.sim.scenario import Scenario
-from app.ui.panels import set_value
+from app.ui.panel.panels import set_value
 from app.ui.server import AppServer
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,10 +26,10 @@ from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.supervisor import Supervision
 from app.sim.sweep_table import read_sweep
+from app.ui.panel.status import status_markdown
+from app.ui.run.sim_thread import SimThread
 from app.ui.server import AppServer
 from app.ui.session import Session
-from app.ui.sim_thread import SimThread
-from app.ui.status import status_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 THEOREM_2 = (ROOT / "lessons" / "exercises" / "solutions" / "05_force_estimation.py").read_text()

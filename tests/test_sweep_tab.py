@@ -17,9 +17,9 @@ from app.sim.scenario import Scenario
 from app.sim.simulation import Simulation
 from app.sim.sweep_engines import SerialEngine
 from app.sim.sweep_metrics import Tolerances, run_metrics
+from app.ui.run.sim_thread import SimThread
+from app.ui.run.sweep_desk import AXIS_SETTINGS, LAB_REASON, SweepAxis, SweepDesk, axis_setting, make_axis
 from app.ui.server import AppServer, Rates
-from app.ui.sim_thread import SimThread
-from app.ui.sweep_desk import AXIS_SETTINGS, LAB_REASON, SweepAxis, SweepDesk, axis_setting, make_axis
 
 wait_for = functools.partial(polling.wait_for, timeout=30.0)
 RATES = Rates(scene=10.0, camera=5.0, plots=2.0, paths=1.0, status=4.0)

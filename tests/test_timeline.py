@@ -16,10 +16,10 @@ from live_app import capture, panel, presenter, shared
 
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
-from app.ui.panels import set_value
-from app.ui.seat import Seat
+from app.ui.panel.panels import set_value
+from app.ui.panel.seat import Seat
+from app.ui.run.timeline import ORIGINAL
 from app.ui.server import AppServer
-from app.ui.timeline import ORIGINAL
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
 

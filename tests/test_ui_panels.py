@@ -20,10 +20,10 @@ from live_app import panel, shared
 from app.lesson import Lesson, Verdict
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
-from app.ui.page import page_extras
-from app.ui.panels import SCENE_LEGEND, set_value
+from app.ui.page.page import page_extras
+from app.ui.panel.panels import SCENE_LEGEND, set_value
+from app.ui.panel.status import status_markdown
 from app.ui.server import AppServer
-from app.ui.status import status_markdown
 from app.ui.widgets import parse_number
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
@@ -141,7 +141,7 @@ def _font_has(char: str) -> bool:
 
 @pytest.mark.skipif(shutil.which("fc-list") is None, reason="fontconfig's fc-list is not installed")
 def test_status_glyphs_are_in_debians_fonts() -> None:
-    from app.ui.sim_thread import SimThread
+    from app.ui.run.sim_thread import SimThread
 
     runner = SimThread(Scenario())
     snap = runner.snapshot

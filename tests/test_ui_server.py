@@ -34,21 +34,22 @@ from app.sim.forces import DragSpring
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
-from app.ui import export, sim_thread
-from app.ui.panels import COMPARE_OFF, set_value
-from app.ui.plots import COMPARE_TITLE
-from app.ui.scene import GRAB_RADIUS
-from app.ui.seat import Seat
+from app.ui.panel import export
+from app.ui.panel.panels import COMPARE_OFF, set_value
+from app.ui.panel.seat import Seat
+from app.ui.panel.status import status_markdown
+from app.ui.run import sim_thread
+from app.ui.run.sim_thread import SimThread
 from app.ui.server import AppServer
 from app.ui.session import Session
-from app.ui.sim_thread import SimThread
-from app.ui.status import status_markdown
+from app.ui.view.plots import COMPARE_TITLE
+from app.ui.view.scene import GRAB_RADIUS
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
-#: The shared scene's grab ball (app.ui.scene.DragHandle).
+#: The shared scene's grab ball (app.ui.view.scene.DragHandle).
 HANDLE = "/drag_handle"
 
 

@@ -64,7 +64,7 @@ def check_serve_options(
     host: str, port: int, mode: str | None = None, max_sims: int | None = None, passcode: str | None = None
 ) -> str | None:
     """The checks of serve's options, shared by mm-lab serve and lesson_main; returns the mode."""
-    from app.ui.lock import check_passcode
+    from app.ui.panel.lock import check_passcode
 
     if not 0 <= port <= 65535:
         raise MMLabError(f"--port must be 0-65535 (0: any free port), got {port}")

@@ -8,7 +8,7 @@ one-line help. This module adds the knobs of the live app that are not part of a
 
 - `Scenario.__post_init__` checks each field against its Setting (`Setting.check`);
 - `app.cli.scenario_options` makes one flag per Setting with `flag` (help text and default generated);
-- `app.ui.links` takes a link parameter for each one with a flag and a tab;
+- `app.ui.panel.links` takes a link parameter for each one with a flag and a tab;
 - the live app's panels make one widget per GUI component of each Setting with a `tab`.
 
 Adding a setting of a run is one Scenario field; a slider of the live app only, one `Setting(...)` here.

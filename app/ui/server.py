@@ -32,13 +32,13 @@ from app.model.robot import RobotModel, load_robot
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.simulation import warm_up
-from app.ui import shared_frames
-from app.ui.controller_choices import ControllerChoices
-from app.ui.controller_watch import FileWatcher
-from app.ui.lock import default_mode
 from app.ui.modes import Mode, Stage, make_mode
-from app.ui.render_loop import RenderLoop
+from app.ui.panel.lock import default_mode
+from app.ui.run.controller_choices import ControllerChoices
+from app.ui.run.controller_watch import FileWatcher
 from app.ui.session import Rates
+from app.ui.wire import shared_frames
+from app.ui.wire.render_loop import RenderLoop
 
 __all__ = ["AppServer", "Rates", "serve"]
 

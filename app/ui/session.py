@@ -22,19 +22,19 @@ from app.model.robot import RobotModel
 from app.sim.forces import DragForce
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
-from app.ui import rota
-from app.ui.commands import Commands
-from app.ui.controller_watch import ReloadFollower
-from app.ui.keys import KeyHandler
-from app.ui.layout import PageFit
-from app.ui.pacer import Pacer
-from app.ui.page_script import PageChannel
-from app.ui.plots import WINDOW, Plots
-from app.ui.presentation import Presentations
-from app.ui.replay import ReplayThread
-from app.ui.scene import DragEvents, DragHandle, RobotScene, Target
-from app.ui.sim_thread import TICK, SimThread, Snapshot
-from app.ui.status import status_markdown
+from app.ui.page.layout import PageFit
+from app.ui.page.page_script import PageChannel
+from app.ui.page.presentation import Presentations
+from app.ui.panel.keys import KeyHandler
+from app.ui.panel.status import status_markdown
+from app.ui.run.commands import Commands
+from app.ui.run.controller_watch import ReloadFollower
+from app.ui.run.pacer import Pacer
+from app.ui.run.replay import ReplayThread
+from app.ui.run.sim_thread import TICK, SimThread, Snapshot
+from app.ui.view.plots import WINDOW, Plots
+from app.ui.view.scene import DragEvents, DragHandle, RobotScene, Target
+from app.ui.wire import rota
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ LAB_TICK = 0.025
 
 
 class SeatView(Protocol):
-    """What a session asks of a control panel on it (app.ui.seat.Seat is one)."""
+    """What a session asks of a control panel on it (app.ui.panel.seat.Seat is one)."""
 
     @property
     def client(self) -> viser.ClientHandle | None:
@@ -198,7 +198,7 @@ class Session:
         self.presentations.resize(width, height, client)
 
     def _refreshed(self, seats: list[SeatView]) -> list[SeatView]:
-        """The seats whose panels are refreshed now: every driving one, the locked ones in turn (app.ui.rota)."""
+        """The seats whose panels are refreshed now: every driving one, the locked ones in turn (app.ui.wire.rota)."""
         locked = [s for s in seats if s.locked]
         turns = rota.per_call(rota.PANEL_REFRESHES, self.rates.status)
         return [s for s in seats if not s.locked] + self._panel_rota.turn(locked, turns)
@@ -264,7 +264,7 @@ class Session:
         return self
 
     def detach(self) -> None:
-        """Its page left but its run is held (lab mode, app.ui.seat_token): the views stop, the
+        """Its page left but its run is held (lab mode, app.ui.page.seat_token): the views stop, the
         simulation waits (no step, no CPU) until another session adopts its `commands` or it is closed."""
         self.closed = True
         for seat in self.seats:

@@ -1,9 +1,18 @@
-"""The three classroom modes, one object each behind `Mode` (app.ui.lock.MODES names them).
+"""The three classroom modes, one object each behind `Mode` (app.ui.panel.lock.MODES names them).
+
+A mode owns who gets which simulation and which seat: open and presenter modes one session every
+browser watches (presenter: each browser its own locked seat), lab mode a session per browser with
+its waiting line, the class roll and the teacher's Class tab. It makes sessions (`app.ui.session`)
+and seats (`panel.seat`) and imports the rooms below them (`panel`, `page`, `run`, `view`); only the
+server imports it.
 
 base.py          Mode (the interface AppServer talks to) and Stage (what every mode builds on)
 shared.py        OpenMode and PresenterMode: one simulation every browser watches
+open_notice.py   open mode's notice to a browser that joins a run already going
 lab.py           LabMode: one simulation per browser, at most max_sims
 waiting_line.py  WaitingLine: lab mode's browsers waiting for a free simulation
+class_roll.py    ClassRoll: every seat admitted in this server's life, and what the teacher reads of each
+class_view.py    the teacher's Class tab: every seat at a glance, the spotlight, leading the room
 """
 
 from __future__ import annotations
@@ -11,10 +20,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from app.errors import ConfigError
-from app.ui.lock import MODES
 from app.ui.modes.base import Mode, Stage
 from app.ui.modes.lab import DEFAULT_MAX_SIMS, LabMode
 from app.ui.modes.shared import OpenMode, PresenterMode, SharedMode
+from app.ui.panel.lock import MODES
 
 __all__ = [
     "DEFAULT_MAX_SIMS",

@@ -41,7 +41,7 @@ class Mode(Protocol):
     threads, `sessions` from the render loop, and `close` once when it stops.
     """
 
-    name: str  #: 'open', 'presenter' or 'lab' (app.ui.lock.MODES)
+    name: str  #: 'open', 'presenter' or 'lab' (app.ui.panel.lock.MODES)
     rates: Rates  #: the push rates this mode uses unless the server is given others
 
     @property

@@ -4,9 +4,9 @@ A browser's session is built when it connects and closed when it leaves, at most
 once; the next browsers wait in a `WaitingLine`. Every simulation is stepped by one `Pacer` thread
 (one thread per student made the threads fight over the GIL: benchmarks/bench_lab.py). Every seat
 is in the `ClassRoll` with its student's display name; the browser that types the passcode gets
-the Class tab (app.ui.class_view) and keeps its own seat.
+the Class tab (app.ui.modes.class_view) and keeps its own seat.
 
-A browser that leaves is held for `app.ui.seat_token.HOLD_SECONDS` (its simulation waiting, not
+A browser that leaves is held for `app.ui.page.seat_token.HOLD_SECONDS` (its simulation waiting, not
 counted against `max_sims`): a page of the same tab that comes back in that time (a reload)
 reports the seat token the server gave it and gets its run back, with its seat number and name in
 the class view. A teacher's reloaded page gets its seat back, but types the passcode again.
@@ -21,18 +21,18 @@ import traceback
 import viser
 
 from app.errors import ConfigError
-from app.ui.class_roll import NAME_MAX, ClassRoll, clean_name
-from app.ui.class_view import ClassView, ClassWatch
-from app.ui.links import link_name, page_address
-from app.ui.lock import PASSCODE_MAX, PasscodeLock, make_passcode
 from app.ui.modes.base import Stage, close_sessions
+from app.ui.modes.class_roll import NAME_MAX, ClassRoll, clean_name
+from app.ui.modes.class_view import ClassView, ClassWatch
 from app.ui.modes.waiting_line import WaitingLine
-from app.ui.pacer import Pacer
-from app.ui.panels import set_value
-from app.ui.seat import LAB_BANNER, Seat
-from app.ui.seat_token import HOLD_SECONDS, Held, SeatHolds, keep_token_html, new_token
+from app.ui.page.seat_token import HOLD_SECONDS, Held, SeatHolds, keep_token_html, new_token
+from app.ui.panel.links import link_name, page_address
+from app.ui.panel.lock import PASSCODE_MAX, PasscodeLock, make_passcode
+from app.ui.panel.panels import set_value
+from app.ui.panel.seat import LAB_BANNER, Seat
+from app.ui.run.pacer import Pacer
+from app.ui.run.sweep_desk import LAB_REASON
 from app.ui.session import LAB_RATES, LAB_TICK, Session
-from app.ui.sweep_desk import LAB_REASON
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
@@ -79,7 +79,7 @@ class LabMode:
         self._closing = threading.Event()
         self._stage: Stage | None = None
         self._names: dict[int, str] = {}  #: client id -> the name its link gave before its seat joined the roll
-        #: Seats whose browser left, by token, until it comes back or HOLD_SECONDS pass (app.ui.seat_token).
+        #: Seats whose browser left, by token, until it comes back or HOLD_SECONDS pass (app.ui.page.seat_token).
         self.holds = SeatHolds(HOLD_SECONDS, self._free)
         self._tokens: dict[int, str] = {}  #: client id -> the seat token its page was given
         self._early: dict[int, str] = {}  #: client id -> the token its page reported before its seat was admitted
@@ -209,7 +209,7 @@ class LabMode:
         session.scene.frame_robot(client)
         return session
 
-    # -- a page that comes back (app.ui.seat_token) -------------------------------------------------
+    # -- a page that comes back (app.ui.page.seat_token) -------------------------------------------------
     def _hello(self, client: viser.ClientHandle, token: str, sender: object) -> None:
         """The page reported the token its tab kept ('' for none): once per page load."""
         cid = client.client_id

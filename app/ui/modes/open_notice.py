@@ -4,7 +4,7 @@ In open mode every browser drives the same simulation through the same panel, so
 who opens the page mid-run sees settings and a clock they did not choose, and their Reset restarts
 everybody's run. The notice goes to the arriving browser only (viser's per-client notification).
 A browser alone on the run is told only once its page has said it is not a reload of a tab this
-server knows (the seat token of `app.ui.seat_token`), or after `HELLO_SECONDS` without a word.
+server knows (the seat token of `app.ui.page.seat_token`), or after `HELLO_SECONDS` without a word.
 """
 
 from __future__ import annotations

@@ -15,11 +15,11 @@ from typing import Any
 
 import viser
 
-from app.ui.lock import PasscodeLock, make_passcode
 from app.ui.modes.base import Stage, close_sessions
 from app.ui.modes.open_notice import HELLO_SECONDS, MID_RUN_SECONDS, tell_joiner
-from app.ui.seat import Seat
-from app.ui.seat_token import keep_token_html, new_token
+from app.ui.page.seat_token import keep_token_html, new_token
+from app.ui.panel.lock import PasscodeLock, make_passcode
+from app.ui.panel.seat import Seat
 from app.ui.session import Rates, Session
 
 
@@ -106,7 +106,7 @@ KNOWN_TOKENS = 10_000
 class OpenMode(SharedMode):
     """Anyone may drive the one simulation: one panel in the server's GUI, shared by every browser.
 
-    Each page is given a seat token (app.ui.seat_token); a browser alone on a run going on whose page
+    Each page is given a seat token (app.ui.page.seat_token); a browser alone on a run going on whose page
     reports a token this server gave (a reload) is not told the run was already going.
     """
 

@@ -15,8 +15,8 @@ import numpy as np
 from app.control.controllers import ControllerSpec
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import COLUMN_INDEX as C
-from app.ui import palette
-from app.ui.palette import Series
+from app.ui.view import palette
+from app.ui.view.palette import Series
 
 #: At most this many points per series (a 60 s download holds 6000 rows; a chart is ~500 px wide).
 MAX_POINTS = 2000
@@ -28,7 +28,7 @@ Values = Callable[[np.ndarray, np.ndarray], list[np.ndarray]]
 
 @dataclass(frozen=True)
 class PageChart:
-    """One chart of the page: title, series (label, colour, dash: app.ui.palette), values, y axis."""
+    """One chart of the page: title, series (label, colour, dash: app.ui.view.palette), values, y axis."""
 
     title: str
     series: tuple[Series, ...]

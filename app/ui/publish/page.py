@@ -28,7 +28,7 @@ HINT = (
     "Play/pause, the scrub bar and the speed menu are under the 3D view (space: play/pause). "
     "Click a chart to jump there (it pauses); while paused , and . step one row. Drag to orbit, scroll to zoom."
 )
-#: The live app's downloads say this in their status line (app.ui.export).
+#: The live app's downloads say this in their status line (app.ui.panel.export).
 LIVE_MARK = "from mm-lab serve"
 
 

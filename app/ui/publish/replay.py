@@ -1,4 +1,4 @@
-"""The 3D replay of a recording: the live app's scene (app.ui.scene) recorded frame by frame.
+"""The 3D replay of a recording: the live app's scene (app.ui.view.scene) recorded frame by frame.
 
 A throwaway viser server on loopback holds a `RobotScene`; each frame poses it from one
 recorder row and `insert_sleep`s to the next frame's time, and viser's scene serializer turns
@@ -20,9 +20,9 @@ from app.model.robot import RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
-from app.ui.camera import CAMERA_OFFSET
-from app.ui.scene import RobotScene, _segments
-from app.ui.sim_thread import Snapshot
+from app.ui.run.sim_thread import Snapshot
+from app.ui.view.camera import CAMERA_OFFSET
+from app.ui.view.scene import RobotScene, _segments
 
 #: Scene frames per simulated second (at most one per recorder row).
 FRAME_RATE = 30.0

@@ -1,0 +1,429 @@
+"""The teacher's Class tab in lab mode: every seat at a glance, the spotlight, leading the room, the class table.
+
+Built in the unlocked teacher's own panel only (viser's per-client GUI: no other browser is sent a
+widget of it, and each callback checks that the teacher's browser sent it). `ClassWatch`, one
+thread, samples every seat's snapshot SAMPLE_HZ times a second and refreshes each teacher's tab
+about once a second; it reads snapshots and attributes only, so a seat that stalls or stops never
+holds it up. Students' names are shown through `app.ui.literal` only.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import threading
+import time
+import traceback
+import zipfile
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import viser
+import viser.uplot as up
+
+from app.lesson import Lesson
+from app.ui.literal import literal
+from app.ui.modes.class_roll import (
+    SAMPLE_HZ,
+    ClassRoll,
+    SeatRecord,
+    SeatRow,
+    class_csv,
+    pick_seats,
+    read_row,
+)
+from app.ui.panel import export
+from app.ui.panel.links import link_query
+from app.ui.view import palette
+from app.ui.widgets import set_value
+
+#: The Class tab is refreshed every this many samples (SAMPLE_HZ / 3: ~1.3 Hz).
+REFRESH_EVERY = 3
+#: The class chart's log axis [mm]: ‖e_ee‖ is clamped into it (a diverged run sits on the top edge).
+CHART_RANGE = (1e-2, 1e3)
+#: Longest stop reason the table shows [characters] (the class table's CSV has it whole).
+REASON_MAX = 90
+#: The teacher's panel is this wide once the Class tab opens [CSS px] (the table has 11 columns).
+TEACHER_PANEL_WIDTH = 900
+#: Longest message to the class [characters].
+MESSAGE_MAX = 300
+#: How the table can be sorted: label -> key of a row.
+SORTS: dict[str, Callable[[SeatRow], Any]] = {
+    "seat": lambda r: r.number,
+    "name": lambda r: r.name.lower(),
+    "state (stopped first)": lambda r: (not r.stopped, r.state != "paused", r.number),
+    "‖e_ee‖ (largest first)": lambda r: -r.e_ee_max if math.isfinite(r.e_ee_max) else -math.inf,
+    "idle (longest first)": lambda r: -r.idle,
+    "lesson": lambda r: (r.lesson, r.number),
+}
+NO_SPOTLIGHT = "(your own run)"
+TOLD_SPOTLIGHT = "Your teacher is showing your run to the class (read only: nothing changes in your simulation)."
+_COLORS: tuple[str, ...] = (palette.BLUE, palette.VERMILLION, palette.BLUISH_GREEN, palette.ORANGE)
+_COLORS += (palette.REDDISH_PURPLE, palette.SKY_BLUE, palette.BLACK, palette.GREY)
+
+
+def _mm(value: float) -> str:
+    return "diverged" if not math.isfinite(value) else f"{1000 * value:.1f}"
+
+
+def row_markdown(r: SeatRow) -> str:
+    """One table row; every text a student could have set (name, reason, file name) through `literal`."""
+    stopped = r.stopped
+    mark = "**■** " if stopped else ""
+    state = f"**■ {r.state}**" if stopped else r.state
+    if r.reason:
+        reason = r.reason if len(r.reason) <= REASON_MAX else r.reason[: REASON_MAX - 1] + "…"
+        state += f" · {literal(reason)}"
+    controller = literal(r.controller) + (f" · {literal(r.changed)}" if r.changed else "")
+    score = "" if r.score is None else f"{r.score:.0f}"
+    if r.best_score is not None:
+        score += f" (best {r.best_score:.0f})"
+    cells = [
+        f"{mark}{r.number}",
+        literal(r.name),
+        r.lesson or "–",
+        controller,
+        state,
+        f"{r.t:.1f}",
+        f"{r.rtf:.2f}",
+        f"{_mm(r.e_ee)} / {_mm(r.e_ee_max)}",
+        "diverged" if not math.isfinite(r.f_error) else f"{r.f_error:.2f}",
+        score or "–",
+        f"{r.idle:.0f}",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+TABLE_HEAD = (
+    "| # | name | lesson | controller | state | t [s] | RTF | ‖e_ee‖ [mm] now / 5 s max | ‖F − F̂‖ [N] "
+    "| score | idle [s] |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def summary_markdown(rows: Sequence[SeatRow], waiting: int) -> str:
+    """The line above the table: how many run, are paused, stopped, wait in line."""
+    running = sum(r.state == "running" for r in rows)
+    paused = sum(r.state == "paused" for r in rows)
+    stopped = sum(r.stopped for r in rows)
+    alert = " ■" if stopped else ""
+    return (
+        f"**{len(rows)} seat{'s' if len(rows) != 1 else ''}** · {running} running · {paused} paused · "
+        f"**{stopped} stopped**{alert} · {waiting} waiting in line"
+    )
+
+
+def table_markdown(rows: Sequence[SeatRow], sort: str) -> str:
+    """The class table, sorted by `sort` (a key of SORTS)."""
+    ordered = sorted(rows, key=SORTS.get(sort, SORTS["seat"]))
+    if not ordered:
+        return "No student is connected yet."
+    return "\n".join([TABLE_HEAD, *map(row_markdown, ordered)])
+
+
+def chart_data(records: Sequence[SeatRecord], now: float) -> tuple[np.ndarray, ...]:
+    """(seconds ago, ‖e_ee‖ of each seat) over the samples every seat has (one sampler: the same instants)."""
+    samples = [list(r.samples) for r in records]
+    n = min((len(s) for s in samples), default=0)
+    if n < 2:
+        return (np.zeros(2), *[np.full(2, CHART_RANGE[0]) for _ in range(max(1, len(records)))])
+    x = np.array([t for t, _ in samples[0][-n:]]) - now
+    ys = [np.clip(np.nan_to_num([1e3 * e for _, e in s[-n:]], nan=CHART_RANGE[1]), *CHART_RANGE) for s in samples]
+    return (x, *ys)
+
+
+def zip_runs(records: Sequence[SeatRecord]) -> bytes:
+    """Every connected seat's recording (the file of its Download CSV) in one zip, named by seat number."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+        for r in records:
+            session = r.session
+            if session is None:
+                continue
+            rec = export.live_recording(session.runner, session.commands.scenario)
+            archive.writestr(f"seat{r.number:02d}_{export.file_stem(rec)}.csv", export.csv_bytes(rec))
+    return out.getvalue()
+
+
+class ClassView:
+    """The Class tab of the unlocked teacher's panel (`seat`, on `session`, in `client`'s page)."""
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        seat: Any,
+        session: Any,
+        roll: ClassRoll,
+        lessons: Sequence[Lesson],
+        waiting: Callable[[], int],
+    ) -> None:
+        self.client, self.seat, self.session, self.roll = client, seat, session, roll
+        self.lessons = list(lessons)
+        self._waiting = waiting
+        self.refused = 0  #: callbacks from another browser, ignored (forged messages)
+        self.refreshes = 0  #: times the tab was refreshed (tests)
+        self.unreadable = 0  #: seat readings that failed (shown as such)
+        self.closed = False
+        self._spotlit: tuple[SeatRecord, Any] | None = None  #: (seat, its notification)
+        gui = client.gui
+        gui.main_panel.set_width(TEACHER_PANEL_WIDTH)
+        self.tab = seat.panels.tabs.add_tab("Class", viser.Icon.USERS)
+        with self.tab:
+            self.summary = gui.add_markdown("**Class view** · starting…")
+            self._chart_key = tuple(r.number for r in roll.connected())
+            self.chart = self._add_chart(self._chart_key)
+            self.sort = gui.add_dropdown("sort by", tuple(SORTS), initial_value="seat")
+            self.table = gui.add_markdown("")
+            with gui.add_folder("Lead the room"):
+                self.to = gui.add_text("to seats", "all", hint="all (every student), or seat numbers: 1, 3, 5")
+                labels = [f"{lesson.number}. {lesson.title}" for lesson in self.lessons] or ["(no lessons)"]
+                self.lesson = gui.add_dropdown("lesson to send", labels, initial_value=labels[0])
+                self.send_lesson = gui.add_button("Send lesson", icon=viser.Icon.SEND)
+                hint = "Your lesson and settings, as your Copy link carries them"
+                self.send_settings = gui.add_button("Send my settings", icon=viser.Icon.LINK, hint=hint)
+                self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+                self.resume = gui.add_button("Resume", icon=viser.Icon.PLAYER_PLAY)
+                self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
+                self.message = gui.add_text("message", "", hint="Shown to every student as a notification")
+                self.send_message = gui.add_button("Send message", icon=viser.Icon.MESSAGE)
+            self.spotlight = gui.add_dropdown(
+                "spotlight", (NO_SPOTLIGHT,), initial_value=NO_SPOTLIGHT, hint="Your 3D view and charts show this seat"
+            )
+            self.download_table = gui.add_button("Download class table", icon=viser.Icon.TABLE)
+            self.download_runs = gui.add_button("Download every run", icon=viser.Icon.FILE_ZIP)
+        self.send_lesson.on_click(self._mine(self._send_lesson))
+        self.send_settings.on_click(self._mine(self._send_settings))
+        self.pause.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(True))))
+        self.resume.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(False))))
+        self.reset.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.reset())))
+        self.send_message.on_click(self._mine(self._send_message))
+        self.spotlight.on_update(self._mine(self._spotlight))
+        self.sort.on_update(self._mine(lambda: self.refresh()))
+        self.download_table.on_click(self._mine(self._download_table))
+        self.download_runs.on_click(self._mine(self._download_runs))
+        self._spot_labels: dict[str, int] = {}
+
+    # -- who may ----------------------------------------------------------------------------------
+    def _mine(self, action: Callable[[], object]) -> Callable[[Any], None]:
+        """A callback that runs `action` only for the teacher's own browser (a forged message changes nothing)."""
+
+        def callback(event: Any) -> None:
+            client = getattr(event, "client", None)
+            if self.closed or client is None or client.client_id != self.client.client_id:
+                self.refused += 1
+                return
+            try:
+                action()
+            except Exception as exc:  # one failed action must not take the server down
+                traceback.print_exc()
+                self.seat.notify(f"class view: {exc!r}")
+
+        return callback
+
+    def _chosen(self) -> list[SeatRecord]:
+        """The connected seats the 'to seats' box names ('all': every student, the teacher's own seat aside)."""
+        records = [r for r in self.roll.connected() if r.session is not None]
+        text = self.to.value
+        everyone = not str(text).strip() or "all" in str(text).lower().split()
+        numbers = set(pick_seats(text, [r.number for r in records]))
+        return [r for r in records if r.number in numbers and not (everyone and r.session is self.session)]
+
+    def _each(self, action: Callable[[SeatRecord], None]) -> int:
+        """`action` on every chosen seat, as if its student had done it (a refused one gets a notice there)."""
+        done = 0
+        for r in self._chosen():
+            r.session.commands.guard(action)(r)
+            done += 1
+        self.seat.notify(f"done on {done} seat{'s' if done != 1 else ''}", warning=False)
+        return done
+
+    # -- leading the room -------------------------------------------------------------------------
+    def _send_lesson(self) -> None:
+        label = self.lesson.value
+        lesson = next((le for le in self.lessons if f"{le.number}. {le.title}" == label), None)
+        if lesson is None:
+            return
+        self._each(lambda r: r.seat.lessons.choose(lesson.slug))
+
+    def _send_settings(self) -> None:
+        """The teacher's lesson and settings, opened on each chosen seat as the teacher's link would."""
+        c = self.session.commands
+        lesson = c.lesson
+        base = lesson.scenario if lesson is not None else c.start
+        query = link_query(c.scenario, str(lesson.number) if lesson is not None else None, base, c.choices)
+        if not query:
+            self.seat.notify("your settings are the server's start settings: nothing to send", warning=False)
+            return
+        self._each(lambda r: r.seat.links.apply(query))
+
+    def _send_message(self) -> None:
+        text = " ".join(str(self.message.value).split())[:MESSAGE_MAX]
+        if not text:
+            return
+        sent = 0
+        for r in self.roll.connected():
+            client = getattr(r.seat, "client", None)
+            if client is not None and r.session is not self.session:
+                client.add_notification("From your teacher", text, with_close_button=True, color="blue")
+                sent += 1
+        self.seat.notify(f"message sent to {sent} student{'s' if sent != 1 else ''}", warning=False)
+
+    def _spotlight(self) -> None:
+        number = self._spot_labels.get(str(self.spotlight.value))
+        record = next((r for r in self.roll.connected() if r.number == number), None)
+        self.spot(record)
+
+    def spot(self, record: SeatRecord | None) -> None:
+        """Show `record`'s run in the teacher's scene and charts (None: the teacher's own); its student is told."""
+        if self._spotlit is not None:
+            _, note = self._spotlit
+            self._spotlit = None
+            if note is not None:
+                note.remove()
+        if record is None or record.session is None or record.session is self.session:
+            self.session.spotlight = None
+            return
+        self.session.spotlight = record.session
+        client = getattr(record.seat, "client", None)
+        note = client.add_notification("Spotlight", TOLD_SPOTLIGHT, with_close_button=True) if client else None
+        self._spotlit = (record, note)
+
+    # -- collecting -------------------------------------------------------------------------------
+    def _download_table(self) -> None:
+        rows = [read_row(r) for r in self.roll.ever()]
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        self.client.send_file_download(f"mm-lab_class_{stamp}.csv", class_csv(rows), save_immediately=True)
+        self.seat.notify(f"class table sent ({len(rows)} seats)", warning=False)
+
+    def _download_runs(self) -> None:
+        records = self.roll.connected()
+        data = zip_runs(records)
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        self.client.send_file_download(f"mm-lab_class_runs_{stamp}.zip", data, save_immediately=True)
+        self.seat.notify(f"every run sent ({len(records)} recordings, {len(data) / 1e6:.1f} MB)", warning=False)
+
+    # -- refreshing -------------------------------------------------------------------------------
+    def _add_chart(self, numbers: tuple[int, ...], order: float | None = None) -> viser.GuiUplotHandle:
+        series = [up.Series(label="s ago")]
+        series += [up.Series(label=f"#{n}", stroke=_COLORS[i % len(_COLORS)], width=1.2) for i, n in enumerate(numbers)]
+        if not numbers:  # uPlot needs one y series
+            series.append(up.Series(label="–"))
+        empty = np.zeros(2)
+        # No legend: with a class it would be a wall of labels (30 seats); the table names the seats.
+        return self.client.gui.add_uplot(
+            data=(empty, *[np.full(2, np.nan) for _ in series[1:]]),
+            series=tuple(series),
+            title="‖e_ee‖ of every seat [mm], last 60 s (top edge: diverged)",
+            scales={
+                "x": up.Scale(time=False, auto=True),
+                "y": up.Scale(auto=False, range=CHART_RANGE, distr=3, log=10),
+            },
+            axes=(up.Axis(label="s ago", size=30), up.Axis(size=50, ticks={"show": False})),
+            legend=up.Legend(show=False),
+            height=180,
+            order=order,
+        )
+
+    def _row(self, record: SeatRecord, now: float) -> SeatRow:
+        """A seat's row; one whose reading fails shows so (it never stops the others' rows)."""
+        try:
+            return read_row(record, now)
+        except Exception as exc:
+            self.unreadable += 1
+            name, t = record.label, record.last.t if record.last is not None else 0.0
+            reason = f"could not be read ({type(exc).__name__})"
+            return SeatRow(record.number, name, "", "", "", "not advancing", reason, t, 0, 0, 0, 0, None, None, 0, 0)
+
+    def refresh(self, now: float | None = None) -> None:
+        """Summary, table, chart and the spotlight's choices, from the seats' snapshots."""
+        if self.closed:
+            return
+        now = time.monotonic() if now is None else now
+        records = [r for r in self.roll.connected() if r.session is not None]
+        rows = [self._row(r, now) for r in records]
+        if self._spotlit is not None and self._spotlit[0].left is not None:
+            self.spot(None)
+        labels = {f"{r.number}. {r.label}"[:60]: r.number for r in records if r.session is not self.session}
+        with self.client.atomic():
+            self.summary.content = summary_markdown(rows, self._waiting())
+            text = table_markdown(rows, str(self.sort.value))
+            if self.table.content != text:
+                self.table.content = text
+            key = tuple(r.number for r in records)
+            if key != self._chart_key:
+                order = self.chart.order
+                self.chart.remove()
+                with self.tab:
+                    self.chart = self._add_chart(key, order)
+                self._chart_key = key
+            self.chart.data = chart_data(records, now)
+            if labels != self._spot_labels:
+                self._spot_labels = labels
+                options = (NO_SPOTLIGHT, *labels)
+                current = self.spotlight.value if self.spotlight.value in options else NO_SPOTLIGHT
+                self.spotlight.options = options
+                set_value(self.spotlight, current)
+        self.refreshes += 1
+
+    def close(self) -> None:
+        """The teacher's browser left: the spotlight goes, nothing is refreshed any more."""
+        self.closed = True
+        self.spot(None)
+
+
+class ClassWatch:
+    """One thread: samples every seat SAMPLE_HZ times a second and refreshes every teacher's Class tab."""
+
+    def __init__(self, roll: ClassRoll) -> None:
+        self.roll = roll
+        self.views: list[ClassView] = []
+        self.errors = 0
+        self._halt = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="mm-lab-class", daemon=True)
+
+    def start(self) -> None:
+        """Start sampling."""
+        self._thread.start()
+
+    def add(self, view: ClassView) -> None:
+        """Refresh this teacher's tab from now on."""
+        self.views = [*self.views, view]
+
+    def remove(self, view: ClassView) -> None:
+        """Stop refreshing it."""
+        view.close()
+        self.views = [v for v in self.views if v is not view]
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread."""
+        self._halt.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        k = 0
+        period = 1.0 / SAMPLE_HZ
+        while not self._halt.is_set():
+            start = time.monotonic()
+            try:
+                self.roll.sample(start)
+                k += 1
+                if k % REFRESH_EVERY == 0:
+                    for view in self.views:
+                        self._refresh(view, start)
+            except Exception:  # the class view must survive any seat
+                self._failed()
+            self._halt.wait(max(0.0, period - (time.monotonic() - start)))
+
+    def _refresh(self, view: ClassView, now: float) -> None:
+        """One teacher's tab (a failure there leaves the other teachers' tabs refreshed)."""
+        try:
+            view.refresh(now)
+        except Exception:
+            self._failed()
+
+    def _failed(self) -> None:
+        self.errors += 1
+        if self.errors <= 3:
+            traceback.print_exc()
