@@ -24,7 +24,7 @@ from viser_wire import WireClient, WireSwarm, shown
 from app.lesson import discover_lessons
 from app.sim.scenario import Scenario
 from app.ui.modes.class_roll import NAME_MAX, ClassRoll, class_csv, clean_name, pick_seats, read_row
-from app.ui.modes.class_view import row_markdown
+from app.ui.modes.class_table import row_markdown
 from app.ui.panel.links import link_name, parse_link
 from app.ui.server import AppServer, Rates
 

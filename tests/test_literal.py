@@ -23,7 +23,7 @@ from app.sim.scenario import Scenario
 from app.ui.literal import literal, literal_code
 from app.ui.panel.status import replay_head, status_markdown
 from app.ui.run.controller_choices import ControllerChoices
-from app.ui.run.sim_thread import Snapshot
+from app.ui.run.snapshot import Snapshot
 
 markdown_it = pytest.importorskip("markdown_it")
 

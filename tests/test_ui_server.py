@@ -42,8 +42,8 @@ from app.ui.run import sim_thread
 from app.ui.run.sim_thread import SimThread
 from app.ui.server import AppServer
 from app.ui.session import Session
+from app.ui.view.drag_handle import GRAB_RADIUS
 from app.ui.view.plots import COMPARE_TITLE
-from app.ui.view.scene import GRAB_RADIUS
 
 ROOT = Path(__file__).resolve().parents[1]
 

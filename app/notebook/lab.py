@@ -16,14 +16,11 @@ it), opened through Jupyter's proxy when the kernel runs under a Jupyter server 
 
 from __future__ import annotations
 
-import contextlib
 import html
-import io
-import shutil
 import sys
 import tempfile
 import weakref
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -37,6 +34,7 @@ from app.grading import Result, find_exercise, grade, table
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
 from app.notebook.cell import CellController, CellError, is_file_function
+from app.notebook.kernel import Live, ipython, no_viser_banner
 from app.notebook.proxy import app_url, jupyter_base_url, proxy_available
 from app.sim.claims import convergence, summarize
 from app.sim.controller_files import ControllerFile, trust
@@ -173,59 +171,11 @@ class Grade:
         return f"Lesson {self.lesson} exercise: {self.title}\n{table(self.results)}"
 
 
-@contextlib.contextmanager
-def _no_viser_banner() -> Iterator[None]:
-    """viser prints its own URLs (127.0.0.1, not the proxy's) with rich, which a notebook shows as an output."""
-    try:
-        import rich
-        from rich.console import Console
-    except ImportError:
-        yield
-        return
-    saved = rich.get_console()
-    rich._console = Console(file=io.StringIO())  # rich.print writes to the global console
-    try:
-        yield
-    finally:
-        rich._console = saved
-
-
 def _find_lesson(name: int | str) -> Lesson:
     from app.cli.serve import resolve_lesson
 
     slug = resolve_lesson(str(name))
     return next(lesson for lesson in discover_lessons() if lesson.slug == slug)
-
-
-def _ipython() -> Any:
-    """The running IPython shell, or None outside one."""
-    module = sys.modules.get("IPython")
-    return None if module is None else module.get_ipython()
-
-
-class _Live:
-    """What a Lab starts in the kernel: the live app's server, the IPython hook; closed once."""
-
-    def __init__(self) -> None:
-        self.app: Any = None
-        self.shell: Any = None
-        self.hook: Callable[..., None] | None = None
-        self.folder: Path | None = None  #: where a cell's controller file is written
-
-    def drop(self) -> None:
-        """Close, and remove the cell's controller file (the Lab is gone)."""
-        self.close()
-        if self.folder is not None:
-            shutil.rmtree(self.folder, ignore_errors=True)
-
-    def close(self) -> None:
-        if self.shell is not None:
-            with contextlib.suppress(ValueError):
-                self.shell.events.unregister("post_run_cell", self.hook)
-            self.shell = self.hook = None
-        if self.app is not None:
-            app, self.app = self.app, None
-            app.stop()
 
 
 class Lab:
@@ -244,7 +194,7 @@ class Lab:
 
         self._cell: CellController | None = None
         self._file: ControllerFile | None = None
-        self._live = _Live()  #: the live app and the IPython hook: stopped by close(), or once the Lab is dropped
+        self._live = Live()  #: the live app and the IPython hook: stopped by close(), or once the Lab is dropped
         self._robot: RobotModel | None = None
         self.last: Run | None = None  #: the last headless run
         self.lesson = _find_lesson(lesson) if lesson is not None else None
@@ -295,7 +245,7 @@ class Lab:
 
     def _hook(self) -> None:
         """Swap the cell's controller in after every cell that re-defines it."""
-        shell = _ipython()
+        shell = ipython()
         if shell is not None and self._live.shell is None:
             me = weakref.ref(self)
 
@@ -387,7 +337,7 @@ class Lab:
         warm_up(self.robot)
         lesson = self.lesson.slug if self.lesson is not None and self.scenario == self.lesson.scenario else None
         app = AppServer(self.scenario, host="127.0.0.1", port=0, robot=self.robot, lesson=lesson)
-        with _no_viser_banner():
+        with no_viser_banner():
             return app.start()
 
     def grade(self, lesson: int | str) -> Grade:

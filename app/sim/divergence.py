@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,7 @@ from app.control.references import Reference
 from app.errors import ConfigError, SingularJacobianError
 from app.model.parameters import PlantModification
 from app.model.robot import RobotModel
+from app.sim import closed_loop as cl
 from app.sim.scenario import Scenario
 from app.sim.stiffness import RK4_REAL_LIMIT, closed_loop_stiffness, rk4_gain_limit, smallest_task_inertia
 
@@ -101,3 +103,36 @@ def divergence_cause(sc: Scenario, robot: RobotModel, q: np.ndarray, law: LawPar
         f"No gain is beyond what RK4 can follow at dt = {sc.dt} s{ratio}; what grew is likely "
         f"{adaptation}a force too large for the motors or a plant far from the model"
     )
+
+
+def stop_message(
+    status: int,
+    t_fail: float,
+    q: np.ndarray,
+    sc: Scenario,
+    arm_limits: np.ndarray,
+    jump: ReferenceJump | None,
+    cause: Callable[[], str],
+) -> str:
+    """Why a run stopped (closed_loop's STATUS_*), at the state `q` its failing step reached: a blow-up
+    (a recent reference `jump`, or `cause()`), the singular arm, or a joint limit (`arm_limits` [rad])."""
+    if status == cl.STATUS_NONFINITE:
+        text = jump.describe() if jump is not None else cause()
+        return (
+            f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
+            f"{cl.MAX_RATE:g} rad/s). {text}"
+        )
+    if status == cl.STATUS_SINGULAR:
+        pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
+        msg = (
+            f"singular J_e at t = {t_fail:.3f} s: the arm is {pose}, theta_2 reached {q[6]:.4f} rad "
+            f"(|sin theta_2| < {sc.singular_sin:g} or crossed 0); the end-effector cannot be moved "
+            "along the arm"
+        )
+    else:
+        lo, hi = arm_limits[:, 0], arm_limits[:, 1]
+        msg = (
+            f"joint limit at t = {t_fail:.3f} s: theta_1 = {q[5]:.3f}, theta_2 = {q[6]:.3f} rad; "
+            f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
+        )
+    return msg if jump is None else f"{msg}. {jump.describe()}"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,7 +18,14 @@ from app.model.parameters import PlantModification, beta_from_model, psi_from_mo
 from app.model.robot import RobotModel, load_robot
 from app.sim import closed_loop as cl
 from app.sim.controller_files import ControllerFile, trusted
-from app.sim.divergence import JUMP_MEMORY, REFERENCE_JUMP, ReferenceJump, divergence_cause, reference_jump
+from app.sim.divergence import (
+    JUMP_MEMORY,
+    REFERENCE_JUMP,
+    ReferenceJump,
+    divergence_cause,
+    reference_jump,
+    stop_message,
+)
 from app.sim.forces import DragForce, ForceProfile, make_force
 from app.sim.history import FrozenPsi
 from app.sim.recorder import Recorder, Recording
@@ -373,31 +379,12 @@ class Simulation:
         return divergence_cause(self.scenario, self.robot, self.y[cl.Q], self.law)
 
     def _stopped(self, status: int, t_fail: float, y_rejected: np.ndarray) -> None:
-        name = cl.STATUS_NAMES[status]
-        q = y_rejected[cl.Q]  # the state the failing step reached, which the message is about
-        sc = self.scenario
         jump = self.jump if self.jump is not None and t_fail - self.jump.t <= JUMP_MEMORY else None
-        if status == cl.STATUS_NONFINITE:
-            cause = jump.describe() if jump is not None else self._divergence_cause()
-            msg = (
-                f"diverged at t = {t_fail:.3f} s: the state blew up (non-finite or joint rates > "
-                f"{cl.MAX_RATE:g} rad/s). {cause}"
-            )
-        elif status == cl.STATUS_SINGULAR:
-            pose = "stretched (theta_2 -> 0)" if math.cos(q[6]) > 0 else "folded (theta_2 -> pi)"
-            msg = (
-                f"singular J_e at t = {t_fail:.3f} s: the arm is {pose}, theta_2 reached {q[6]:.4f} rad "
-                f"(|sin theta_2| < {sc.singular_sin:g} or crossed 0); the end-effector cannot be moved "
-                "along the arm"
-            )
-        else:
-            lo, hi = self.limits.arm[:, 0], self.limits.arm[:, 1]
-            msg = (
-                f"joint limit at t = {t_fail:.3f} s: theta_1 = {q[5]:.3f}, theta_2 = {q[6]:.3f} rad; "
-                f"limits theta_1 in [{lo[0]:.2f}, {hi[0]:.2f}], theta_2 in [{lo[1]:.2f}, {hi[1]:.2f}] (URDF)"
-            )
-        if jump is not None and status != cl.STATUS_NONFINITE:
-            msg += f". {jump.describe()}"
+        # y_rejected: the state the failing step reached, which the message is about
+        msg = stop_message(
+            status, t_fail, y_rejected[cl.Q], self.scenario, self.limits.arm, jump, self._divergence_cause
+        )
+        name = cl.STATUS_NAMES[status]
         self.stop = StopReason(name, self.t, msg)
         last = self.recorder.last()
         if last is None or last[0] < self.t - 1e-12:

@@ -8,7 +8,8 @@ literal.py      text from files, links and students as markdown that shows exact
 widgets.py      widget helpers every room uses: checked inputs (Bounds, Gate, guarded), LogSlider, set_value
 modes/          classroom modes behind `Mode`: OpenMode, PresenterMode (shared.py), LabMode (lab.py), its
                 WaitingLine (waiting_line.py); Stage (base.py); lab mode's class roll and Class tab
-                (class_roll.py, class_view.py); open mode's notice (open_notice.py)
+                (class_roll.py, class_view.py; its table and chart data: class_table.py); open mode's
+                notice (open_notice.py)
 wire/           the fan-out to viewers: RenderLoop (render_loop.py: every live session at the scene rate,
                 one wake per round), the shared scene's frames encoded once (shared_frames.py; one_wake),
                 rates that adapt to the room (rota.py: viewers' cameras and locked panels in turn)
@@ -21,12 +22,14 @@ lessons/        the Lessons tab (lessons_view.py), the reader (reading.py), equa
 page/           the page beyond viser's widgets: style sheet and script (page.py), the page's channel to
                 the server (page_script.py), the panels' placement (layout.py), presentation mode
                 (presentation.py), seat tokens for a reloaded page (seat_token.py)
-view/           the 3D scene (scene.py), the follow camera (camera.py), a pointer's grab (grab.py), the
-                uPlot charts (plots.py) and their colour-blind-safe palette (palette.py)
-run/            the simulation thread (sim_thread.py; Pacer: pacer.py), Commands (commands.py: what GUI
-                callbacks may do; each browser's share: fair_share.py), the Timeline (timeline.py), a
-                recording replayed (replay.py), the controllers offered (controller_choices.py) and
-                reloaded on save (controller_watch.py), a simulation's background sweep (sweep_desk.py)
+view/           the 3D scene (scene.py), the follow camera (camera.py), the grab ball (drag_handle.py) and
+                a pointer on the force's plane (grab.py), the uPlot charts (plots.py) and their
+                colour-blind-safe palette (palette.py)
+run/            the simulation thread (sim_thread.py; what it publishes: snapshot.py; Pacer: pacer.py),
+                Commands (commands.py: what GUI callbacks may do; each browser's share: fair_share.py), the
+                Timeline (timeline.py), a recording replayed (replay.py), the controllers offered
+                (controller_choices.py) and reloaded on save (controller_watch.py), a simulation's
+                background sweep (sweep_desk.py)
 publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 
 Imports inside app/ui go one way: server -> modes -> session -> panel -> (lessons, page, publish) -> view -> run,

@@ -31,9 +31,11 @@ from app.ui.run.commands import Commands
 from app.ui.run.controller_watch import ReloadFollower
 from app.ui.run.pacer import Pacer
 from app.ui.run.replay import ReplayThread
-from app.ui.run.sim_thread import TICK, SimThread, Snapshot
+from app.ui.run.sim_thread import TICK, SimThread
+from app.ui.run.snapshot import Snapshot
+from app.ui.view.drag_handle import DragEvents, DragHandle
 from app.ui.view.plots import WINDOW, Plots
-from app.ui.view.scene import DragEvents, DragHandle, RobotScene, Target
+from app.ui.view.scene import RobotScene, Target
 from app.ui.wire import rota
 
 

@@ -33,7 +33,7 @@ from app.ui.panel.status import status_markdown
 from app.ui.panel.timeline_panel import TimelineControls
 from app.ui.run.commands import Commands
 from app.ui.run.fair_share import EXPORT, INPUT, LINK, Allowance
-from app.ui.run.sim_thread import Snapshot
+from app.ui.run.snapshot import Snapshot
 
 #: A seat is not re-synced while its own user changed something this recently [s] (no tug of war
 #: between a slider being dragged and the settings it has just sent).

@@ -16,7 +16,7 @@ from app.sim.recorder import COLUMN_INDEX
 from app.sim.settings import SETTING
 from app.sim.student_loop import CONTROLLER_STATUS_NAME
 from app.ui.literal import literal
-from app.ui.run.sim_thread import Snapshot
+from app.ui.run.snapshot import Snapshot
 
 #: Warn when an arm joint comes this close to its URDF limit [rad].
 LIMIT_MARGIN = 0.25

@@ -20,7 +20,7 @@ from app.model.robot import RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import Recording
 from app.sim.scenario import Scenario
-from app.ui.run.sim_thread import Snapshot
+from app.ui.run.snapshot import Snapshot
 from app.ui.view.camera import CAMERA_OFFSET
 from app.ui.view.scene import RobotScene, _segments
 

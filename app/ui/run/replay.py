@@ -24,7 +24,8 @@ from app.sim.recorder import TIME_TOL, Recorder
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.ui.literal import literal
-from app.ui.run.sim_thread import IDLE_TICK, TICK, SimThread, Snapshot, Ticker
+from app.ui.run.sim_thread import IDLE_TICK, TICK, SimThread, Ticker
+from app.ui.run.snapshot import Snapshot
 from app.ui.run.timeline import Timeline, View
 
 #: Why a replay's settings cannot be changed (the refusal's notice).

@@ -20,8 +20,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Mapping
 from concurrent.futures import Future
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 from queue import Empty, SimpleQueue
 from typing import Any, Protocol, TypeVar
 
@@ -31,11 +30,11 @@ from app.errors import MMLabError
 from app.model.robot import RobotModel
 from app.sim.forces import DragForce, DragSpring, SharedForce
 from app.sim.history import ring_rows
-from app.sim.recorder import COLUMN_INDEX, Recorder
-from app.sim.recording_io import SavedRun
+from app.sim.recorder import COLUMN_INDEX
 from app.sim.scenario import Scenario
 from app.sim.settings import setting
-from app.sim.simulation import Simulation, StopReason
+from app.sim.simulation import Simulation
+from app.ui.run.snapshot import Snapshot, newest_row, stall_text, twin_snapshot
 
 T = TypeVar("T")
 
@@ -75,39 +74,6 @@ class Ticker(Protocol):
     def remove(self, runner: SimThread, timeout: float = 2.0) -> None:
         """Stop stepping `runner`."""
         ...
-
-
-@dataclass(frozen=True)
-class TwinSnapshot:
-    """The comparison twin: the same scenario and force under another controller (or a sweep cell's settings)."""
-
-    controller: str
-    row: np.ndarray  #: its newest recorder row (COLUMNS)
-    stop: StopReason | None  #: why it stopped, or None
-    recorder: Recorder  #: its rolling log (thread-safe reads), for trails and the comparison chart
-    overrides: Mapping[str, Any] = field(default_factory=dict)  #: Scenario fields it keeps its own (a sweep cell)
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """What the render loop needs of the simulation, published after every tick."""
-
-    t: float  #: simulation time [s]
-    row: np.ndarray  #: the newest recorder row (COLUMNS)
-    scenario: Scenario
-    paused: bool  #: paused by the user (or by a stop)
-    stop: StopReason | None  #: why the run stopped, or None
-    speed: float  #: requested real-time factor
-    rtf: float  #: measured real-time factor (simulated s per wall s over ~1 s)
-    generation: int  #: +1 at every reset/load, so views can drop their trails
-    psi_true: np.ndarray  #: the plant's Psi (for the Psi_hat / Psi plot)
-    drag_handle: np.ndarray | None  #: where the spring is anchored (x, y), or None: not held
-    error: str | None  #: the last command that failed, for the status line
-    twin: TwinSnapshot | None = None  #: the comparison twin, when one runs
-    replay: SavedRun | None = None  #: the recording these rows come from (`app.ui.run.replay`), or None: a live run
-    published: float = 0.0  #: time.perf_counter() when it was made
-    stall: str | None = None  #: why a run that should advance does not (`SimThread.current`), or None
-    drag_offset: tuple[float, float] = (0.0, 0.0)  #: the point grabbed − the end-effector (x, y) [m]
 
 
 class SimThread:
@@ -342,19 +308,7 @@ class SimThread:
         age = time.perf_counter() - snap.published
         if age < STALL_SECONDS:
             return snap
-        return replace(snap, stall=self._stall_text(age), rtf=0.0)
-
-    def _stall_text(self, age: float) -> str:
-        for sim in (self.sim, self.twin):
-            worker = None if sim is None else sim.worker
-            busy = None if worker is None else worker.busy_for()
-            if busy is not None and busy[0] >= 1.0:
-                limit = worker.supervision.call_seconds if worker is not None else 0.0
-                name = Path(sim.scenario.controller).name if sim is not None else ""
-                return f"{busy[1]} of {name} has not returned for {busy[0]:.1f} s (the limit is {limit:g} s)"
-        if self.blocking:
-            return f"one tick ({1000 * TICK:.0f} ms simulated) has taken {age:.1f} s so far: the file is slow"
-        return f"the simulation has not advanced for {age:.1f} s"
+        return replace(snap, stall=stall_text((self.sim, self.twin), self.blocking, age, TICK), rtf=0.0)
 
     def _drain_commands(self, budget: float = DRAIN_BUDGET) -> None:
         deadline = time.perf_counter() + budget
@@ -421,10 +375,9 @@ class SimThread:
 
     def _make_snapshot(self, rtf: float) -> Snapshot:
         sim = self.sim
-        row = sim.recorder.last()
         return Snapshot(
             t=sim.t,
-            row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
+            row=newest_row(sim),
             scenario=sim.scenario,
             paused=self.paused or not sim.running,
             stop=sim.stop,
@@ -435,19 +388,6 @@ class SimThread:
             drag_handle=None if self._drag is None else self._drag.copy(),
             drag_offset=self._drag_offset,
             error=self._error,
-            twin=self._twin_snapshot(),
+            twin=twin_snapshot(self.twin, self._twin_overrides),
             published=time.perf_counter(),
-        )
-
-    def _twin_snapshot(self) -> TwinSnapshot | None:
-        twin = self.twin
-        if twin is None:
-            return None
-        row = twin.recorder.last()
-        return TwinSnapshot(
-            controller=twin.scenario.controller,
-            row=row if row is not None else np.zeros(len(COLUMN_INDEX)),
-            stop=twin.stop,
-            recorder=twin.recorder,
-            overrides=self._twin_overrides,
         )

@@ -24,7 +24,8 @@ import numpy as np
 from app.errors import ConfigError
 from app.sim import history
 from app.sim.recorder import COLUMN_INDEX, DRAWN_COLUMNS, TIME_TOL, Recorder
-from app.ui.run.sim_thread import SimThread, Snapshot, TwinSnapshot
+from app.ui.run.sim_thread import SimThread
+from app.ui.run.snapshot import Snapshot, TwinSnapshot
 
 #: The twin's controller label while it shows the original continuation of a branch.
 ORIGINAL = "original continuation"

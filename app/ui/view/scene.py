@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,9 +23,9 @@ from app.control.references import make_reference
 from app.model.robot import PAPER_JOINTS, RobotModel
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.recorder import DRAWN_COLUMNS
-from app.ui.run.sim_thread import Snapshot, TwinSnapshot
+from app.ui.run.snapshot import Snapshot, TwinSnapshot
 from app.ui.view.camera import FollowCamera
-from app.ui.view.grab import on_plane, reach
+from app.ui.view.drag_handle import DragEvents, DragHandle
 
 #: Force arrows: metres of arrow per newton (10 cm = 10 N).
 ARROW_SCALE = 0.01
@@ -39,11 +38,6 @@ RED, BLUE = (220, 40, 40), (30, 90, 220)
 EE_TRAIL, EE_PATH = (120, 60, 170), (200, 170, 235)
 BASE_TRAIL, BASE_PATH = (60, 60, 60), (150, 190, 225)
 SPRING = (240, 180, 0)
-#: The grab target: a ball of HANDLE_COLOR (nothing else is magenta) around the end-effector,
-#: GRAB_RADIUS [m] (generous: pressed anywhere on it, a pull takes hold), drawn at GRAB_OPACITY
-#: (the arm and the force arrows inside stay visible; a hidden node cannot be grabbed in viser).
-HANDLE_COLOR = (230, 30, 200)
-GRAB_RADIUS, GRAB_OPACITY = 0.15, 0.22
 #: The comparison twin: translucent orange, RGBA in 0-1 (drawn through, so the real robot stays in front).
 TWIN_COLOR, TWIN_TRAIL = (0.95, 0.50, 0.12, 0.35), (232, 116, 28)
 
@@ -56,15 +50,6 @@ _DRAWN = [C[name] for name in DRAWN_COLUMNS]  #: what a pose, its arrows' origin
 
 #: Where the scene lives: the server (shared by every browser) or one client.
 Target = viser.ViserServer | viser.ClientHandle
-
-
-@dataclass
-class DragEvents:
-    """What the handle reports: grab, move (spring anchor x, y; grab point − end-effector), release."""
-
-    start: Callable[[], None]
-    move: Callable[[np.ndarray, np.ndarray], None]
-    end: Callable[[], None]
 
 
 def _segments(points: np.ndarray) -> np.ndarray:
@@ -189,81 +174,6 @@ class TwinRobot:
             self.root.visible = show
         if not show and self.trail.visible:
             self.trail.visible = False
-
-
-class DragHandle:
-    """A translucent ball around the end-effector: press on it and pull, a spring pulls; release drops it.
-
-    The pointer is taken on the floor plane at the end-effector's height (`app.ui.view.grab`), the spring
-    runs from the point grabbed to it: F = k_s (pointer − grab point), whatever the ball's size. The
-    browser's camera stays put while it is held (viser locks the page's controls; `holder` tells the
-    follow camera to leave that browser alone).
-    """
-
-    def __init__(self, scene: viser.SceneApi, ee_height: float, events: DragEvents) -> None:
-        self.ee_height = ee_height
-        self.ball = scene.add_icosphere(
-            "/drag_handle",
-            radius=GRAB_RADIUS,
-            color=HANDLE_COLOR,
-            opacity=GRAB_OPACITY,
-            subdivisions=3,
-            cast_shadow=False,
-            receive_shadow=False,
-            position=(0.0, 0.0, ee_height),
-        )
-        self.centre = np.array([0.0, 0.0, ee_height])  #: where the ball was put last
-        self.holder: int | None = None  #: the client holding it, or None
-        self.offset = np.zeros(2)  #: grab point − ball centre, in the plane, at the grab
-
-        @self.ball.on_drag
-        async def _(event: viser.SceneNodeDragEvent[viser.IcosphereHandle]) -> None:
-            # async: runs on viser's event loop in arrival order, so a late "update" can never
-            # follow the "end" (thread-pool callbacks may run out of order).
-            if event.phase == "start":
-                camera = _camera_position(event.client)
-                grab = on_plane(camera, np.asarray(event.start_position), self.ee_height)
-                self.offset = grab - self.centre[:2]
-                self.holder = event.client_id
-                events.start()
-                events.move(self.centre[:2].copy(), self.offset.copy())
-            elif event.phase == "end":
-                self.holder = None
-                events.end()
-            elif self.holder is not None:
-                camera = _camera_position(event.client)
-                pointer = on_plane(camera, np.asarray(event.end_position), self.ee_height)
-                grab = self.centre[:2] + self.offset
-                events.move(reach(grab, pointer) - self.offset, self.offset.copy())
-
-    @property
-    def dragging(self) -> bool:
-        """Whether a browser holds it."""
-        return self.holder is not None
-
-    @property
-    def visible(self) -> bool:
-        """Whether it is shown (and can be grabbed)."""
-        return bool(self.ball.visible)
-
-    @visible.setter
-    def visible(self, shown: bool) -> None:
-        self.ball.visible = shown
-
-    def update(self, p_ee: np.ndarray) -> None:
-        """Stay around the end-effector."""
-        if not np.allclose(p_ee, self.centre, atol=1e-4):
-            self.centre = np.asarray(p_ee, dtype=float).copy()
-            self.ball.position = self.centre
-
-    def remove(self) -> None:
-        """Take the ball out of the scene."""
-        self.ball.remove()
-
-
-def _camera_position(client: viser.ClientHandle) -> np.ndarray:
-    """Where a client's camera is (the server's copy of its last report)."""
-    return np.asarray(client.camera._state.position, dtype=float)
 
 
 class RobotScene:
