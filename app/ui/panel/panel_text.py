@@ -1,10 +1,10 @@
-"""The panel's fixed texts: what the 3D view's colours mean, the controllers' summaries, the twin's choices."""
+"""The panel's fixed texts: what the 3D view's colours mean, the twin's choices."""
 
 from __future__ import annotations
 
 from app.control.controllers import CONTROLLERS
 
-__all__ = ["COMPARE_CHOICES", "COMPARE_OFF", "SCENE_LEGEND", "controller_markdown"]
+__all__ = ["COMPARE_CHOICES", "COMPARE_OFF", "SCENE_LEGEND"]
 
 #: What the colours in the 3D view mean (shown under the Run tab).
 SCENE_LEGEND = (
@@ -24,11 +24,3 @@ SCENE_LEGEND = (
 #: "compare with": no twin, or a twin under one of the four controllers.
 COMPARE_OFF = "no twin"
 COMPARE_CHOICES: tuple[str, ...] = (COMPARE_OFF, *CONTROLLERS)
-
-
-def controller_markdown(name: str) -> str:
-    """What the chosen controller knows and adapts."""
-    spec = CONTROLLERS[name]
-    force = {0: "F̂ = 0 (no compensation)", 1: "F̂ = force sensor reading", 2: "F̂ adapted, Eq. (34)/(44)"}
-    psi = "Ψ̂ adapted, Eq. (45)" if spec.adapts_parameters else "Ψ = nominal URDF values"
-    return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"

@@ -5,6 +5,6 @@ It owns the `SimThread` (the `Simulation` stepped at real time × speed, its `Sn
 validated settings, load, reset, pause, compare, a controller file reloaded on save) with each
 browser's fair share of it, the `Timeline` over the recorded history (scrub, branch), a recording
 replayed in place of a simulation, the controllers a session offers, and one simulation's background
-sweep. It shows nothing: it imports app.sim and below, and of app.ui only `literal` (and
-`panel.panel_text` for a controller's summary); every other room imports it.
+sweep. It shows nothing: it imports app.sim and below, and of app.ui only `literal`; every other
+room imports it.
 """

@@ -18,7 +18,14 @@ from app.errors import ConfigError
 from app.sim.controller_files import ControllerFile, offered, trusted
 from app.sim.scenario import Scenario
 from app.ui.literal import literal, literal_code
-from app.ui.panel.panel_text import controller_markdown
+
+
+def controller_markdown(name: str) -> str:
+    """What the chosen controller knows and adapts."""
+    spec = CONTROLLERS[name]
+    force = {0: "F̂ = 0 (no compensation)", 1: "F̂ = force sensor reading", 2: "F̂ adapted, Eq. (34)/(44)"}
+    psi = "Ψ̂ adapted, Eq. (45)" if spec.adapts_parameters else "Ψ = nominal URDF values"
+    return f"**{spec.title}** — {spec.equations}  \n{force[int(spec.force_source)]}; {psi}"
 
 
 class ControllerChoices:
