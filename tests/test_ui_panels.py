@@ -21,7 +21,8 @@ from app.lesson import Lesson, Verdict
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
 from app.ui.page.page import page_extras
-from app.ui.panel.panels import SCENE_LEGEND, set_value
+from app.ui.panel.panel_text import SCENE_LEGEND
+from app.ui.panel.panels import set_value
 from app.ui.panel.status import status_markdown
 from app.ui.server import AppServer
 from app.ui.widgets import parse_number

@@ -161,7 +161,7 @@ def test_gui_changes_reach_the_simulation(session: Session, seat: Seat) -> None:
     wait_for(lambda: session.runner.query(lambda s: s.force.name) == "sine", what="sine force")
     set_value(p.payload, 2.0)
     wait_for(lambda: session.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
-    set_value(p.bias_x, 10.0)
+    set_value(p.settings["sensor_bias"].handles[0], 10.0)
     wait_for(lambda: session.runner.query(lambda s: s.scenario.sensor_bias) == (10.0, 0.0), what="sensor bias")
     set_value(p.K.handle, math.log10(3000.0))  # lesson 8: a K too stiff for RK4 at dt = 1 ms
     wait_for(lambda: np.allclose(session.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")

@@ -14,10 +14,11 @@ wire/           the fan-out to viewers: RenderLoop (render_loop.py: every live s
                 one wake per round), the shared scene's frames encoded once (shared_frames.py; one_wake),
                 rates that adapt to the room (rota.py: viewers' cameras and locked panels in turn)
 panel/          the control panel: Panels and its tabs (panels.py; each declared setting's widget:
-                setting_widgets.py; fixed texts: panel_text.py), the Run tab's timeline (timeline_panel.py),
-                replay box (replay_panel.py), Copy link and a page's link (link_panel.py, links.py), downloads
-                (export.py, chart_export.py), the Sweep tab (sweep_tab.py), the keys (keys.py), the status
-                line (status.py); Seat (seat.py: one panel on a session, its lock: lock.py)
+                setting_widgets.py; fixed texts: panel_text.py), the Run tab made in one place (run_tab.py)
+                with its timeline (timeline_panel.py), Copy link and a page's link (link_panel.py, links.py),
+                downloads (export.py, chart_export.py); the replay box (replay_panel.py), the Sweep tab
+                (sweep_tab.py), the keys (keys.py), the status line (status.py); Seat (seat.py: one panel
+                on a session, its lock: lock.py)
 lessons/        the Lessons tab (lessons_view.py), the reader (reading.py), equations drawn (lesson_math.py)
 page/           the page beyond viser's widgets: style sheet and script (page.py), the page's channel to
                 the server (page_script.py), the panels' placement (layout.py), presentation mode

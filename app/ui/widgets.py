@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 import re
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -57,6 +58,16 @@ class Echo(threading.local):
     """Per-thread flag: widget writes made by `Panels.show` must not be sent back to the simulation."""
 
     muted = False
+
+    @contextmanager
+    def mute(self) -> Iterator[None]:
+        """Widget writes inside this block are not sent back to the simulation."""
+        previous = self.muted
+        self.muted = True
+        try:
+            yield
+        finally:
+            self.muted = previous
 
 
 class Bounds:
@@ -261,6 +272,15 @@ class GuardedPanel(Protocol):
     echo: Echo
     gate: Gate
     bounds: Bounds
+
+
+@dataclass
+class Inputs:
+    """A panel's checks, handed to the parts it is made of before it exists: its echo, bounds and gate."""
+
+    echo: Echo
+    bounds: Bounds
+    gate: Gate = OPEN
 
 
 class Guard(Protocol):

@@ -120,8 +120,8 @@ def chart_file_stem(title: str, t_end: float) -> str:
 class ChartDownload:
     """The Run tab's 'Download a chart' folder: which chart, then PNG or SVG; `send` does the work."""
 
-    def __init__(self, gui: viser.GuiApi, order: float | None = None) -> None:
-        self.folder = gui.add_folder("Download a chart (slides)", expand_by_default=False, order=order)
+    def __init__(self, gui: viser.GuiApi) -> None:
+        self.folder = gui.add_folder("Download a chart (slides)", expand_by_default=False)
         with self.folder:
             self.choice = gui.add_dropdown("chart", chart_titles(twin=False), initial_value=CHARTS[0].title)
             self.buttons = gui.add_button_group("download", ("PNG", "SVG"))

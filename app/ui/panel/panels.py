@@ -1,6 +1,8 @@
-"""The control panel: Run, Controller, Force, Plant (and Lessons) tabs under a status line.
+"""The control panel: Run, Controller, Force, Plant, Lessons and Sweep tabs under a status line.
 
-All handles live in one `Panels` dataclass made by `build_panels`. Callbacks only call Commands
+All handles live in one `Panels` dataclass made by `build_panels`: the Run tab's from
+`app.ui.panel.run_tab`, every declared setting's widgets from app.sim.settings' registry only
+(`Panels.settings`, by field name; nothing names one by hand). Callbacks only call Commands
 (set targets and flags); `show` writes a scenario into the widgets without echoing it back.
 
 Values arrive from the browser unchecked (viser casts the type, nothing else; a hand-made
@@ -12,24 +14,32 @@ setting from a browser that has not been unlocked.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field, fields
+from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
+from dataclasses import dataclass, field
 from typing import Any
 
 import viser
 
 from app.control.controllers import sensor_note
 from app.control.gains import Gains
+from app.lesson import Lesson
 from app.sim.scenario import Scenario
 from app.sim.settings import Setting, setting
+from app.ui.lessons.lessons_view import LessonsView
+from app.ui.lessons.reading import ReadingView
 from app.ui.page.page import page_extras
-from app.ui.panel.panel_text import COMPARE_OFF, SCENE_LEGEND
+from app.ui.panel.chart_export import ChartDownload
+from app.ui.panel.link_panel import LinkDesk
+from app.ui.panel.panel_text import COMPARE_OFF
+from app.ui.panel.replay_panel import ReplayControls
+from app.ui.panel.run_tab import run_controls, run_playback, run_tab
 from app.ui.panel.setting_widgets import SettingWidget, add_tab_settings
 from app.ui.panel.sweep_tab import add_sweep_tab
+from app.ui.panel.timeline_panel import TimelineControls
 from app.ui.run.commands import Commands
 from app.ui.run.controller_choices import ControllerChoices, refresh
-from app.ui.widgets import OPEN, Bounds, Echo, Gate, LogSlider, guarded, set_value
+from app.ui.widgets import OPEN, Bounds, Echo, Gate, Inputs, LogSlider, guarded, set_value
 
 __all__ = ["OPEN", "Gate", "LogSlider", "Panels", "build_panels", "guarded", "set_value"]
 
@@ -39,49 +49,40 @@ PAPER = Scenario()
 
 @dataclass
 class Panels:
-    """Every widget handle of the control panel."""
+    """Every widget handle of the control panel; a declared setting's widgets only in `settings`.
+
+    `panels.Kf`, `panels.force`: a declared setting's (first) widget by its field name, from `settings`.
+    """
 
     status: viser.GuiMarkdownHandle
     reset_now: viser.GuiButtonHandle  #: the Reset button shown under the status line after a stop
+    replay: ReplayControls | None  #: the replay box under the status line (a live session's panel has none)
     tabs: viser.GuiTabGroupHandle
-    # Run
+    # Run (app.ui.panel.run_tab)
+    run_tab: viser.GuiTabHandle
     play: viser.GuiButtonHandle
     step: viser.GuiButtonHandle
     reset: viser.GuiButtonHandle
-    speed: viser.GuiSliderHandle[float]
+    timeline: TimelineControls
     sim_time: viser.GuiNumberHandle[float]
     rtf: viser.GuiNumberHandle[float]
-    trajectory: viser.GuiDropdownHandle[str]
     follow: viser.GuiCheckboxHandle
     trails: viser.GuiCheckboxHandle
+    present: viser.GuiButtonHandle  #: presentation mode (the key p)
+    shortcuts: viser.GuiButtonHandle  #: the keys' overlay (the key ?)
+    download_csv: viser.GuiButtonHandle
+    download_page: viser.GuiButtonHandle
+    download_png: viser.GuiButtonHandle
+    charts: ChartDownload
+    links: LinkDesk
     # Controller
-    controller: viser.GuiDropdownHandle[str]
     controller_info: viser.GuiMarkdownHandle
     compare: viser.GuiDropdownHandle[str]
-    lam: LogSlider
-    K: LogSlider
-    Kf: LogSlider
-    Ku: LogSlider
     paper_gains: viser.GuiButtonHandle
-    # Force
-    force: viser.GuiDropdownHandle[str]
-    force_x: viser.GuiSliderHandle[float]
-    force_y: viser.GuiSliderHandle[float]
-    force_period: viser.GuiSliderHandle[float]
-    k_s: LogSlider
-    F_max: viser.GuiSliderHandle[float]
-    # Plant
-    payload: viser.GuiSliderHandle[float]
-    param_scale: viser.GuiSliderHandle[float]
-    sensor_noise: viser.GuiSliderHandle[float]
-    bias_x: viser.GuiSliderHandle[float]
-    bias_y: viser.GuiSliderHandle[float]
+    # Lessons
     lessons_tab: viser.GuiTabHandle
-    run_tab: viser.GuiTabHandle  #: for what a seat adds to the Run tab (the timeline, the chart downloads)
-    # Export (Run tab)
-    download_csv: viser.GuiButtonHandle
-    download_png: viser.GuiButtonHandle
-    download_page: viser.GuiButtonHandle
+    lessons: LessonsView
+    reading: ReadingView
     echo: Echo
     bounds: Bounds
     gate: Gate = OPEN
@@ -94,15 +95,16 @@ class Panels:
     stopped: bool = False  #: the run stopped (Play and Step disabled, one Reset)
     choices: ControllerChoices = field(default_factory=ControllerChoices)  #: built-ins + controller files
 
-    @contextmanager
-    def muted(self) -> Iterator[None]:
+    def __getattr__(self, name: str) -> Any:
+        """A declared setting's first widget by its field name (`settings` holds them all)."""
+        widgets = self.__dict__.get("settings", {})
+        if name in widgets:
+            return widgets[name].handles[0]
+        raise AttributeError(f"{type(self).__name__!r} has no widget or setting {name!r}")
+
+    def muted(self) -> AbstractContextManager[None]:
         """Widget writes inside this block are not sent back to the simulation."""
-        previous = self.echo.muted
-        self.echo.muted = True
-        try:
-            yield
-        finally:
-            self.echo.muted = previous
+        return self.echo.mute()
 
     def set_locked(self, locked: bool) -> None:
         """Disable (True) or enable every setting; view options and downloads stay enabled."""
@@ -157,102 +159,71 @@ class Panels:
             self.controller_info.content = self.choices.markdown(sc.controller)
 
 
-def build_panels(gui: viser.GuiApi, commands: Commands, gate: Gate = OPEN) -> Panels:
-    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `commands`."""
-    echo = Echo()
-    bounds = Bounds(echo)
+def build_panels(
+    gui: viser.GuiApi,
+    commands: Commands,
+    gate: Gate = OPEN,
+    lessons: Sequence[Lesson] = (),
+    notify: Callable[[str, bool], None] | None = None,
+    after: Callable[[], None] | None = None,
+) -> Panels:
+    """Create the control panel in `gui` (the server's: shared; a client's: its own) and wire it to `commands`.
 
+    `notify` (a notice for this panel's seat; default: the session's) and `after` (show the settings
+    now) are what a page's link reports to and does once it changed settings (app.ui.panel.link_panel).
+    """
+    echo = Echo()
+    inputs = Inputs(echo, Bounds(echo), gate)
+    value = _setting_values(commands)
     status = gui.add_markdown("**mm-lab** · starting…")
     reset_now = gui.add_button("Reset", color="red", visible=False, hint="Back to t = 0 with the same settings")
+    replay = ReplayControls(gui, inputs, commands) if commands.replay is not None else None
     tabs = gui.add_tab_group()
-
-    run = tabs.add_tab("Run")
-    with run:
-        run_tab = _run_tab(gui, commands, bounds)
-    with tabs.add_tab("Controller"):
-        controller_tab = _controller_tab(gui, commands, bounds)
-    with tabs.add_tab("Force"):
-        force_tab = _force_tab(gui, commands, bounds)
-    with tabs.add_tab("Plant"):
-        plant_tab = _plant_tab(gui, commands, bounds)
-    lessons_tab = tabs.add_tab("Lessons")
-    sweep_controls = add_sweep_tab(tabs, gui, commands, gate)
-
-    tab_widgets = [t.pop("settings") for t in (run_tab, controller_tab, force_tab, plant_tab)]
-    # A setting declared later has no named field: it lives in `settings` only.
-    named = {f.name for f in fields(Panels)}
-    run_tab, controller_tab, force_tab, plant_tab = (
-        {k: v for k, v in t.items() if k in named} for t in (run_tab, controller_tab, force_tab, plant_tab)
+    run, controller_tab, force_tab, plant_tab, lessons_tab = (
+        tabs.add_tab(name) for name in ("Run", "Controller", "Force", "Plant", "Lessons")
     )
+    with controller_tab:
+        controller = _controller_tab(gui, commands, inputs.bounds)
+    with force_tab:
+        force = _force_tab(gui, value, inputs.bounds)
+    with plant_tab:
+        plant = _plant_tab(gui, value, inputs.bounds)
+    with lessons_tab:
+        lessons_view = LessonsView(gui, lessons, commands, gate)
+        reading = ReadingView(gui, after=getattr(lessons_view, "next", None))
+    with run:
+        run_fields = run_tab(gui, inputs, commands, value, lessons_view, notify or commands.notify, after or _no_op)
+    sweep_controls = add_sweep_tab(tabs, gui, commands, gate)
+    widgets = {**run_fields["settings"], **controller.pop("settings"), **force, **plant}
     panels = Panels(
         status=status,
         reset_now=reset_now,
+        replay=replay,
         tabs=tabs,
-        **run_tab,
-        **controller_tab,
-        **force_tab,
-        **plant_tab,
-        settings={name: w for widgets in tab_widgets for name, w in widgets.items()},
-        lessons_tab=lessons_tab,
         run_tab=run,
+        **{k: v for k, v in run_fields.items() if k != "settings"},
+        **controller,
+        lessons_tab=lessons_tab,
+        lessons=lessons_view,
+        reading=reading,
         echo=echo,
-        bounds=bounds,
+        bounds=inputs.bounds,
         gate=gate,
+        settings=widgets,
         choices=commands.choices,
     )
     _limit(panels)
-    panels.controls = _lockable(panels) + sweep_controls
-    speed = panels.settings["speed"].inputs
-    panels.playback = [panels.reset_now, panels.play, panels.step, panels.reset, panels.trails, *speed]
+    replay_inputs = replay.controls if replay is not None else []
+    panels.controls = [*_lockable(panels), *run_controls(run_fields), *sweep_controls, *lessons_view.controls]
+    panels.controls += replay_inputs
+    panels.playback = [panels.reset_now, *run_playback(run_fields), *replay_inputs]
     gui.add_html(page_extras(css=[css for w in panels.settings.values() for css in w.css]))
     _wire(panels, commands)
     return panels
 
 
-def _run_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
-    """The Run tab: play, step, reset, speed, readouts, trajectory, view options, downloads."""
-    play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
-    step = gui.add_button("Step 0.1 s", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="Pause and advance 0.1 s")
-    reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="Back to t = 0 with the same settings")
-    value = _setting_values(commands)
-    speed = SettingWidget(gui, setting("speed"), value(setting("speed")), bounds)
-    sim_time = gui.add_number("sim time [s]", 0.0, step=0.01, disabled=True)
-    rtf = gui.add_number("real-time ×", 0.0, step=0.01, disabled=True, hint="Measured simulated s per wall s")
-    trajectory = SettingWidget(gui, setting("trajectory"), value(setting("trajectory")), bounds)
-    follow = gui.add_checkbox("follow robot", True, hint="Keep the camera on the platform")
-    trails = gui.add_checkbox("paths & trails", True, hint="Desired paths (light) and last 10 s (dark)")
-    gui.add_markdown(SCENE_LEGEND)
-    download_csv = gui.add_button(
-        "Download CSV",
-        icon=viser.Icon.FILE_DOWNLOAD,
-        hint="Every signal of the last 60 s, the columns of `mm-lab run --out`, with the scenario: "
-        "`mm-lab run --from FILE` replays it",
-    )
-    download_page = gui.add_button(
-        "Download page",
-        icon=viser.Icon.WORLD_WWW,
-        hint="The same rows as one HTML page that plays offline (3D replay, charts, scenario): `mm-lab publish`",
-    )
-    download_png = gui.add_button(
-        "Download figure",
-        icon=viser.Icon.PHOTO,
-        hint="This run drawn like the paper's figures (PNG); with a twin, the two side by side like Fig. 3",
-    )
-    return {
-        "play": play,
-        "step": step,
-        "reset": reset,
-        "speed": speed.handles[0],
-        "sim_time": sim_time,
-        "rtf": rtf,
-        "trajectory": trajectory.handles[0],
-        "settings": {"speed": speed, "trajectory": trajectory},
-        "follow": follow,
-        "trails": trails,
-        "download_csv": download_csv,
-        "download_png": download_png,
-        "download_page": download_page,
-    }
+def _no_op() -> None:
+    """A page's link changed nothing this panel shows by itself."""
 
 
 def _setting_values(commands: Commands) -> Callable[[Setting], Any]:
@@ -277,18 +248,15 @@ def _controller_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> di
     gains = add_tab_settings(gui, "Controller", value, bounds, skip=("controller",))
     paper = ", ".join(f"{setting(n).label}={getattr(PAPER, n)[0]:g}" for n in Gains._fields)
     paper_gains = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE, hint=paper)
-    widgets = {"controller": controller, **gains}
     return {
-        "controller": controller.handles[0],
         "controller_info": controller_info,
         "compare": compare,
-        **{name: w.handles[0] for name, w in gains.items()},
         "paper_gains": paper_gains,
-        "settings": widgets,
+        "settings": {"controller": controller, **gains},
     }
 
 
-def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+def _force_tab(gui: viser.GuiApi, value: Callable[[Setting], Any], bounds: Bounds) -> dict[str, SettingWidget]:
     """The Force tab: the force profile, its amplitude and period, the drag spring."""
 
     def drag_help() -> None:
@@ -299,31 +267,18 @@ def _force_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[st
             "Arrows: **red** true F, **blue** estimate F̂; 10 cm = 10 N."
         )
 
-    widgets = add_tab_settings(gui, "Force", _setting_values(commands), bounds, before={"drag_stiffness": drag_help})
-    handles = {name: w.handles[0] for name, w in widgets.items()}
-    return {
-        **{k: v for k, v in handles.items() if k not in ("drag_stiffness", "drag_max")},
-        "k_s": handles["drag_stiffness"],
-        "F_max": handles["drag_max"],
-        "settings": widgets,
-    }
+    return add_tab_settings(gui, "Force", value, bounds, before={"drag_stiffness": drag_help})
 
 
-def _plant_tab(gui: viser.GuiApi, commands: Commands, bounds: Bounds) -> dict[str, Any]:
+def _plant_tab(gui: viser.GuiApi, value: Callable[[Setting], Any], bounds: Bounds) -> dict[str, SettingWidget]:
     """The Plant tab: how the real robot differs from the controller's model, and the force sensor."""
     gui.add_markdown("The real robot differs from the controller's model; **the controller is not told**.")
-    widgets = add_tab_settings(gui, "Plant", _setting_values(commands), bounds)
+    widgets = add_tab_settings(gui, "Plant", value, bounds)
     gui.add_markdown(
         "payload: point mass at the end-effector · mass ×: every mass and inertia · "
         "sensor σ and bias: noise and offset of the force sensor; " + sensor_note() + "."
     )
-    bias_x, bias_y = widgets["sensor_bias"].handles
-    return {
-        **{name: w.handles[0] for name, w in widgets.items() if name != "sensor_bias"},
-        "bias_x": bias_x,
-        "bias_y": bias_y,
-        "settings": widgets,
-    }
+    return widgets
 
 
 def _limit(p: Panels) -> None:
@@ -332,9 +287,10 @@ def _limit(p: Panels) -> None:
 
 
 def _lockable(p: Panels) -> list[Any]:
-    """Every input a locked panel disables (view options and downloads stay enabled)."""
+    """Every input a locked panel disables but the Run tab's and the other tabs' own (view options and
+    downloads stay enabled)."""
     inputs = [i for w in p.settings.values() for i in w.inputs]
-    return [p.reset_now, p.play, p.step, p.reset, p.trails, p.compare, p.paper_gains, *inputs]
+    return [p.reset_now, p.compare, p.paper_gains, *inputs]
 
 
 def _wire(p: Panels, commands: Commands) -> None:
@@ -380,9 +336,14 @@ def _wire(p: Panels, commands: Commands) -> None:
 #: What a change of a live knob (a Setting with scope "live") does; scenario settings change the scenario.
 LIVE_KNOBS: dict[str, Callable[[Panels, Commands, Any], object]] = {
     "speed": lambda p, c, v: c.set_speed(float(v)),
-    "drag_stiffness": lambda p, c, v: c.set_spring(p.k_s.value, float(p.F_max.value)),
-    "drag_max": lambda p, c, v: c.set_spring(p.k_s.value, float(p.F_max.value)),
+    "drag_stiffness": lambda p, c, v: c.set_spring(*_spring(p)),
+    "drag_max": lambda p, c, v: c.set_spring(*_spring(p)),
 }
+
+
+def _spring(p: Panels) -> tuple[float, float]:
+    """The drag spring's k_s and F_max as the Force tab's widgets hold them."""
+    return p.settings["drag_stiffness"].read(), p.settings["drag_max"].read()
 
 
 def _apply(p: Panels, commands: Commands, name: str) -> Callable[[Any], object]:

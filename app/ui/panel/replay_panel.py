@@ -15,9 +15,9 @@ import viser
 from app.control.controllers import is_controller_file
 from app.sim.recording_io import SavedRun
 from app.ui.literal import literal
-from app.ui.panel.panels import Panels, guarded
 from app.ui.run.commands import Commands, untrusted_file
 from app.ui.run.replay import replay_name
+from app.ui.widgets import GuardedPanel, guarded
 
 LIVE_HINT = (
     "Start a simulation of the recording's scenario from t = 0 (the settings can be changed then); "
@@ -64,20 +64,19 @@ def banner(commands: Commands) -> str:
 class ReplayControls:
     """The replay box of one panel: its text and the 'Run this scenario live' button."""
 
-    def __init__(self, gui: viser.GuiApi, panels: Panels, commands: Commands) -> None:
+    def __init__(self, gui: viser.GuiApi, inputs: GuardedPanel, commands: Commands) -> None:
+        """Made in the current container (the panel, under the status line)."""
         self.commands = commands
         text = banner(commands)
-        order = 0.5 * (float(panels.reset_now.order) + float(panels.tabs.order))  # under the status line
-        self.text = gui.add_markdown(text, order=order, visible=bool(text))
+        self.text = gui.add_markdown(text, visible=bool(text))
         self.button = gui.add_button(
             "Run this scenario live",
             icon=viser.Icon.PLAYER_PLAY,
             color="green",
             hint=LIVE_HINT,
             visible=runnable(commands),
-            order=order + 0.01,
         )
-        self.button.on_click(guarded(panels, commands, self._on_live))
+        self.button.on_click(guarded(inputs, commands, self._on_live))
         self.controls: list[Any] = [self.button]  #: disabled while the panel is locked, kept while read only
 
     def _on_live(self, _: Any) -> None:

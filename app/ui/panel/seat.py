@@ -19,18 +19,13 @@ import numpy as np
 import viser
 
 from app.lesson import Lesson
-from app.ui.lessons.lessons_view import LessonsView
-from app.ui.lessons.reading import ReadingView
 from app.ui.page.page_script import KEY_HELP, PageChannel
 from app.ui.panel import export
-from app.ui.panel.chart_export import ChartDownload, chart_download
+from app.ui.panel.chart_export import chart_download
 from app.ui.panel.keys import HelpOverlay, KeyHandler, seat_keys
-from app.ui.panel.link_panel import LinkDesk
 from app.ui.panel.lock import PASSCODE_MAX, PasscodeLock
 from app.ui.panel.panels import Gate, Panels, build_panels, set_value
-from app.ui.panel.replay_panel import ReplayControls
 from app.ui.panel.status import status_markdown
-from app.ui.panel.timeline_panel import TimelineControls
 from app.ui.run.commands import Commands
 from app.ui.run.fair_share import EXPORT, INPUT, LINK, Allowance
 from app.ui.run.snapshot import Snapshot
@@ -100,31 +95,19 @@ class Seat:
         #: The banner above the panel (lab mode puts the name box under it), or None.
         self.banner = gui.add_markdown(banner) if banner is not None else None
         gate = Gate(self._allowed, self._refused)
-        self.panels: Panels = build_panels(gui, self.commands, gate)
-        with self.panels.lessons_tab:
-            self.lessons = LessonsView(gui, lessons, self.commands, gate)
-            self.reading = ReadingView(gui, after=getattr(self.lessons, "next", None))
-        self.panels.controls += self.lessons.controls
-        self.timeline = TimelineControls(gui, self.panels, self.commands)
-        self.panels.controls += self.timeline.controls
-        #: The replay box while the session replays a recording (a live session's panel has none).
-        self.replay = ReplayControls(gui, self.panels, self.commands) if self.commands.replay is not None else None
-        replay_inputs = self.replay.controls if self.replay is not None else []
-        self.panels.controls += replay_inputs
-        self.panels.playback += [self.timeline.slider, *replay_inputs]
+        self.panels: Panels = build_panels(gui, commands, gate, lessons, notify=self.notify, after=self.show_settings)
+        p = self.panels
+        #: The panel's parts a seat drives: the lessons and the reader, the timeline, the replay box
+        #: (a live session's panel has none), the link desk, the chart download (app.ui.panel.run_tab).
+        self.lessons, self.reading, self.timeline, self.replay = p.lessons, p.reading, p.timeline, p.replay
+        self.links, self.charts = p.links, p.charts
         #: Keyboard: token (app.ui.page.page_script.KEYS) -> handler; a feature adds one with one line,
         #: `seat.keys["p"] = handler` (wrap it in the gate if it changes the run: app.ui.panel.keys).
-        self.keys: dict[str, KeyHandler] = seat_keys(self.commands, self.panels)
+        self.keys: dict[str, KeyHandler] = seat_keys(self.commands, p)
         self.help = HelpOverlay(KEY_HELP)
         self.keys["help"], self.keys["escape"] = self.help.toggle, self.help.close
-        with self.panels.run_tab:  # the buttons of the view keys, under "paths & trails"
-            order = self.panels.trails.order
-            present = gui.add_button("Presentation mode (p)", icon=viser.Icon.PRESENTATION, order=order + 0.1)
-            shortcuts = gui.add_button("Keyboard shortcuts (?)", icon=viser.Icon.KEYBOARD, order=order + 0.2)
-        present.on_click(lambda event: self._on_key("p", event.client))
-        shortcuts.on_click(lambda event: self._on_key("help", event.client))
-        with self.panels.run_tab:  # Copy link; a page's link applies to this seat's run (app.ui.panel.link_panel)
-            self.links = LinkDesk(gui, commands, self.lessons, self.notify, after=self.show_settings)
+        p.present.on_click(lambda event: self._on_key("p", event.client))
+        p.shortcuts.on_click(lambda event: self._on_key("help", event.client))
         #: Also told the page's address (after `links` applied its link) once per page load; None: nobody.
         self.on_url: Callable[[str, Any], None] | None = None
         #: Told the seat token each page load reports ('' when the tab had none; app.ui.page.seat_token); None: nobody.
@@ -139,8 +122,6 @@ class Seat:
         self.panels.download_csv.on_click(lambda event: self._download(event, "csv"))
         self.panels.download_png.on_click(lambda event: self._download(event, "png"))
         self.panels.download_page.on_click(lambda event: self._download(event, "html"))
-        with self.panels.run_tab:
-            self.charts = ChartDownload(gui, order=self.panels.download_png.order + 0.5)
         self.charts.on_download(self._download_chart)
         if self.box is not None:
             self.box.unlock.on_click(self._unlock)

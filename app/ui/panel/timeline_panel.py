@@ -14,11 +14,11 @@ from typing import Any
 import viser
 
 from app.sim.recorder import TIME_TOL
-from app.ui.panel.panels import Panels, guarded, set_value
 from app.ui.run.commands import Commands
 from app.ui.run.fair_share import INPUT
 from app.ui.run.sim_thread import LIVE_LOG_SECONDS
 from app.ui.run.timeline import LIVE_TEXT, Timeline
+from app.ui.widgets import GuardedPanel, guarded, set_value
 
 SLIDER_HINT = (
     f"The recorded history (the last {LIVE_LOG_SECONDS:g} s at least): drag to pause and see the robot, arrows, "
@@ -33,21 +33,16 @@ RESUME_HINT = (
 class TimelineControls:
     """The slider labelled 'timeline', its readout and the 'Resume from here' button of one panel."""
 
-    def __init__(self, gui: viser.GuiApi, panels: Panels, commands: Commands) -> None:
+    def __init__(self, gui: viser.GuiApi, inputs: GuardedPanel, commands: Commands) -> None:
+        """Made in the current container (the Run tab, right under Play, Step, Reset)."""
         self.commands = commands
-        self._panels = panels
+        self._echo = inputs.echo
         self.step = self.timeline.log_dt
-        order = float(panels.reset.order)  # right under Play, Step, Reset
-        with panels.run_tab:
-            self.slider = gui.add_slider(
-                "timeline", min=0.0, max=1.0, step=self.step, initial_value=0.0, hint=SLIDER_HINT, order=order + 0.25
-            )
-            self.readout = gui.add_markdown(LIVE_TEXT, order=order + 0.5)
-            self.resume = gui.add_button(
-                "Resume from here", icon=viser.Icon.GIT_BRANCH, visible=False, hint=RESUME_HINT, order=order + 0.75
-            )
-        self.slider.on_update(guarded(panels, commands, self._on_slider))
-        self.resume.on_click(guarded(panels, commands, self._on_resume))
+        self.slider = gui.add_slider("timeline", min=0.0, max=1.0, step=self.step, initial_value=0.0, hint=SLIDER_HINT)
+        self.readout = gui.add_markdown(LIVE_TEXT)
+        self.resume = gui.add_button("Resume from here", icon=viser.Icon.GIT_BRANCH, visible=False, hint=RESUME_HINT)
+        self.slider.on_update(guarded(inputs, commands, self._on_slider))
+        self.resume.on_click(guarded(inputs, commands, self._on_resume))
         self.controls: list[Any] = [self.slider, self.resume]  #: disabled while the panel is locked
 
     @property
@@ -82,7 +77,7 @@ class TimelineControls:
         value = t1 if cursor is None else cursor
         hi = max(t1, t0 + self.step)
         slider = self.slider
-        with self._panels.muted():
+        with self._echo.mute():
             if abs(slider.min - t0) > TIME_TOL:
                 slider.min = t0
             if abs(slider.max - hi) > TIME_TOL:
