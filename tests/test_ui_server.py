@@ -35,21 +35,22 @@ from app.sim.forces import DragSpring
 from app.sim.recorder import COLUMN_INDEX as C
 from app.sim.scenario import Scenario
 from app.sim.simulation import StopReason
-from app.ui import export, sim_thread
-from app.ui.panels import COMPARE_OFF, set_value
-from app.ui.plots import COMPARE_TITLE
-from app.ui.scene import GRAB_RADIUS
-from app.ui.seat import Seat
+from app.ui.panel import export
+from app.ui.panel.panels import COMPARE_OFF, set_value
+from app.ui.panel.seat import Seat
+from app.ui.panel.status import status_markdown
+from app.ui.run import sim_thread
+from app.ui.run.sim_thread import SimThread
 from app.ui.server import AppServer
 from app.ui.session import Session
-from app.ui.sim_thread import SimThread
-from app.ui.status import status_markdown
+from app.ui.view.drag_handle import GRAB_RADIUS
+from app.ui.view.plots import COMPARE_TITLE
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 wait_for = functools.partial(polling.wait_for, timeout=10.0)
-#: The shared scene's grab ball (app.ui.scene.DragHandle).
+#: The shared scene's grab ball (app.ui.view.scene.DragHandle).
 HANDLE = "/drag_handle"
 
 
@@ -161,7 +162,7 @@ def test_gui_changes_reach_the_simulation(session: Session, seat: Seat) -> None:
     wait_for(lambda: session.runner.query(lambda s: s.force.name) == "sine", what="sine force")
     set_value(p.payload, 2.0)
     wait_for(lambda: session.runner.query(lambda s: s.scenario.payload) == 2.0, what="payload")
-    set_value(p.bias_x, 10.0)
+    set_value(p.settings["sensor_bias"].handles[0], 10.0)
     wait_for(lambda: session.runner.query(lambda s: s.scenario.sensor_bias) == (10.0, 0.0), what="sensor bias")
     set_value(p.K.handle, math.log10(3000.0))  # lesson 8: a K too stiff for RK4 at dt = 1 ms
     wait_for(lambda: np.allclose(session.runner.query(lambda s: s.law.K), 3000.0, rtol=1e-3), what="K = 3000")
