@@ -146,7 +146,7 @@ def test_the_loops_kernels_run_without_numbas_runtime_and_allocate_nothing(tmp_p
     _nrt_python = importlib.import_module("numba.core.runtime._nrt_python")
     sim = Simulation(Scenario(controller="none"))
     law = sim.law
-    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, (law.lam, law.K, law.Kf, law.Ku))
+    model = ControllerModel.make(law.geo, law.Pi, law.psi_nominal, law.gains)
     solution = ROOT / "lessons" / "exercises" / "solutions" / "07_parameter_estimation.py"
     loop = StudentLoop(student.load(solution), model, law, sim.plant, sim.limits)
     w0 = loop.initial_state(sim.y[:7], sim.scenario)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 
+from app.control.gains import Gains
 from app.control.laws import LawParams, LawWork
 from app.control.obs_buffer import N_PLANT
 from app.model import planar
@@ -35,8 +36,8 @@ def workspace(law: LawParams, plant: cl.PlantParams) -> np.ndarray:
     """A fresh workspace with this law's and this plant's values in it."""
     ws = np.zeros(SIZE)
     for at, value in (
-        (LAW_GEO0, law.geo), (PI0, law.Pi), (PSI_NOMINAL0, law.psi_nominal), (LAM0, law.lam), (K0, law.K),
-        (KF0, law.Kf), (KU0, law.Ku), (NO_LIMIT0, np.full(4, np.inf)), (PLANT_GEO0, plant.geo),
+        (LAW_GEO0, law.geo), (PI0, law.Pi), (PSI_NOMINAL0, law.psi_nominal), (LAM0, law.gains.lam), (K0, law.gains.K),
+        (KF0, law.gains.Kf), (KU0, law.gains.Ku), (NO_LIMIT0, np.full(4, np.inf)), (PLANT_GEO0, plant.geo),
         (BETA0, plant.beta), (PSI0, plant.psi), (TAU_MAX0, law.tau_max),
     ):  # fmt: skip
         flat = np.asarray(value, dtype=float).ravel()
@@ -53,10 +54,7 @@ def _law(ws, force_source, adapts):  # type: ignore[no-untyped-def]
         ws[LAW_GEO0:PI0],
         ws[PI0:PSI_NOMINAL0].reshape((N_BETA, N_PSI)),
         ws[PSI_NOMINAL0:LAM0],
-        ws[LAM0:K0],
-        ws[K0:KF0],
-        ws[KF0:KU0],
-        ws[KU0:NO_LIMIT0],
+        Gains(ws[LAM0:K0], ws[K0:KF0], ws[KF0:KU0], ws[KU0:NO_LIMIT0]),
         ws[NO_LIMIT0:PLANT_GEO0],
     )
 

@@ -17,6 +17,7 @@ only post to the SimThreads.
 
 from __future__ import annotations
 
+import gc
 import socket
 import sys
 import threading
@@ -32,12 +33,13 @@ from app.model.robot import RobotModel, load_robot
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.simulation import warm_up
-from app.ui.controller_choices import ControllerChoices
-from app.ui.controller_watch import FileWatcher
-from app.ui.lock import default_mode
 from app.ui.modes import Mode, Stage, make_mode
-from app.ui.render_loop import RenderLoop
+from app.ui.panel.lock import default_mode
+from app.ui.run.controller_choices import ControllerChoices
+from app.ui.run.controller_watch import FileWatcher
 from app.ui.session import Rates
+from app.ui.wire import shared_frames
+from app.ui.wire.render_loop import RenderLoop
 
 __all__ = ["AppServer", "Rates", "serve"]
 
@@ -87,7 +89,7 @@ class AppServer:
         self.wait_for_client = wait_for_client
         self._halt = threading.Event()
         self.server: viser.ViserServer | None = None
-        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene)
+        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene, self._connected_clients)
         #: Re-loads the scenario's controller file when it is saved (sessions restart on it).
         choices = ControllerChoices.for_recording if replay is not None else ControllerChoices.for_scenario
         self.watcher = FileWatcher(choices(self.scenario).files)
@@ -103,6 +105,7 @@ class AppServer:
         lessons = list(self._lessons) if self._lessons is not None else _discover()
         robot = self.robot = self.robot or load_robot()
         start_lesson = _find_lesson(lessons, self.lesson_slug) if self.lesson_slug else None
+        shared_frames.install()
         self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         try:
             server.gui.configure_theme(
@@ -162,6 +165,9 @@ class AppServer:
         self.stop()
 
     # -- clients ---------------------------------------------------------------------------------
+    def _connected_clients(self) -> list[viser.ClientHandle]:
+        return [] if self.server is None else list(self.server.get_clients().values())
+
     def _watched(self) -> bool:
         server = self.server
         return server is not None and bool(server.get_clients())
@@ -247,3 +253,6 @@ def serve(
         print("\nstopping…", flush=True)
     finally:
         app.stop()
+        # Everything is stopped; the interpreter's last collections would walk every object the
+        # server made (0.5 s here, over 10 s once on a loaded CI machine): exit without them.
+        gc.freeze()
