@@ -48,6 +48,8 @@ def join(lab: AppServer, swarm: WireSwarm, n: int) -> list[WireClient]:
 
 
 def unlock(swarm: WireSwarm, teacher: WireClient, passcode: str = PASSCODE) -> None:
+    # the teacher box comes after the seat's panel, possibly in a later frame than the widget waited for
+    wait_for(lambda: teacher.has("passcode") and teacher.has("Unlock"), what="the teacher box")
     swarm.set_value(teacher, teacher.find("passcode"), passcode)
     swarm.set_value(teacher, teacher.find("Unlock"), True)
 
