@@ -349,10 +349,17 @@ def _drag_and_release(lab: AppServer, swarm: WireSwarm, client: WireClient) -> N
     swarm.drag(client, HANDLE, "move", (grab[0] + 0.3, grab[1], h))
     wait_for(lambda: runner.snapshot.drag_handle is not None, what="handle held")
     assert runner.snapshot.drag_offset == pytest.approx((0.0, -0.8 * GRAB_RADIUS), abs=0.02)
-    wait_for(lambda: runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
-    F = runner.snapshot.row[[C["f_x"], C["f_y"]]]
-    assert F[0] == pytest.approx(200.0 * 0.3, rel=0.4) and abs(F[1]) < 0.3 * F[0]
-    wait_for(lambda: runner.snapshot.row[C["f_x_hat"]] > 0.7 * F[0], what="F_hat_x following F_x")
+    # rows logged before the switch carry the scenario's own (50, 20) N: wait past them
+    t_pull = runner.query(lambda s: s.t)
+    wait_for(lambda: runner.snapshot.t > t_pull + 0.02 and runner.snapshot.row[C["f_x"]] > 20.0, what="spring force")
+    snap = runner.snapshot
+    anchor = snap.drag_handle
+    assert anchor is not None and anchor == pytest.approx((grab[0] + 0.3, row[C["y_ee"]]), abs=0.03)
+    # the row's force was set from the end-effector one log row earlier, so the law holds to a few N
+    pull, p_ee = snap.row[[C["f_x"], C["f_y"]]], snap.row[[C["x_ee"], C["y_ee"]]]
+    assert pull == pytest.approx(200.0 * (anchor - p_ee), abs=6.0)
+    assert 20.0 < pull[0] <= 200.0 * 0.3 + 6.0
+    wait_for(lambda: runner.snapshot.row[C["f_x_hat"]] > 0.7 * pull[0], what="F_hat_x following F_x")
     swarm.drag(client, HANDLE, "end")
     wait_for(lambda: abs(runner.snapshot.row[C["f_x"]]) < 1e-9, what="force released")
 
