@@ -134,3 +134,13 @@ def offer(paths: list[str | Path]) -> list[ControllerFile]:
 def offered() -> list[ControllerFile]:
     """The files `offer` named last."""
     return [_TRUSTED[p] for p in _OFFERED]
+
+
+def trusted_paths() -> list[Path]:
+    """Every file `trust` loaded (what another process of the same server may run: app.ui.hall)."""
+    return list(_TRUSTED)
+
+
+def offered_paths() -> list[Path]:
+    """The files the dropdowns offer, in order."""
+    return list(_OFFERED)

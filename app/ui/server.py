@@ -18,6 +18,7 @@ only post to the SimThreads.
 from __future__ import annotations
 
 import gc
+import math
 import socket
 import sys
 import threading
@@ -30,10 +31,15 @@ import viser
 from app.errors import ConfigError
 from app.lesson import Lesson, discover_lessons
 from app.model.robot import RobotModel, load_robot
+from app.sim import controller_files, supervisor
 from app.sim.recording_io import SavedRun
 from app.sim.scenario import Scenario
 from app.sim.simulation import warm_up
+from app.ui.hall import door
+from app.ui.hall.hall import Hall
+from app.ui.hall.siblings import SiblingPlan
 from app.ui.modes import Mode, Stage, make_mode
+from app.ui.modes.lab import LabMode
 from app.ui.panel.lock import default_mode
 from app.ui.run.controller_choices import ControllerChoices
 from app.ui.run.controller_watch import FileWatcher
@@ -60,6 +66,9 @@ class AppServer:
         wait_for_client: hold a shared simulation while no browser watches.
         replay: a recording to open on instead of a simulation (`mm-lab serve --replay`): every session
             replays it, read only, until *Run this scenario live*; its scenario replaces `scenario`.
+        processes: lab mode on this many processes behind the one port (app.ui.hall); `max_sims` is
+            shared out among them.
+        hall: this server's place in such a lab (given to the processes the first one starts).
     """
 
     def __init__(
@@ -77,11 +86,20 @@ class AppServer:
         rates: Rates | None = None,
         wait_for_client: bool = True,
         replay: SavedRun | None = None,
+        processes: int = 1,
+        hall: Hall | None = None,
     ) -> None:
         self.replay = replay
         self.scenario = replay.scenario if replay is not None else scenario or Scenario()
         self.host, self._port = host, port
-        self.mode: Mode = make_mode(mode or default_mode(host), passcode=passcode, max_sims=max_sims)
+        mode = mode or default_mode(host)
+        if processes < 1 or (processes > 1 and (mode != "lab" or replay is not None)):
+            raise ConfigError(f"processes must be 1, or more for a live lab (--lab), got {processes} for {mode}")
+        self.hall = hall if hall is not None else Hall(0, processes) if processes > 1 else None
+        if self.hall is not None and hall is None and max_sims is not None:
+            max_sims = max(1, math.ceil(max_sims / processes))  # shared out among the processes
+        self.max_sims = max_sims
+        self.mode: Mode = make_mode(mode, passcode=passcode, max_sims=max_sims)
         self.robot = robot
         self.lesson_slug = lesson
         self._lessons = lessons
@@ -106,7 +124,11 @@ class AppServer:
         robot = self.robot = self.robot or load_robot()
         start_lesson = _find_lesson(lessons, self.lesson_slug) if self.lesson_slug else None
         shared_frames.install()
-        self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
+        hall = self.hall
+        if hall is not None and isinstance(self.mode, LabMode):
+            self.mode.join_hall(hall)
+        with door.serving(hall.door if hall is not None else None):
+            self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         try:
             server.gui.configure_theme(
                 titlebar_content=None,
@@ -118,7 +140,13 @@ class AppServer:
                 server, self.scenario, robot, lessons, start_lesson, self.rates, self.wait_for_client, self.replay
             )
             self.mode.open(stage)
+            if hall is not None:
+                hall.open(self.mode)
+                if hall.index == 0:
+                    hall.start_siblings(self.port, self._sibling_plan)
         except BaseException:
+            if hall is not None:
+                hall.close()
             self.mode.close(time.monotonic() + 1.0)
             server.stop()
             raise
@@ -127,6 +155,28 @@ class AppServer:
         self.render_loop.start()
         self.watcher.start()
         return self
+
+    def _sibling_plan(self, index: int, port: int) -> SiblingPlan:
+        """What lab process `index` starts with: this one's settings, files and limits (app.ui.hall.siblings)."""
+        hall, passcode = self.hall, self.passcode
+        assert hall is not None and passcode is not None
+        return SiblingPlan(
+            index=index,
+            count=hall.count,
+            key=hall.key,
+            scenario=self.scenario,
+            host=self.host,
+            port=port,
+            passcode=passcode,
+            max_sims=self.max_sims,
+            lesson=self.lesson_slug,
+            lessons=None if self._lessons is None else tuple(lesson.slug for lesson in self._lessons),
+            urdf=None if self.robot is None else str(self.robot.urdf_path),
+            rates=self.rates,
+            trusted=tuple(str(p) for p in controller_files.trusted_paths()),
+            offered=tuple(str(p) for p in controller_files.offered_paths()),
+            supervision=supervisor.current(),
+        )
 
     @property
     def port(self) -> int:
@@ -149,6 +199,9 @@ class AppServer:
         """Stop rendering, every simulation and the server (bounded by about `timeout` seconds)."""
         deadline = time.monotonic() + timeout
         self._halt.set()
+        hall = self.hall
+        if hall is not None:
+            hall.halt()  # the other processes stop meanwhile
         self.watcher.stop(max(0.1, deadline - time.monotonic()))
         self.render_loop.stop(max(0.1, deadline - time.monotonic()))
         self.mode.close(deadline)
@@ -157,6 +210,8 @@ class AppServer:
             stopper = threading.Thread(target=server.stop, name="mm-lab-stop", daemon=True)
             stopper.start()
             stopper.join(max(0.1, deadline - time.monotonic()))
+        if hall is not None:
+            hall.close(max(0.5, deadline - time.monotonic()))
 
     def __enter__(self) -> AppServer:
         return self.start()
@@ -217,6 +272,7 @@ def serve(
     max_sims: int | None = None,
     robot: RobotModel | None = None,
     replay: SavedRun | None = None,
+    processes: int = 1,
 ) -> None:
     """Run the live app until Ctrl-C (blocking); prints the URL(s) to open (and the passcode) once it is ready."""
     # The first run after installing compiles the kernels (10-30 s): a page opened before that
@@ -232,6 +288,7 @@ def serve(
         max_sims=max_sims,
         robot=robot,
         replay=replay,
+        processes=processes,
     )
     try:
         app.start()
@@ -246,6 +303,13 @@ def serve(
         if app.passcode is not None:
             where = "Teacher: open the class view" if app.mode.name == "lab" else "Teacher: unlock the controls"
             print(f"teacher passcode: {app.passcode}  (type it under '{where}' in your browser)", flush=True)
+        if app.hall is not None:
+            ports = ", ".join(str(p) for p in app.hall.ports[1:])
+            print(
+                f"lab on {app.hall.count} processes: students open the URL above; it sends each page on to "
+                f"the process with the fewest seats (ports {app.port}, {ports}: open them too in a firewall)",
+                flush=True,
+            )
         print("Ctrl-C stops the server.", flush=True)
         while True:
             time.sleep(0.2)

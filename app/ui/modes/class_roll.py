@@ -184,18 +184,24 @@ def read_row(record: SeatRecord, now: float | None = None) -> SeatRow:
 class ClassRoll:
     """Every seat admitted in this server's life, in join order; thread-safe."""
 
-    def __init__(self) -> None:
+    def __init__(self, first: int = 1, stride: int = 1) -> None:
         self._lock = threading.Lock()  #: guards the lists only (never held while a seat is read)
         self._records: list[SeatRecord] = []
         self._by_client: dict[int, SeatRecord] = {}
-        self._numbered = 0  #: the last seat number given
+        #: Seat numbers are first, first + stride, ... (process k of a lab on N processes: k + 1, stride N,
+        #: so no two processes give the same number; app.ui.hall)
+        self.first, self.stride = first, stride
+        self._numbered = 0  #: seat numbers given so far
         self.version = 0  #: +1 whenever a seat joins or leaves
+
+    def _number(self, k: int) -> int:
+        return self.first + self.stride * (k - 1)
 
     def join(self, client_id: int, session: Any, seat: Any, name: str = "") -> SeatRecord:
         """A seat was admitted: its record, numbered in join order."""
         with self._lock:
             self._numbered += 1
-            record = SeatRecord(self._numbered, client_id, session, seat, name=clean_name(name))
+            record = SeatRecord(self._number(self._numbered), client_id, session, seat, name=clean_name(name))
             self._records.append(record)
             self._by_client[client_id] = record
             self.version += 1
@@ -224,7 +230,7 @@ class ClassRoll:
             fresh = self._by_client.pop(client_id, None)
             if fresh is not None and fresh is not record:
                 self._records.remove(fresh)
-                if fresh.number == self._numbered:
+                if fresh.number == self._number(self._numbered):
                     self._numbered -= 1
             record.client_id, record.session, record.seat = client_id, session, seat
             record.left = None

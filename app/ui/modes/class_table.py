@@ -16,8 +16,7 @@ from typing import Any
 import numpy as np
 
 from app.ui.literal import literal
-from app.ui.modes.class_roll import SeatRecord, SeatRow
-from app.ui.panel import export
+from app.ui.modes.class_roll import SeatRow
 
 #: The class chart's log axis [mm]: ‖e_ee‖ is clamped into it (a diverged run sits on the top edge).
 CHART_RANGE = (1e-2, 1e3)
@@ -93,25 +92,22 @@ def table_markdown(rows: Sequence[SeatRow], sort: str) -> str:
     return "\n".join([TABLE_HEAD, *map(row_markdown, ordered)])
 
 
-def chart_data(records: Sequence[SeatRecord], now: float) -> tuple[np.ndarray, ...]:
-    """(seconds ago, ‖e_ee‖ of each seat) over the samples every seat has (one sampler: the same instants)."""
-    samples = [list(r.samples) for r in records]
+def chart_data(histories: Sequence[Sequence[tuple[float, float]]], now: float) -> tuple[np.ndarray, ...]:
+    """(seconds ago, ‖e_ee‖ of each seat) over the samples every seat has (one sampler per process, 4 Hz:
+    the i-th last samples of two seats are at most a sampling period apart)."""
+    samples = [list(h) for h in histories]
     n = min((len(s) for s in samples), default=0)
     if n < 2:
-        return (np.zeros(2), *[np.full(2, CHART_RANGE[0]) for _ in range(max(1, len(records)))])
+        return (np.zeros(2), *[np.full(2, CHART_RANGE[0]) for _ in range(max(1, len(histories)))])
     x = np.array([t for t, _ in samples[0][-n:]]) - now
     ys = [np.clip(np.nan_to_num([1e3 * e for _, e in s[-n:]], nan=CHART_RANGE[1]), *CHART_RANGE) for s in samples]
     return (x, *ys)
 
 
-def zip_runs(records: Sequence[SeatRecord]) -> bytes:
-    """Every connected seat's recording (the file of its Download CSV) in one zip, named by seat number."""
+def zip_files(files: Sequence[tuple[str, bytes]]) -> bytes:
+    """The seats' recordings (named by seat number: app.ui.hall.room.seat_file) in one zip."""
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
-        for r in records:
-            session = r.session
-            if session is None:
-                continue
-            rec = export.live_recording(session.runner, session.commands.scenario)
-            archive.writestr(f"seat{r.number:02d}_{export.file_stem(rec)}.csv", export.csv_bytes(rec))
+        for name, data in files:
+            archive.writestr(name, data)
     return out.getvalue()

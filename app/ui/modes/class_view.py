@@ -9,6 +9,7 @@ holds it up. Students' names are shown through `app.ui.literal` only.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 import traceback
@@ -29,9 +30,11 @@ from app.ui.modes.class_roll import (
     pick_seats,
     read_row,
 )
-from app.ui.modes.class_table import CHART_RANGE, SORTS, chart_data, summary_markdown, table_markdown, zip_runs
+from app.ui.modes.class_seats import TOLD_SPOTLIGHT, RoomError, ask_all, lead_record, seat_file, unreadable_row
+from app.ui.modes.class_table import CHART_RANGE, SORTS, chart_data, summary_markdown, table_markdown, zip_files
 from app.ui.panel.links import link_query
 from app.ui.view import palette
+from app.ui.view.plots import WINDOW
 from app.ui.widgets import set_value
 
 #: The Class tab is refreshed every this many samples (SAMPLE_HZ / 3: ~1.3 Hz).
@@ -41,7 +44,6 @@ TEACHER_PANEL_WIDTH = 900
 #: Longest message to the class [characters].
 MESSAGE_MAX = 300
 NO_SPOTLIGHT = "(your own run)"
-TOLD_SPOTLIGHT = "Your teacher is showing your run to the class (read only: nothing changes in your simulation)."
 _COLORS: tuple[str, ...] = (palette.BLUE, palette.VERMILLION, palette.BLUISH_GREEN, palette.ORANGE)
 _COLORS += (palette.REDDISH_PURPLE, palette.SKY_BLUE, palette.BLACK, palette.GREY)
 
@@ -57,15 +59,21 @@ class ClassView:
         roll: ClassRoll,
         lessons: Sequence[Lesson],
         waiting: Callable[[], int],
+        rooms: Callable[[], list[Any]] = list,
     ) -> None:
         self.client, self.seat, self.session, self.roll = client, seat, session, roll
         self.lessons = list(lessons)
         self._waiting = waiting
+        #: The other lab processes' rooms (app.ui.hall.room.RemoteRoom), none for a lab on one process
+        self._rooms = rooms
+        self._where: dict[int, Any] = {}  #: seat number -> the remote room it is in (as last refreshed)
+        self.silent: list[int] = []  #: web ports of the lab processes that did not answer at the last refresh
         self.refused = 0  #: callbacks from another browser, ignored (forged messages)
         self.refreshes = 0  #: times the tab was refreshed (tests)
         self.unreadable = 0  #: seat readings that failed (shown as such)
         self.closed = False
-        self._spotlit: tuple[SeatRecord, Any] | None = None  #: (seat, its notification)
+        #: (seat, its notification), or (seat number, (its room, its RemoteSpot)) for another process's seat
+        self._spotlit: tuple[Any, Any] | None = None
         gui = client.gui
         gui.main_panel.set_width(TEACHER_PANEL_WIDTH)
         self.tab = seat.panels.tabs.add_tab("Class", viser.Icon.USERS)
@@ -94,9 +102,9 @@ class ClassView:
             self.download_runs = gui.add_button("Download every run", icon=viser.Icon.FILE_ZIP)
         self.send_lesson.on_click(self._mine(self._send_lesson))
         self.send_settings.on_click(self._mine(self._send_settings))
-        self.pause.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(True))))
-        self.resume.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.set_paused(False))))
-        self.reset.on_click(self._mine(lambda: self._each(lambda r: r.session.commands.reset())))
+        self.pause.on_click(self._mine(lambda: self._each("pause")))
+        self.resume.on_click(self._mine(lambda: self._each("resume")))
+        self.reset.on_click(self._mine(lambda: self._each("reset")))
         self.send_message.on_click(self._mine(self._send_message))
         self.spotlight.on_update(self._mine(self._spotlight))
         self.sort.on_update(self._mine(lambda: self.refresh()))
@@ -121,21 +129,40 @@ class ClassView:
 
         return callback
 
-    def _chosen(self) -> list[SeatRecord]:
-        """The connected seats the 'to seats' box names ('all': every student, the teacher's own seat aside)."""
+    def _chosen(self, everyone: bool = False) -> tuple[list[SeatRecord], dict[Any, list[int]]]:
+        """The seats the 'to seats' box names ('all': every student, the teacher's own seat aside):
+        this process's records, and the numbers in each other process's room."""
         records = [r for r in self.roll.connected() if r.session is not None]
-        text = self.to.value
+        numbers = [r.number for r in records] + list(self._where)
+        text = "all" if everyone else self.to.value
         everyone = not str(text).strip() or "all" in str(text).lower().split()
-        numbers = set(pick_seats(text, [r.number for r in records]))
-        return [r for r in records if r.number in numbers and not (everyone and r.session is self.session)]
+        picked = set(pick_seats(text, numbers))
+        local = [r for r in records if r.number in picked and not (everyone and r.session is self.session)]
+        remote: dict[Any, list[int]] = {}
+        for number, room in self._where.items():
+            if number in picked:
+                remote.setdefault(room, []).append(number)
+        return local, remote
 
-    def _each(self, action: Callable[[SeatRecord], None]) -> int:
-        """`action` on every chosen seat, as if its student had done it (a refused one gets a notice there)."""
-        done = 0
-        for r in self._chosen():
-            r.session.commands.guard(action)(r)
-            done += 1
-        self.seat.notify(f"done on {done} seat{'s' if done != 1 else ''}", warning=False)
+    def _each(self, kind: str, arg: str = "") -> int:
+        """A Class-tab action on every chosen seat, wherever it runs, as if its student had done it
+        (a message: to every student)."""
+        local, remote = self._chosen(everyone=kind == "message")
+        for r in local:
+            lead_record(r, kind, arg)
+        done, missed = len(local), 0
+        for room, numbers in remote.items():
+            try:
+                done += room.lead(kind, arg, numbers)
+            except RoomError:
+                missed += len(numbers)
+        if kind == "message":
+            note = f"message sent to {done} student{'s' if done != 1 else ''}"
+        else:
+            note = f"done on {done} seat{'s' if done != 1 else ''}"
+        self.seat.notify(
+            note + (f"; {missed} in a lab process that did not answer" if missed else ""), warning=bool(missed)
+        )
         return done
 
     # -- leading the room -------------------------------------------------------------------------
@@ -144,7 +171,7 @@ class ClassView:
         lesson = next((le for le in self.lessons if f"{le.number}. {le.title}" == label), None)
         if lesson is None:
             return
-        self._each(lambda r: r.seat.lessons.choose(lesson.slug))
+        self._each("lesson", lesson.slug)
 
     def _send_settings(self) -> None:
         """The teacher's lesson and settings, opened on each chosen seat as the teacher's link would."""
@@ -155,53 +182,78 @@ class ClassView:
         if not query:
             self.seat.notify("your settings are the server's start settings: nothing to send", warning=False)
             return
-        self._each(lambda r: r.seat.links.apply(query))
+        self._each("settings", query)
 
     def _send_message(self) -> None:
         text = " ".join(str(self.message.value).split())[:MESSAGE_MAX]
-        if not text:
-            return
-        sent = 0
-        for r in self.roll.connected():
-            client = getattr(r.seat, "client", None)
-            if client is not None and r.session is not self.session:
-                client.add_notification("From your teacher", text, with_close_button=True, color="blue")
-                sent += 1
-        self.seat.notify(f"message sent to {sent} student{'s' if sent != 1 else ''}", warning=False)
+        if text:
+            self._each("message", text)
 
     def _spotlight(self) -> None:
         number = self._spot_labels.get(str(self.spotlight.value))
         record = next((r for r in self.roll.connected() if r.number == number), None)
-        self.spot(record)
+        room = self._where.get(number) if number is not None and record is None else None
+        if room is not None and number is not None:
+            self.spot_remote(room, number)
+        else:
+            self.spot(record)
 
     def spot(self, record: SeatRecord | None) -> None:
         """Show `record`'s run in the teacher's scene and charts (None: the teacher's own); its student is told."""
-        if self._spotlit is not None:
-            _, note = self._spotlit
-            self._spotlit = None
-            if note is not None:
-                note.remove()
+        self._unspot()
         if record is None or record.session is None or record.session is self.session:
-            self.session.spotlight = None
             return
         self.session.spotlight = record.session
         client = getattr(record.seat, "client", None)
         note = client.add_notification("Spotlight", TOLD_SPOTLIGHT, with_close_button=True) if client else None
         self._spotlit = (record, note)
 
+    def spot_remote(self, room: Any, number: int) -> None:
+        """Show seat `number` of another lab process (its frames fetched from there); its student is told there."""
+        self._unspot()
+        try:
+            spot = room.spot(number, WINDOW)
+            room.tell(number, True)
+        except RoomError as exc:
+            self.seat.notify(f"spotlight: {exc}")
+            return
+        self.session.spotlight = spot
+        self._spotlit = (number, (room, spot))
+
+    def _unspot(self) -> None:
+        """The spotlight goes back to the teacher's own run; the student shown is told."""
+        spotlit, self._spotlit = self._spotlit, None
+        self.session.spotlight = None
+        if spotlit is None:
+            return
+        shown, note = spotlit
+        if isinstance(shown, int):
+            room, spot = note
+            spot.close()
+            with contextlib.suppress(RoomError):
+                room.tell(shown, False)
+        elif note is not None:
+            note.remove()
+
     # -- collecting -------------------------------------------------------------------------------
     def _download_table(self) -> None:
-        rows = [read_row(r) for r in self.roll.ever()]
+        now = time.monotonic()
+        rows = [read_row(r, now) for r in self.roll.ever()]
+        for _, got in ask_all(self._rooms(), "ever", now):
+            rows += got
+        rows.sort(key=lambda row: row.number)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.client.send_file_download(f"mm-lab_class_{stamp}.csv", class_csv(rows), save_immediately=True)
         self.seat.notify(f"class table sent ({len(rows)} seats)", warning=False)
 
     def _download_runs(self) -> None:
-        records = self.roll.connected()
-        data = zip_runs(records)
+        files = [seat_file(r) for r in self.roll.connected() if r.session is not None]
+        for _, got in ask_all(self._rooms(), "runs"):
+            files += got
+        data = zip_files(sorted(files))
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.client.send_file_download(f"mm-lab_class_runs_{stamp}.zip", data, save_immediately=True)
-        self.seat.notify(f"every run sent ({len(records)} recordings, {len(data) / 1e6:.1f} MB)", warning=False)
+        self.seat.notify(f"every run sent ({len(files)} recordings, {len(data) / 1e6:.1f} MB)", warning=False)
 
     # -- refreshing -------------------------------------------------------------------------------
     def _add_chart(self, numbers: tuple[int, ...], order: float | None = None) -> viser.GuiUplotHandle:
@@ -231,33 +283,64 @@ class ClassView:
             return read_row(record, now)
         except Exception as exc:
             self.unreadable += 1
-            name, t = record.label, record.last.t if record.last is not None else 0.0
-            reason = f"could not be read ({type(exc).__name__})"
-            return SeatRow(record.number, name, "", "", "", "not advancing", reason, t, 0, 0, 0, 0, None, None, 0, 0)
+            return unreadable_row(record, exc)
+
+    def _remote(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]]]:
+        """The other processes' seats: their rows and ‖e_ee‖ samples (a process that does not answer is skipped)."""
+        rows: list[SeatRow] = []
+        samples: list[tuple[int, list[tuple[float, float]]]] = []
+        where: dict[int, Any] = {}
+        silent = []
+        for room in self._rooms():
+            try:
+                got, history = room.rows(now), room.samples()
+            except RoomError:
+                silent.append(room.port)
+                continue
+            rows += got
+            samples += history
+            where.update({row.number: room for row in got})
+        self._where, self.silent = where, silent
+        return rows, samples
 
     def refresh(self, now: float | None = None) -> None:
-        """Summary, table, chart and the spotlight's choices, from the seats' snapshots."""
+        """Summary, table, chart and the spotlight's choices, from the seats' snapshots (in every lab process)."""
         if self.closed:
             return
         now = time.monotonic() if now is None else now
         records = [r for r in self.roll.connected() if r.session is not None]
         rows = [self._row(r, now) for r in records]
-        if self._spotlit is not None and self._spotlit[0].left is not None:
-            self.spot(None)
-        labels = {f"{r.number}. {r.label}"[:60]: r.number for r in records if r.session is not self.session}
+        far_rows, far_samples = self._remote(now)
+        spotlit = self._spotlit
+        if spotlit is not None and (
+            spotlit[1][1].closed if isinstance(spotlit[0], int) else spotlit[0].left is not None
+        ):
+            self._unspot()
+        own = {r.number for r in records if r.session is self.session}
+        rows = sorted(rows + far_rows, key=lambda row: row.number)
+        labels = {f"{r.number}. {r.name}"[:60]: r.number for r in rows if r.number not in own}
+        samples = sorted([(r.number, list(r.samples)) for r in records] + far_samples)
+        waiting = (
+            self._waiting() + sum(n for _, n in ask_all(self._rooms(), "waiting")) if self._where else self._waiting()
+        )
         with self.client.atomic():
-            self.summary.content = summary_markdown(rows, self._waiting())
+            summary = summary_markdown(rows, waiting)
+            if self.silent:
+                summary += (
+                    f" · {len(self.silent)} lab process(es) not answering (ports {', '.join(map(str, self.silent))})"
+                )
+            self.summary.content = summary
             text = table_markdown(rows, str(self.sort.value))
             if self.table.content != text:
                 self.table.content = text
-            key = tuple(r.number for r in records)
+            key = tuple(n for n, _ in samples)
             if key != self._chart_key:
                 order = self.chart.order
                 self.chart.remove()
                 with self.tab:
                     self.chart = self._add_chart(key, order)
                 self._chart_key = key
-            self.chart.data = chart_data(records, now)
+            self.chart.data = chart_data([history for _, history in samples], now)
             if labels != self._spot_labels:
                 self._spot_labels = labels
                 options = (NO_SPOTLIGHT, *labels)
@@ -269,7 +352,7 @@ class ClassView:
     def close(self) -> None:
         """The teacher's browser left: the spotlight goes, nothing is refreshed any more."""
         self.closed = True
-        self.spot(None)
+        self._unspot()
 
 
 class ClassWatch:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import threading
 import time
 import traceback
+from typing import TYPE_CHECKING
 
 import viser
 
@@ -33,6 +34,9 @@ from app.ui.panel.seat import LAB_BANNER, Seat
 from app.ui.run.pacer import Pacer
 from app.ui.run.sweep_desk import LAB_REASON
 from app.ui.session import LAB_RATES, LAB_TICK, Session
+
+if TYPE_CHECKING:  # app.ui.hall builds on this module
+    from app.ui.hall.hall import Hall
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
 DEFAULT_MAX_SIMS = 20
@@ -84,6 +88,12 @@ class LabMode:
         self._tokens: dict[int, str] = {}  #: client id -> the seat token its page was given
         self._early: dict[int, str] = {}  #: client id -> the token its page reported before its seat was admitted
         self._name_fields: dict[int, viser.GuiTextHandle] = {}  #: client id -> its 'your name' box
+        self.hall: Hall | None = None  #: this process's place in a lab on several processes, or None: alone
+
+    def join_hall(self, hall: Hall) -> None:
+        """Serve as one of `hall.count` processes: seat numbers k + 1, k + 1 + N, ...; the class view sees them all."""
+        self.hall = hall
+        self.roll.first, self.roll.stride = hall.first_seat, hall.count
 
     @property
     def passcode(self) -> str:
@@ -294,7 +304,8 @@ class LabMode:
             return
         stage = self._stage
         assert stage is not None
-        view = ClassView(client, seat, session, self.roll, stage.lessons, lambda: len(self.line))
+        rooms = self.hall.rooms if self.hall is not None else list
+        view = ClassView(client, seat, session, self.roll, stage.lessons, lambda: len(self.line), rooms)
         with self._lock:
             self.teachers[client.client_id] = view
         box.folder.visible = False

@@ -1,0 +1,127 @@
+"""One lab process's place in a lab served by several (`mm-lab serve --lab --processes N`).
+
+Process 0 is the one the command started: its port is the lab's one URL, its door
+(app.ui.hall.door) sends each new page to the process with the fewest seats, and it starts the
+others (app.ui.hall.siblings). Every process answers for its own seats at its desk
+(app.ui.hall.peers) and reaches the others' as `RemoteRoom`s, so a teacher's class view in any of
+them sees, leads and spotlights every seat. Seat numbers never collide: process k numbers its
+seats k + 1, k + 1 + N, k + 1 + 2N, ...
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from app.ui.hall.door import Door
+from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
+from app.ui.hall.room import LocalRoom, RemoteRoom
+from app.ui.hall.siblings import START_SECONDS, Sibling, SiblingPlan, await_sibling, spawn_sibling
+
+#: How often process 0 reads every process's seat count for its door [s].
+COUNT_EVERY = 0.5
+
+
+class Hall:
+    """Process `index` of `count`: its desk, its lines to the others, and (process 0) the door and the siblings."""
+
+    def __init__(self, index: int = 0, count: int = 1, key: bytes | None = None) -> None:
+        if count < 1 or not 0 <= index < count:
+            raise ValueError(f"process {index} of {count}")
+        self.index, self.count = index, count
+        self.key = key if key is not None else new_key()
+        self.desk: PeerDesk | None = None
+        self.local: LocalRoom | None = None
+        self._rooms: list[RemoteRoom] = []
+        self.siblings: list[Sibling] = []
+        self.counts: list[float] = [0.0] * count  #: seats of each process, as last read (inf: not answering)
+        #: Process 0's door (the others serve whoever reaches them)
+        self.door: Door | None = Door([0], lambda: self.counts) if index == 0 and count > 1 else None
+        self._halt = threading.Event()
+
+    @property
+    def first_seat(self) -> int:
+        return self.index + 1
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """Where this process's desk listens."""
+        assert self.desk is not None, "open() first"
+        return self.desk.address
+
+    def open(self, mode: Any) -> None:
+        """Answer for `mode`'s seats (its LabMode) from now on."""
+        self.local = LocalRoom(mode)
+        self.desk = PeerDesk(self.local, self.key).start()
+
+    def start_siblings(self, port: int, plan: Callable[[int, int], SiblingPlan]) -> None:
+        """Process 0, its web server bound at `port`: start the others (plan(k, port) is process k's) and link all."""
+        spawned = [(k, *spawn_sibling(plan(k, port + k if port else 0))) for k in range(1, self.count)]
+        deadline = time.monotonic() + START_SECONDS  # they start side by side
+        try:
+            for k, process, conn in spawned:
+                self.siblings.append(await_sibling(k, process, conn, deadline))
+        except BaseException:
+            for _, process, _ in spawned:
+                if process.is_alive():
+                    process.terminate()
+            self.close()
+            raise
+        table = [(port, self.address)] + [(s.port, s.address) for s in self.siblings]
+        for s in self.siblings:
+            s.conn.send(("peers", table))
+        self.connect(table)
+        if self.door is not None:
+            self.door.set_ports([p for p, _ in table])
+            threading.Thread(target=self._count, name="mm-lab-hall-count", daemon=True).start()
+
+    def connect(self, table: Sequence[tuple[int, tuple[str, int]]]) -> None:
+        """Lines to every other process's desk: table[k] = (its web port, its desk's address)."""
+        self._rooms = [
+            RemoteRoom(PeerLink(tuple(address), self.key), port)  # type: ignore[arg-type]
+            for k, (port, address) in enumerate(table)
+            if k != self.index
+        ]
+
+    def rooms(self) -> list[RemoteRoom]:
+        """The other processes' rooms."""
+        return list(self._rooms)
+
+    @property
+    def ports(self) -> list[int]:
+        """Every process's web port, process 0's first (once linked)."""
+        return [] if self.door is None else list(self.door.ports)
+
+    def _count(self) -> None:
+        while not self._halt.wait(COUNT_EVERY):
+            local = self.local
+            counts = [float(local.seats()) if local is not None else 0.0]
+            for room in self._rooms:
+                try:
+                    counts.append(float(room.seats()))
+                except PeerError:
+                    counts.append(math.inf)  # the door sends no one there
+            self.counts = counts
+
+    def halt(self) -> None:
+        """Tell the siblings to stop (process 0; `close` waits for them)."""
+        self._halt.set()
+        for s in self.siblings:
+            with contextlib.suppress(OSError, ValueError):
+                s.conn.send(("stop",))
+
+    def close(self, timeout: float = 3.0) -> None:
+        """Stop the siblings (process 0), hang up and stop answering."""
+        deadline = time.monotonic() + timeout
+        self.halt()
+        for s in self.siblings:
+            s.stop(max(0.1, deadline - time.monotonic()))
+        self.siblings = []
+        for room in self._rooms:
+            room.link.close()
+        if self.desk is not None:
+            self.desk.close()
