@@ -18,6 +18,10 @@ if TYPE_CHECKING:
     from app.sim.recording_io import SavedRun
 
 
+#: Most processes --processes may start.
+MAX_PROCESSES = 64
+
+
 def register(sub: Any) -> None:
     """Add `serve` to the subcommands."""
     srv = sub.add_parser("serve", help="the live browser app (the paper's scenario by default)")
@@ -54,7 +58,14 @@ def register(sub: Any) -> None:
     cls.add_argument(
         "--passcode", metavar="CODE", help="the teacher's passcode, presenter and lab modes (default: random, printed)"
     )
-    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20)")
+    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20 per process)")
+    cls.add_argument(
+        "--processes",
+        default="1",
+        metavar="N|auto",
+        help="--lab: serve the lab from N processes behind the one URL (auto: one per core; about 30 seats "
+        "each): each new page is sent on to the one with the fewest seats (default 1)",
+    )
     add_scenario_options(srv, many_controllers=True)
     add_supervision_options(srv)
     srv.set_defaults(func=cmd_serve, controllers=[])
@@ -79,6 +90,23 @@ def check_serve_options(
         check_passcode(passcode)
         mode = mode or "presenter"
     return mode
+
+
+def check_processes(value: str, mode: str | None) -> int:
+    """The number --processes names ('auto': the cores this process may use); only lab mode takes more than 1."""
+    import os
+
+    if value == "auto":
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    elif value.isdigit():
+        n = int(value)
+    else:
+        raise MMLabError(f"--processes must be a number or auto, got {value!r}")
+    if not 1 <= n <= MAX_PROCESSES:
+        raise MMLabError(f"--processes must be 1-{MAX_PROCESSES}, got {n}")
+    if n > 1 and mode != "lab":
+        raise MMLabError("--processes applies to --lab only (open and presenter modes share one simulation)")
+    return n if mode == "lab" else 1
 
 
 def _check_host(host: str) -> None:
@@ -138,6 +166,9 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if replay is not None:
             warn_if_other_plant(replay, robot)
         args.mode = check_serve_options(args.host, args.port, args.mode, args.max_sims, args.passcode)
+        processes = check_processes(args.processes, args.mode)
+        if processes > 1 and replay is not None:
+            raise MMLabError("--processes serves a live lab; a --replay is served from one process")
     except MMLabError as exc:
         parser.error(str(exc))
     from app.ui.server import serve
@@ -152,6 +183,7 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         max_sims=args.max_sims,
         robot=robot,
         replay=replay,
+        processes=processes,
     )
     return 0
 

@@ -8,8 +8,13 @@ literal.py      text from files, links and students as markdown that shows exact
 widgets.py      widget helpers every room uses: checked inputs (Bounds, Gate, guarded), LogSlider, set_value
 modes/          classroom modes behind `Mode`: OpenMode, PresenterMode (shared.py), LabMode (lab.py), its
                 WaitingLine (waiting_line.py); Stage (base.py); lab mode's class roll and Class tab
-                (class_roll.py, class_view.py; its table and chart data: class_table.py); open mode's
-                notice (open_notice.py)
+                (class_roll.py, class_view.py and its thread class_watch.py; its table and chart data:
+                class_table.py; what it does to a seat, here or in another process: class_seats.py);
+                open mode's notice (open_notice.py)
+hall/           a lab on several processes behind one URL (`--processes`): the door that sends a page on
+                to the process with the fewest seats (door.py), each process's place (hall.py), the others
+                started (siblings.py), requests between them (peers.py) and a room of seats asked across
+                (room.py: the class view sees, leads and spotlights every seat)
 wire/           the fan-out to viewers: RenderLoop (render_loop.py: every live session at the scene rate,
                 one wake per round), the shared scene's frames encoded once (shared_frames.py; one_wake),
                 rates that adapt to the room (rota.py: viewers' cameras and locked panels in turn)
@@ -33,7 +38,7 @@ run/            the simulation thread (sim_thread.py; what it publishes: snapsho
                 background sweep (sweep_desk.py)
 publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 
-Imports inside app/ui go one way: server -> modes -> session -> panel -> (lessons, page, publish) -> view -> run,
+Imports inside app/ui go one way: server -> hall -> modes -> session -> panel -> (lessons, page, publish) -> view -> run,
 with `wire.render_loop` between server and session; `literal`, `widgets`, `wire.rota` and
 `wire.shared_frames` import nothing above them. A session knows its seats only through SeatView.
 """

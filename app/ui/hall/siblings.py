@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import os
+import signal
+import sys
 import time
 import traceback
 from dataclasses import dataclass
@@ -94,6 +97,10 @@ def await_sibling(index: int, process: Any, ours: Connection, deadline: float) -
 
 def sibling_main(plan: SiblingPlan, conn: Connection) -> None:
     """Process `plan.index`: serve the lab until told to stop or the first process is gone."""
+    # Ctrl-C in the terminal reaches the whole process group: process 0 stops the others in order
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # viser's banner would print this process's own address, which students must not open first
+    sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (for the process's life)
     try:
         app = _build(plan)
     except BaseException as exc:

@@ -13,6 +13,8 @@ lab.py           LabMode: one simulation per browser, at most max_sims
 waiting_line.py  WaitingLine: lab mode's browsers waiting for a free simulation
 class_roll.py    ClassRoll: every seat admitted in this server's life, and what the teacher reads of each
 class_view.py    the teacher's Class tab: every seat at a glance, the spotlight, leading the room
+class_watch.py   ClassWatch: the one thread that samples every seat and refreshes the Class tabs
+class_seats.py   what the Class tab does to a seat and asks of a room (here, or another process's: app.ui.hall)
 """
 
 from __future__ import annotations

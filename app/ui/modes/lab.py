@@ -24,7 +24,8 @@ import viser
 from app.errors import ConfigError
 from app.ui.modes.base import Stage, close_sessions
 from app.ui.modes.class_roll import NAME_MAX, ClassRoll, clean_name
-from app.ui.modes.class_view import ClassView, ClassWatch
+from app.ui.modes.class_view import ClassView
+from app.ui.modes.class_watch import ClassWatch
 from app.ui.modes.waiting_line import WaitingLine
 from app.ui.page.seat_token import HOLD_SECONDS, Held, SeatHolds, keep_token_html, new_token
 from app.ui.panel.links import link_name, page_address
