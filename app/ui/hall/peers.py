@@ -15,6 +15,7 @@ import secrets
 import threading
 import traceback
 from collections.abc import Callable
+from multiprocessing import AuthenticationError
 from multiprocessing.connection import Client, Connection, Listener
 from typing import Any
 
@@ -64,8 +65,8 @@ class PeerDesk:
             except (OSError, EOFError):
                 if self._closed.is_set():
                     return
-                continue  # a caller without the key (AuthenticationError is an OSError's sibling)
-            except Exception:
+                continue
+            except Exception:  # a caller without the key (AuthenticationError), or a broken handshake
                 continue
             threading.Thread(target=self._serve, args=(conn,), name="mm-lab-peer", daemon=True).start()
 
@@ -111,7 +112,7 @@ class PeerLink:
                 if not conn.poll(timeout):
                     raise PeerError(f"lab process at port {self.address[1]}: no answer in {timeout:g} s")
                 ok, value = conn.recv()
-            except (OSError, EOFError, PeerError) as exc:
+            except (OSError, EOFError, AuthenticationError, PeerError) as exc:
                 self._drop()
                 raise exc if isinstance(exc, PeerError) else PeerError(f"lab process: {exc}") from exc
         if not ok:
