@@ -14,7 +14,10 @@ A student "runs at real time" when their clock runs at >= 0.95x real time and th
 redrawn >= 15 times per second (lab mode pushes 20 Hz; Rates in app/ui/session.py).
 
 Run: PYTHONPATH=. python benchmarks/bench_lab.py [--counts 1 10 20 25 30] [--seconds 10] [--browsers 2]
-     (--presenter: the same for presenter mode, where everyone watches one simulation;
+     (--processes N: the lab served by N processes behind the one URL (app.ui.hall): every student
+      first asks the URL for the page, as a browser does, and connects where the door sends it;
+      CPU is then the sum over the N server processes, and "per process" shows each one's share;
+      --presenter: the same for presenter mode, where everyone watches one simulation;
       --teacher: a teacher seat has the class view open (a raw client that typed the passcode), its
       refresh rate reported; --teacher-page: the teacher is a real page (headless Chromium) on its Class tab)
 Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
@@ -23,10 +26,13 @@ Everything binds 127.0.0.1; the load is bounded by --counts and --seconds.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import http.client
 import os
 import sys
 import time
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 from machine import print_machine  # benchmarks/ is the script's own folder
@@ -35,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from chromium import launch_chromium  # noqa: E402
-from serving import cpu_percent, cpu_seconds, rss_mb, start_serve, workers_cpu_seconds  # noqa: E402
+from serving import cpu_percent, cpu_seconds, descendants, rss_mb, start_serve, workers_cpu_seconds  # noqa: E402
 from viser_wire import WireClient, WireSwarm  # noqa: E402
 
 #: Animation frames the page draws per second, over 3 s.
@@ -59,21 +65,47 @@ def wait_for_panels(clients: list[WireClient], timeout: float = 60.0) -> None:
                 time.sleep(0.05)
 
 
+def door(url: str) -> str:
+    """Where the lab's URL sends a browser that opens it (itself, or another process's port)."""
+    parts = urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname or "127.0.0.1", parts.port or 80, timeout=30)
+    conn.request("GET", "/")
+    response = conn.getresponse()
+    response.read()
+    conn.close()
+    where = response.getheader("Location")
+    return where.rstrip("/") if response.status == 307 and where else url
+
+
+def lab_processes(pid: int) -> list[int]:
+    """The server process and the lab processes it started (app.ui.hall.siblings: spawned interpreters)."""
+    found = [pid]
+    for child in descendants(pid):
+        with contextlib.suppress(OSError):
+            if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                found.append(child)
+    return found
+
+
 class Window:
     """Measure the server and the clients over one stretch of wall time."""
 
     def __init__(self, pid: int, clients: list[WireClient]) -> None:
         self.pid, self.clients = pid, clients
-        self.t0, self.cpu0, self.own0 = time.monotonic(), cpu_seconds(pid), time.process_time()
-        self.workers0 = workers_cpu_seconds(pid)
+        self.pids = lab_processes(pid)
+        self.t0, self.own0 = time.monotonic(), time.process_time()
+        self.cpu0 = [cpu_seconds(p) for p in self.pids]
+        self.workers0 = workers_cpu_seconds(pid) - sum(self.cpu0[1:])
         self.frames0 = [c.robot_frames for c in clients]
         self.plots0 = [c.plot_updates for c in clients]
 
     def close(self) -> dict[str, float]:
         wall = time.monotonic() - self.t0
-        cpu = 100.0 * (cpu_seconds(self.pid) - self.cpu0) / wall
+        each = [100.0 * (cpu_seconds(p) - c0) / wall for p, c0 in zip(self.pids, self.cpu0, strict=True)]
+        cpu = sum(each)
         own = 100.0 * (time.process_time() - self.own0) / wall
-        workers = 100.0 * (workers_cpu_seconds(self.pid) - self.workers0) / wall
+        servers = sum(cpu_seconds(p) for p in self.pids[1:])
+        workers = 100.0 * (workers_cpu_seconds(self.pid) - servers - self.workers0) / wall
         clocks = [c.rate("sim time [s]", self.t0) for c in self.clients]
         scene = [(c.robot_frames - f) / wall for c, f in zip(self.clients, self.frames0, strict=True)]
         plots = [(c.plot_updates - p) / wall / 5.0 for c, p in zip(self.clients, self.plots0, strict=True)]
@@ -87,6 +119,7 @@ class Window:
             "scene_min": min(scene),
             "scene_med": float(np.median(scene)),
             "plots_min": min(plots),
+            "each": each,  # type: ignore[dict-item]
         }
 
 
@@ -227,9 +260,10 @@ def main() -> int:
     parser.add_argument("--controller", metavar="FILE.py", help="every simulation runs this controller file")
     parser.add_argument("--teacher", action="store_true", help="lab: a teacher seat with the class view open (raw)")
     parser.add_argument("--teacher-page", action="store_true", help="lab: the teacher is a real page on its Class tab")
+    parser.add_argument("--processes", default="1", help="lab: serve from N processes behind the one URL (or auto)")
     args = parser.parse_args()
     print_machine()
-    mode = ["--presenter"] if args.presenter else ["--lab", "--max-sims", "200"]
+    mode = ["--presenter"] if args.presenter else ["--lab", "--max-sims", "200", "--processes", args.processes]
     mode += ["--passcode", PASSCODE]
     proc, port = start_serve(*mode, *(["--controller", args.controller] if args.controller else []))
     assert proc.stdout is not None
@@ -256,7 +290,7 @@ def main() -> int:
         students: list[WireClient] = []
         for n in sorted(args.counts):
             t_build = time.monotonic()
-            new = swarm.connect(url, n - len(students)) if n > len(students) else []
+            new = [swarm.connect(door(url), 1)[0] for _ in range(n - len(students))]
             students += new
             wait_for_panels(new)
             built = time.monotonic() - t_build
@@ -271,6 +305,8 @@ def main() -> int:
             results.append((n, r))
             extra = f"   ({len(new)} joined in {built:.1f} s)" if new else ""
             extra += f"   class view {refresh:.2f} Hz" if refresh is not None else ""
+            if len(r["each"]) > 1:  # type: ignore[arg-type]
+                extra += "   per process " + "/".join(f"{c:.0f}" for c in r["each"])  # type: ignore[attr-defined]
             print(row(str(n), r) + extra + f"   load {os.getloadavg()[0]:.2f}", flush=True)
         best = max((n for n, r in results if ok(r)), default=0)
         print(f"=> {best} students at real time (clock >= {MIN_CLOCK}x, robot redrawn >= {MIN_SCENE_HZ:g} Hz)")

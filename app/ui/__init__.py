@@ -38,7 +38,7 @@ run/            the simulation thread (sim_thread.py; what it publishes: snapsho
                 background sweep (sweep_desk.py)
 publish/        `mm-lab publish`: a recording as one offline HTML page (3D replay, charts, scenario)
 
-Imports inside app/ui go one way: server -> hall -> modes -> session -> panel -> (lessons, page, publish) -> view -> run,
-with `wire.render_loop` between server and session; `literal`, `widgets`, `wire.rota` and
+Imports inside app/ui go one way: server -> hall -> modes -> session -> panel -> (lessons, page, publish) -> view
+-> run, with `wire.render_loop` between server and session; `literal`, `widgets`, `wire.rota` and
 `wire.shared_frames` import nothing above them. A session knows its seats only through SeatView.
 """

@@ -32,6 +32,7 @@ from app.ui.modes.class_seats import TOLD_SPOTLIGHT, RoomError, ask_all, lead_re
 from app.ui.modes.class_table import CHART_RANGE, SORTS, chart_data, summary_markdown, table_markdown, zip_files
 from app.ui.panel.links import link_query
 from app.ui.view import palette
+from app.ui.view.fast_writes import write_data
 from app.ui.view.plots import WINDOW
 from app.ui.widgets import set_value
 
@@ -338,7 +339,7 @@ class ClassView:
                 with self.tab:
                     self.chart = self._add_chart(key, order)
                 self._chart_key = key
-            self.chart.data = chart_data([history for _, history in samples], now)
+            write_data(self.chart, chart_data([history for _, history in samples], now))
             if labels != self._spot_labels:
                 self._spot_labels = labels
                 options = (NO_SPOTLIGHT, *labels)

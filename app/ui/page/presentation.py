@@ -20,6 +20,7 @@ import viser
 import viser.uplot as up
 
 from app.ui.page.layout import collapse_for
+from app.ui.view.fast_writes import write_data
 from app.ui.view.plots import CHARTS, PADDING, Chart, chart_data, decimate, uplot_series, y_axis, y_scale
 from app.ui.widgets import set_value
 
@@ -169,7 +170,7 @@ class Presentation:
             return
         rows = decimate(rows)
         for i in self.shown:
-            self.charts[i].data = chart_data(CHARTS[i], rows, psi_true)
+            write_data(self.charts[i], chart_data(CHARTS[i], rows, psi_true))
 
     def remove(self) -> None:
         """Put the page back: the panels expanded, this panel gone."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.ui.view.fast_writes import write_position
 from app.ui.view.grab import on_plane, reach
 
 #: The grab target: a ball of HANDLE_COLOR (nothing else is magenta) around the end-effector,
@@ -90,10 +91,12 @@ class DragHandle:
         self.ball.visible = shown
 
     def update(self, p_ee: np.ndarray) -> None:
-        """Stay around the end-effector."""
-        if not np.allclose(p_ee, self.centre, atol=1e-4):
-            self.centre = np.asarray(p_ee, dtype=float).copy()
-            self.ball.position = self.centre
+        """Stay around the end-effector (moved once it is 0.1 mm away)."""
+        c = self.centre
+        x, y, z = float(p_ee[0]), float(p_ee[1]), float(p_ee[2])
+        if abs(x - c[0]) > 1e-4 or abs(y - c[1]) > 1e-4 or abs(z - c[2]) > 1e-4:
+            self.centre = np.array([x, y, z])
+            write_position(self.ball, (x, y, z))
 
     def remove(self) -> None:
         """Take the ball out of the scene."""

@@ -13,6 +13,7 @@ import viser.uplot as up
 from app.model.parameters import PSI_NAMES
 from app.sim.recorder import COLUMN_INDEX as C
 from app.ui.view import palette
+from app.ui.view.fast_writes import write_data
 from app.ui.view.palette import Series
 
 #: Seconds of simulated time on screen.
@@ -221,7 +222,7 @@ class Plots:
         """Empty every chart: a run restarted at t = 0 must not leave the previous run's window up."""
         empty = np.zeros(2)
         for chart, handle in zip(CHARTS, self.handles, strict=True):
-            handle.data = (empty, *[empty for _ in chart.series])
+            write_data(handle, (empty, *[empty for _ in chart.series]))
         self._cleared = True
 
     def update(self, rows: np.ndarray, psi_true: np.ndarray, twin_rows: np.ndarray | None = None) -> None:
@@ -235,9 +236,9 @@ class Plots:
         self._cleared = False
         rows = decimate(rows[rows[:, 0] >= rows[-1, 0] - WINDOW])
         for chart, handle in zip(CHARTS, self.handles, strict=True):
-            handle.data = chart_data(chart, rows, psi_true)
+            write_data(handle, chart_data(chart, rows, psi_true))
         if twin_rows is not None:
-            self.compare.data = compare_data(rows, twin_rows)
+            write_data(self.compare, compare_data(rows, twin_rows))
             if not self.compare.visible:
                 self.compare.visible = True
         self.updates += 1

@@ -26,6 +26,7 @@ from app.sim.recorder import DRAWN_COLUMNS
 from app.ui.run.snapshot import Snapshot, TwinSnapshot
 from app.ui.view.camera import FollowCamera
 from app.ui.view.drag_handle import DragEvents, DragHandle
+from app.ui.view.fast_writes import write_points, write_position, write_wxyz
 
 #: Force arrows: metres of arrow per newton (10 cm = 10 N).
 ARROW_SCALE = 0.01
@@ -126,11 +127,13 @@ class JointFrames:
             if last is not None and value == last[i]:
                 continue
             if kind == "prismatic":
-                frame.position = p_origin + axis * value
+                p = p_origin + axis * value
+                write_position(frame, (float(p[0]), float(p[1]), float(p[2])))
             else:
                 half = 0.5 * value
                 s = math.sin(half)
-                frame.wxyz = _quat_mul(q_origin, (math.cos(half), s * axis[0], s * axis[1], s * axis[2]))
+                ax, ay, az = float(axis[0]), float(axis[1]), float(axis[2])
+                write_wxyz(frame, _quat_mul(q_origin, (math.cos(half), s * ax, s * ay, s * az)))
         self._last = np.array(cfg, dtype=float)
 
 
@@ -161,7 +164,7 @@ class TwinRobot:
         self.trail.visible = show
         if show and rows.shape[0] >= 2:
             rows = rows[rows[:, 0] >= rows[-1, 0] - TRAIL_SECONDS]
-            self.trail.points = _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height))
+            write_points(self.trail, _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height)))
 
     @property
     def visible(self) -> bool:
@@ -269,7 +272,7 @@ class RobotScene:
         if held is not None:  # drawn for everyone, whoever holds it: grab point -> pointer
             grab = p_ee + np.array([snap.drag_offset[0], snap.drag_offset[1], 0.0])
             pointer = np.array([held[0] + snap.drag_offset[0], held[1] + snap.drag_offset[1], self.ee_height])
-            self.spring.points = _segments(np.array([grab, pointer]))
+            write_points(self.spring, _segments(np.array([grab, pointer])))
             self.spring.visible = True
         else:
             self.spring.visible = False
@@ -301,7 +304,7 @@ class RobotScene:
         head = min(float(node.head_radius) * 2.5, 0.5 * length)
         if abs(head - float(node.head_length)) > 0.1 * float(node.head_length):
             node.head_length = head
-        node.points = np.array([[start, start + vec]])
+        write_points(node, np.array([[start, start + vec]]))
         node.visible = True
 
     def follow(self, snap: Snapshot) -> None:
@@ -334,8 +337,8 @@ class RobotScene:
         if not show or rows.shape[0] < 2:
             return
         rows = rows[rows[:, 0] >= rows[-1, 0] - TRAIL_SECONDS]
-        self.ee_trail.points = _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height))
-        self.base_trail.points = _segments(_polyline(rows[:, C["x_p"]], rows[:, C["y_p"]], 0.012))
+        write_points(self.ee_trail, _segments(_polyline(rows[:, C["x_ee"]], rows[:, C["y_ee"]], self.ee_height)))
+        write_points(self.base_trail, _segments(_polyline(rows[:, C["x_p"]], rows[:, C["y_p"]], 0.012)))
 
     def update_paths(self, snap: Snapshot, show: bool) -> None:
         """The desired paths X_d(t) from TRAIL_SECONDS ago to PATH_AHEAD ahead."""
@@ -348,5 +351,5 @@ class RobotScene:
             self._reference, self._reference_name = make_reference(name), name
         t = np.linspace(max(0.0, snap.t - TRAIL_SECONDS), snap.t + PATH_AHEAD, TRAIL_POINTS)
         X, _, _ = self._reference.sample(t)
-        self.ee_path.points = _segments(_polyline(X[:, 0], X[:, 1], self.ee_height - 0.002))
-        self.base_path.points = _segments(_polyline(X[:, 2], X[:, 3], 0.008))
+        write_points(self.ee_path, _segments(_polyline(X[:, 0], X[:, 1], self.ee_height - 0.002)))
+        write_points(self.base_path, _segments(_polyline(X[:, 2], X[:, 3], 0.008)))
