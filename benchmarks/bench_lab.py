@@ -105,7 +105,7 @@ class Window:
         cpu = sum(each)
         own = 100.0 * (time.process_time() - self.own0) / wall
         servers = sum(cpu_seconds(p) for p in self.pids[1:])
-        workers = 100.0 * (workers_cpu_seconds(self.pid) - servers - self.workers0) / wall
+        workers = max(0.0, 100.0 * (workers_cpu_seconds(self.pid) - servers - self.workers0) / wall)
         clocks = [c.rate("sim time [s]", self.t0) for c in self.clients]
         scene = [(c.robot_frames - f) / wall for c, f in zip(self.clients, self.frames0, strict=True)]
         plots = [(c.plot_updates - p) / wall / 5.0 for c, p in zip(self.clients, self.plots0, strict=True)]
