@@ -58,7 +58,7 @@ def register(sub: Any) -> None:
     cls.add_argument(
         "--passcode", metavar="CODE", help="the teacher's passcode, presenter and lab modes (default: random, printed)"
     )
-    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 20 per process)")
+    cls.add_argument("--max-sims", type=int, metavar="N", help="--lab: simulations at once (default 30 per process)")
     cls.add_argument(
         "--processes",
         default="1",

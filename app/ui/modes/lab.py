@@ -40,7 +40,7 @@ if TYPE_CHECKING:  # app.ui.hall builds on this module
     from app.ui.hall.hall import Hall
 
 #: Simulations at once unless --max-sims says otherwise (measured: benchmarks/bench_lab.py).
-DEFAULT_MAX_SIMS = 20
+DEFAULT_MAX_SIMS = 30
 #: What every student is told once, when their seat starts.
 TOLD_TEACHER = (
     "Your teacher can see your run: the class view shows your name (the 'your name' box at the top, "
