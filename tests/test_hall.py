@@ -191,7 +191,11 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
         what="the zip",
     )
     assert len(zipfile.ZipFile(io.BytesIO(zipped.content)).namelist()) == 4
-    # a student of process 1 leaves: the teacher's table follows
+    # a teacher whose page landed on process 1 sees the same class, process 0's seats included
+    (second,) = _join(swarm, port1, 1)
+    unlock(swarm, second)
+    wait_for(lambda: len(table_rows(second)) == 5, what="process 1's teacher: every seat of both processes")
+    # a student of process 1 leaves: both teachers' tables follow
     swarm.disconnect(far[:1])
-    wait_for(lambda: len(table_rows(teacher)) == 3, what="the row gone")
+    wait_for(lambda: len(table_rows(teacher)) == 4 and len(table_rows(second)) == 4, what="the row gone")
     assert hall.render_loop.errors == 0 and mode.watch.errors == 0 and view.silent == []
