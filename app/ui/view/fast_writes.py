@@ -32,28 +32,26 @@ def _impl(node: Any, field: str, length: int) -> Any:
     return impl if ok else None
 
 
-def write_wxyz(node: Any, wxyz: tuple[float, float, float, float]) -> None:
-    """`node.wxyz = wxyz` (a unit quaternion of floats, one that changed), queued without the setter's checks."""
-    impl = _impl(node, "wxyz", 4)
+def _write_pose(node: Any, field: str, value: tuple[float, ...], message: Any) -> None:
+    """`setattr(node, field, value)` for a pose field (wxyz or position), queued without the setter's checks."""
+    impl = _impl(node, field, len(value))
     if impl is None:
-        node.wxyz = wxyz
+        setattr(node, field, value)
         return
     if impl.removed:
-        raise RuntimeError(f"Cannot assign to 'wxyz' on a removed {type(node).__name__}.")
-    impl.wxyz[:] = wxyz
-    impl.api._queue_scene_message(SetOrientationMessage(impl.name, wxyz))
+        raise RuntimeError(f"Cannot assign to {field!r} on a removed {type(node).__name__}.")
+    getattr(impl, field)[:] = value
+    impl.api._queue_scene_message(message(impl.name, value))
+
+
+def write_wxyz(node: Any, wxyz: tuple[float, float, float, float]) -> None:
+    """`node.wxyz = wxyz` (a unit quaternion of floats, one that changed)."""
+    _write_pose(node, "wxyz", wxyz, SetOrientationMessage)
 
 
 def write_position(node: Any, position: tuple[float, float, float]) -> None:
-    """`node.position = position` (floats, a position that changed), queued without the setter's checks."""
-    impl = _impl(node, "position", 3)
-    if impl is None:
-        node.position = position
-        return
-    if impl.removed:
-        raise RuntimeError(f"Cannot assign to 'position' on a removed {type(node).__name__}.")
-    impl.position[:] = position
-    impl.api._queue_scene_message(SetPositionMessage(impl.name, position))
+    """`node.position = position` (floats, a position that changed)."""
+    _write_pose(node, "position", position, SetPositionMessage)
 
 
 @functools.cache
