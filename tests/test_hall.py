@@ -27,6 +27,7 @@ from viser_wire import WireClient, WireSwarm
 from app.sim.scenario import Scenario
 from app.ui.hall.door import PENDING_SECONDS, Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
+from app.ui.panel.link_panel import LINK_LABEL
 from app.ui.server import AppServer
 
 wait_for = functools.partial(polling.wait_for, timeout=30.0, poll=0.05)
@@ -191,6 +192,13 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
         what="the zip",
     )
     assert len(zipfile.ZipFile(io.BytesIO(zipped.content)).namelist()) == 4
+    # a link copied on process 1 carries the one URL: whoever opens it goes through the door
+    student = far[1]
+    swarm.set_value(student, student.find("page"), f"url:http://127.0.0.1:{port1}/?name=Ada|1")
+    swarm.set_value(student, student.find("Copy link"), True)
+    field = student.find(LINK_LABEL)
+    wait_for(lambda: student.values.get(field), what="the link in its field")
+    assert student.values[field].startswith(f"http://127.0.0.1:{port0}/")
     # a teacher whose page landed on process 1 sees the same class, process 0's seats included
     (second,) = _join(swarm, port1, 1)
     unlock(swarm, second)

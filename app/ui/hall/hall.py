@@ -16,6 +16,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
+from urllib.parse import urlsplit, urlunsplit
 
 from app.ui.hall.door import Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
@@ -37,6 +38,7 @@ class Hall:
         self.desk: PeerDesk | None = None
         self.local: LocalRoom | None = None
         self._rooms: list[RemoteRoom] = []
+        self._door_port: int | None = None  #: process 0's web port: the lab's one URL (once linked)
         self.siblings: list[Sibling] = []
         self.counts: list[float] = [0.0] * count  #: seats of each process, as last read (inf: not answering)
         #: Process 0's door (the others serve whoever reaches them)
@@ -81,11 +83,21 @@ class Hall:
 
     def connect(self, table: Sequence[tuple[int, tuple[str, int]]]) -> None:
         """Lines to every other process's desk: table[k] = (its web port, its desk's address)."""
+        self._door_port = int(table[0][0]) if table else None
         self._rooms = [
             RemoteRoom(PeerLink(tuple(address), self.key), port)  # type: ignore[arg-type]
             for k, (port, address) in enumerate(table)
             if k != self.index
         ]
+
+    def door_base(self, base: str) -> str:
+        """A page's address with the lab's one port instead of this process's (links go through the door)."""
+        parts = urlsplit(base)
+        door = self._door_port
+        if door is None or self.index == 0 or parts.port is None or parts.hostname is None:
+            return base
+        host = f"[{parts.hostname}]" if ":" in parts.hostname else parts.hostname
+        return urlunsplit((parts.scheme, f"{host}:{door}", parts.path, "", ""))
 
     def rooms(self) -> list[RemoteRoom]:
         """The other processes' rooms."""

@@ -210,6 +210,8 @@ class LabMode:
         name = client.gui.add_text(NAME_LABEL, "", hint=hint, order=order + 0.1 if order is not None else None)
         name.on_update(lambda event: self._rename(client, name, event))
         self._name_fields[client.client_id] = name
+        if self.hall is not None:
+            seat.links.rebase = self.hall.door_base  # links carry the one URL, not this process's port
         seat.on_url = lambda href, _client: self._link_name(client, name, href)
         seat.on_seat = lambda token, sender: self._hello(client, token, sender)
         box = TeacherBox(client.gui, order + 0.2 if order is not None else None)

@@ -108,6 +108,9 @@ class LinkDesk:
         self._shown = ""
         self._bases: OrderedDict[int, str] = OrderedDict()  #: client id -> the address its page reported
         self.held: str | None = None  #: a locked page's query, applied if it is unlocked
+        #: Maps the address a page reported to the one its links should carry (a lab on several
+        #: processes: the one URL, not this process's own port; app.ui.hall), or None: the same
+        self.rebase: Callable[[str], str] | None = None
         self.button.on_click(commands.guard(self._copy))
         self.field.on_update(self._edited)
 
@@ -117,6 +120,8 @@ class LinkDesk:
         base, query = page_address(href)
         cid = getattr(client, "client_id", -1)
         if base is not None:
+            if self.rebase is not None:
+                base = self.rebase(base)
             self._bases[cid] = base
             self._bases.move_to_end(cid)
             while len(self._bases) > MAX_PAGES:
