@@ -12,6 +12,7 @@ import csv
 import functools
 import http.client
 import io
+import socket
 import threading
 import time
 import zipfile
@@ -27,6 +28,7 @@ from viser_wire import WireClient, WireSwarm
 from app.sim.scenario import Scenario
 from app.ui.hall.door import PENDING_SECONDS, Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
+from app.ui.hall.room import RemoteRoom
 from app.ui.panel.link_panel import LINK_LABEL
 from app.ui.server import AppServer
 
@@ -76,10 +78,11 @@ def test_the_door_never_moves_a_websocket() -> None:
 class _Room:
     def __init__(self) -> None:
         self.slow = threading.Event()
+        self.delay = 1.0
 
     def seats(self) -> int:
         if self.slow.is_set():
-            time.sleep(1.0)
+            time.sleep(self.delay)
         return 7
 
     def lead(self, kind: str, arg: str, numbers: list[int]) -> int:
@@ -108,6 +111,46 @@ def test_a_desk_answers_room_operations_only_and_only_with_the_key() -> None:
         link.close()
     finally:
         desk.close()
+
+
+def test_nothing_between_the_processes_can_hang_a_caller() -> None:
+    key, room = new_key(), _Room()
+    desk = PeerDesk(room, key).start()
+    silent = socket.create_server(("127.0.0.1", 0))  # accepts, then never says a word
+    try:
+        idle = socket.create_connection(desk.address)  # a connection that never proves the key...
+        link = PeerLink(desk.address, key)
+        assert link.call("seats", timeout=2.0) == 7  # ...holds only itself: the desk serves the others
+        t0 = time.monotonic()
+        with pytest.raises(PeerError):
+            PeerLink(silent.getsockname()[:2], key).call("seats", timeout=0.5)  # the handshake is bounded too
+        assert time.monotonic() - t0 < 3.0
+        room.slow.set()
+        room.delay = 8.0
+        outcome: list[object] = []
+
+        def call() -> None:
+            try:
+                outcome.append(link.call("seats", timeout=10.0))
+            except PeerError as exc:
+                outcome.append(exc)
+
+        waiting = threading.Thread(target=call)
+        waiting.start()
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        link.close()  # wakes the call in progress, at once
+        waiting.join(5.0)
+        assert not waiting.is_alive() and time.monotonic() - t0 < 2.0
+        assert len(outcome) == 1 and isinstance(outcome[0], PeerError)
+        with pytest.raises(PeerError, match="closed"):
+            link.call("seats")
+        idle.close()
+    finally:
+        desk.close()
+        silent.close()
+    with pytest.raises(OSError):
+        socket.create_connection(desk.address, timeout=1.0)  # a closed desk takes no one
 
 
 def _page_location(port: int) -> str | None:
@@ -147,20 +190,22 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
     far = _join(swarm, port1, 2)
     mode = lab_mode(hall)
     (room,) = hall.hall.rooms()
-    wait_for(lambda: len(room.rows(time.monotonic())) == 2, what="process 1's two seats")
+    wait_for(lambda: len(room.summary(time.monotonic())[0]) == 2, what="process 1's two seats")
     local = sorted(r.number for r in mode.roll.connected())
-    remote = sorted(r.number for r in room.rows(time.monotonic()))
+    remote = sorted(r.number for r in room.summary(time.monotonic())[0])
     assert set(local).isdisjoint(remote) and all(n % 2 == 1 for n in local) and all(n % 2 == 0 for n in remote)
     unlock(swarm, teacher)
     wait_for(lambda: len(table_rows(teacher)) == 4, what="the teacher's table: every seat of both processes")
     # pause every student, wherever they run; the teacher's own seat runs on
     swarm.set_value(teacher, teacher.find("Pause"), True)
-    wait_for(lambda: all(r.state == "paused" for r in room.rows(time.monotonic())), what="process 1's seats paused")
+    wait_for(
+        lambda: all(r.state == "paused" for r in room.summary(time.monotonic())[0]), what="process 1's seats paused"
+    )
     own = mode.by_client[min(mode.by_client)]
     wait_for(lambda: any(s.runner.paused for s in mode.by_client.values() if s is not own), what="the near student")
     assert not own.runner.paused
     swarm.set_value(teacher, teacher.find("Resume"), True)
-    wait_for(lambda: all(r.state == "running" for r in room.rows(time.monotonic())), what="running again")
+    wait_for(lambda: all(r.state == "running" for r in room.summary(time.monotonic())[0]), what="running again")
     swarm.set_value(teacher, teacher.find("message"), "Look at the board")
     swarm.set_value(teacher, teacher.find("Send message"), True)
     wait_for(lambda: all(any(n.get("body") == "Look at the board" for n in c.notifications) for c in far + near))
@@ -207,3 +252,32 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
     swarm.disconnect(far[:1])
     wait_for(lambda: len(table_rows(teacher)) == 4 and len(table_rows(second)) == 4, what="the row gone")
     assert hall.render_loop.errors == 0 and mode.watch.errors == 0 and view.silent == []
+
+
+def test_a_process_that_stops_answering_never_freezes_the_class_view(hall: AppServer, swarm: WireSwarm) -> None:
+    assert hall.hall is not None
+    silent = socket.create_server(("127.0.0.1", 0))  # a lab process that accepts and then says nothing
+    stuck = RemoteRoom(silent.getsockname()[:2], hall.hall.key, 9)
+    rooms = hall.hall._rooms
+    hall.hall._rooms = [*rooms, stuck]
+    try:
+        (teacher,) = _join(swarm, hall.hall.ports[0], 1)
+        unlock(swarm, teacher)
+        mode = lab_mode(hall)
+        view = wait_for(lambda: next(iter(mode.teachers.values()), None), what="the class view")
+        t0 = time.monotonic()
+        view.refresh()
+        assert time.monotonic() - t0 < 5.0 and view.silent == [9]  # bounded, and named
+        t0 = time.monotonic()
+        view.refresh()  # left alone for a while: no wait at all
+        assert time.monotonic() - t0 < 1.0 and view.silent == [9]
+        wait_for(lambda: "not answering (ports 9)" in teacher.markdown_text(), what="the summary naming it")
+        swarm.set_value(teacher, teacher.find("Download class table"), True)
+        wait_for(lambda: "NOT included" in teacher.shown_text(), what="the download saying what it left out")
+        t0 = time.monotonic()
+        stuck.close()
+        hall.hall._rooms = rooms
+        assert time.monotonic() - t0 < 2.0
+    finally:
+        hall.hall._rooms = rooms
+        silent.close()

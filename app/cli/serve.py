@@ -169,6 +169,10 @@ def cmd_serve(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         processes = check_processes(args.processes, args.mode)
         if processes > 1 and replay is not None:
             raise MMLabError("--processes serves a live lab; a --replay is served from one process")
+        if args.max_sims is not None and args.max_sims < processes:
+            raise MMLabError(
+                f"--max-sims {args.max_sims} is fewer than --processes {processes}: one seat each at least"
+            )
     except MMLabError as exc:
         parser.error(str(exc))
     from app.ui.server import serve

@@ -18,7 +18,6 @@ only post to the SimThreads.
 from __future__ import annotations
 
 import gc
-import math
 import socket
 import sys
 import threading
@@ -95,11 +94,14 @@ class AppServer:
         mode = mode or default_mode(host)
         if processes < 1 or (processes > 1 and (mode != "lab" or replay is not None)):
             raise ConfigError(f"processes must be 1, or more for a live lab (--lab), got {processes} for {mode}")
+        if hall is None and processes > 1 and max_sims is not None and max_sims < processes:
+            raise ConfigError(
+                f"max_sims ({max_sims}) must be at least processes ({processes}): a process per seat or more"
+            )
         self.hall = hall if hall is not None else Hall(0, processes) if processes > 1 else None
-        if self.hall is not None and hall is None and max_sims is not None:
-            max_sims = max(1, math.ceil(max_sims / processes))  # shared out among the processes
-        self.max_sims = max_sims
-        self.mode: Mode = make_mode(mode, passcode=passcode, max_sims=max_sims)
+        #: each process's cap: max_sims shared out (the first ones take the remainder), or the default each
+        self._caps = _share(max_sims, processes) if hall is None else [max_sims]
+        self.mode: Mode = make_mode(mode, passcode=passcode, max_sims=self._caps[0])
         self.robot = robot
         self.lesson_slug = lesson
         self._lessons = lessons
@@ -168,7 +170,7 @@ class AppServer:
             host=self.host,
             port=port,
             passcode=passcode,
-            max_sims=self.max_sims,
+            max_sims=self._caps[index],
             lesson=self.lesson_slug,
             lessons=None if self._lessons is None else tuple(lesson.slug for lesson in self._lessons),
             urdf=None if self.robot is None else str(self.robot.urdf_path),
@@ -233,6 +235,14 @@ class AppServer:
 
     def _client_disconnected(self, client: viser.ClientHandle) -> None:
         self.mode.client_disconnected(client)
+
+
+def _share(total: int | None, processes: int) -> list[int | None]:
+    """`total` simulations shared out among `processes` (differing by one at most); None: each its default."""
+    if total is None:
+        return [None] * processes
+    base, extra = divmod(total, processes)
+    return [base + (1 if k < extra else 0) for k in range(processes)]
 
 
 def _find_lesson(lessons: Sequence[Lesson], slug: str) -> Lesson:

@@ -84,8 +84,12 @@ class Door:
         """viser's HTTP handler behind the door."""
 
         def process_request(connection: Any, request: Any) -> Any:
-            if request.headers.get("Upgrade", "").lower() != "websocket":
-                where = self.location(request.headers.get("Host"), request.path)
+            try:
+                upgrade, host = request.headers.get("Upgrade", ""), request.headers.get("Host")
+            except LookupError:  # a header given twice: served here, as viser would
+                return inner(connection, request)
+            if upgrade.lower() != "websocket":
+                where = self.location(host, request.path)
                 if where is not None:
                     response = connection.respond(http.HTTPStatus.TEMPORARY_REDIRECT, "")
                     response.headers["Location"] = where
@@ -139,3 +143,4 @@ def serving(door: Door | None) -> Iterator[None]:
             yield
         finally:
             _CURRENT.door = None
+            ws_server.serve = _original  # type: ignore[misc]

@@ -19,7 +19,7 @@ from typing import Any
 from urllib.parse import urlsplit, urlunsplit
 
 from app.ui.hall.door import Door
-from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
+from app.ui.hall.peers import PeerDesk, new_key
 from app.ui.hall.room import LocalRoom, RemoteRoom
 from app.ui.hall.siblings import START_SECONDS, Sibling, SiblingPlan, await_sibling, spawn_sibling
 
@@ -85,7 +85,7 @@ class Hall:
         """Lines to every other process's desk: table[k] = (its web port, its desk's address)."""
         self._door_port = int(table[0][0]) if table else None
         self._rooms = [
-            RemoteRoom(PeerLink(tuple(address), self.key), port)  # type: ignore[arg-type]
+            RemoteRoom(tuple(address), self.key, port)  # type: ignore[arg-type]
             for k, (port, address) in enumerate(table)
             if k != self.index
         ]
@@ -94,7 +94,11 @@ class Hall:
         """A page's address with the lab's one port instead of this process's (links go through the door)."""
         parts = urlsplit(base)
         door = self._door_port
-        if door is None or self.index == 0 or parts.port is None or parts.hostname is None:
+        try:
+            port = parts.port  # a page may report any address (a forged one too)
+        except ValueError:
+            return base
+        if door is None or self.index == 0 or port is None or parts.hostname is None:
             return base
         host = f"[{parts.hostname}]" if ":" in parts.hostname else parts.hostname
         return urlunsplit((parts.scheme, f"{host}:{door}", parts.path, "", ""))
@@ -111,12 +115,15 @@ class Hall:
     def _count(self) -> None:
         while not self._halt.wait(COUNT_EVERY):
             local = self.local
-            counts = [float(local.seats()) if local is not None else 0.0]
+            try:
+                counts = [float(local.seats()) if local is not None else 0.0]
+            except Exception:  # this process's own count must never stop the door's
+                counts = [self.counts[0]]
             for room in self._rooms:
                 try:
                     counts.append(float(room.seats()))
-                except PeerError:
-                    counts.append(math.inf)  # the door sends no one there
+                except Exception:  # PeerError, or an answer that is not a number: the door sends no one there
+                    counts.append(math.inf)
             self.counts = counts
 
     def halt(self) -> None:
@@ -130,10 +137,12 @@ class Hall:
         """Stop the siblings (process 0), hang up and stop answering."""
         deadline = time.monotonic() + timeout
         self.halt()
+        for s in self.siblings:  # all were told: wait for all by one deadline, then end the rest
+            s.process.join(max(0.0, deadline - time.monotonic()))
         for s in self.siblings:
-            s.stop(max(0.1, deadline - time.monotonic()))
+            s.stop(0.5)
         self.siblings = []
         for room in self._rooms:
-            room.link.close()
+            room.close()
         if self.desk is not None:
             self.desk.close()

@@ -9,19 +9,25 @@ Everything that crosses is data: rows, numbers, strings, snapshots and arrays.
 
 from __future__ import annotations
 
+import contextlib
 import threading
+import time
+import traceback
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from app.ui.hall.peers import PeerError, PeerLink
+from app.ui.hall.peers import CALL_TIMEOUT, PeerError, PeerLink
 from app.ui.modes.class_roll import SeatRecord, SeatRow, read_row
 from app.ui.modes.class_seats import LEAD_KINDS, TOLD_SPOTLIGHT, lead_record, seat_file, seat_frame, unreadable_row
 from app.ui.run.snapshot import Snapshot
 
-#: The spotlight's frames per second and the rows' window [s] (the charts' WINDOW).
-SPOT_HZ, SPOT_ROWS_EVERY = 20.0, 6
+#: The spotlight's frames per second; its rows come with every SPOT_ROWS_EVERY-th frame; it ends
+#: after SPOT_MISSES frames in a row that did not come.
+SPOT_HZ, SPOT_ROWS_EVERY, SPOT_MISSES = 20.0, 6, 10
+#: Seconds a process that did not answer is left alone; a Class-tab action's limit (30 seats relaunched).
+BACKOFF, LEAD_TIMEOUT = 10.0, 30.0
 
 
 class LocalRoom:
@@ -30,6 +36,7 @@ class LocalRoom:
     def __init__(self, mode: Any) -> None:
         self.mode = mode
         self._notes: dict[int, Any] = {}  #: seat number -> the spotlight notification shown there
+        self._notes_lock = threading.Lock()  #: the desk answers from a thread per connected process
 
     def _connected(self) -> list[SeatRecord]:
         return [r for r in self.mode.roll.connected() if r.session is not None]
@@ -55,9 +62,19 @@ class LocalRoom:
                 out.append(unreadable_row(r, exc))
         return out
 
+    def summary(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]], int]:
+        """What a class view refreshes from, in one request: rows, ‖e_ee‖ samples, the waiting line."""
+        return self.rows(now), self.samples(), self.waiting()
+
     def ever(self, now: float) -> list[SeatRow]:
-        """Every seat's row, left ones too (the class table's download)."""
-        return [read_row(r, now) for r in self.mode.roll.ever()]
+        """Every seat's row, left ones too (the class table's download; one that cannot be read says so)."""
+        out = []
+        for r in self.mode.roll.ever():
+            try:
+                out.append(read_row(r, now))
+            except Exception as exc:
+                out.append(unreadable_row(r, exc))
+        return out
 
     def samples(self) -> list[tuple[int, list[tuple[float, float]]]]:
         """(number, its ‖e_ee‖ samples) of each connected seat (time.monotonic(): the same clock in every process)."""
@@ -77,13 +94,18 @@ class LocalRoom:
 
     def tell(self, number: int, on: bool) -> bool:
         """Tell a seat's student the teacher shows their run (on) or no longer does; whether it is here."""
-        note = self._notes.pop(number, None)
-        if note is not None:
-            note.remove()
         record = self._seat(number)
         client = getattr(getattr(record, "seat", None), "client", None)
-        if on and client is not None:
-            self._notes[number] = client.add_notification("Spotlight", TOLD_SPOTLIGHT, with_close_button=True)
+        with self._notes_lock:
+            note = self._notes.pop(number, None)
+            live = {r.number for r in self._connected()}
+            for gone in [n for n in self._notes if n not in live]:  # seats that left meanwhile
+                del self._notes[gone]
+            if on and client is not None:
+                self._notes[number] = client.add_notification("Spotlight", TOLD_SPOTLIGHT, with_close_button=True)
+        if note is not None:
+            with contextlib.suppress(Exception):  # its page may have gone
+                note.remove()
         return record is not None
 
     def frame(self, number: int, seconds: float | None) -> tuple[Snapshot, Any, Any] | None:
@@ -92,47 +114,67 @@ class LocalRoom:
         return None if record is None else seat_frame(record, seconds)
 
     def runs(self, numbers: Sequence[int] | None = None) -> list[tuple[str, bytes]]:
-        """The connected seats' recordings (these numbers only, if given)."""
-        return [seat_file(r) for r in self._connected() if numbers is None or r.number in numbers]
+        """The connected seats' recordings (these numbers only, if given; one that cannot be read is left out)."""
+        out = []
+        for r in self._connected():
+            if numbers is None or r.number in numbers:
+                try:
+                    out.append(seat_file(r))
+                except Exception:
+                    traceback.print_exc()
+        return out
 
 
 class RemoteRoom:
-    """Another lab process's seats, asked over its desk; every call may raise PeerError."""
+    """Another lab process's seats, asked over its desk; every call may raise PeerError.
 
-    def __init__(self, link: PeerLink, port: int) -> None:
-        self.link = link
+    Three lines to it, so that a long request never holds a short one up: the door's seat counts,
+    the class view's refreshes and spotlight notices, and the teacher's actions and downloads (a
+    spotlight opens its own). Once it failed to answer, it is not asked again for BACKOFF seconds.
+    """
+
+    def __init__(self, address: tuple[str, int], key: bytes, port: int) -> None:
+        self.address, self._key = address, key
         self.port = port  #: its web port (what the teacher is told when it does not answer)
+        self.counts, self.quick, self.bulk = (PeerLink(address, key) for _ in range(3))
+        self._silent_until = 0.0
+
+    def _ask(self, link: PeerLink, operation: str, *args: Any, timeout: float) -> Any:
+        if time.monotonic() < self._silent_until:
+            raise PeerError(f"lab process at port {self.port} is not answering")
+        try:
+            return link.call(operation, *args, timeout=timeout)
+        except PeerError:
+            self._silent_until = time.monotonic() + BACKOFF
+            raise
 
     def seats(self) -> int:
-        return int(self.link.call("seats", timeout=1.0))
+        return int(self.counts.call("seats", timeout=1.0))
 
-    def waiting(self) -> int:
-        return int(self.link.call("waiting"))
-
-    def rows(self, now: float) -> list[SeatRow]:
-        return list(self.link.call("rows", now))
-
-    def ever(self, now: float) -> list[SeatRow]:
-        return list(self.link.call("ever", now))
-
-    def samples(self) -> list[tuple[int, list[tuple[float, float]]]]:
-        return list(self.link.call("samples"))
-
-    def lead(self, kind: str, arg: str, numbers: Sequence[int]) -> int:
-        return int(self.link.call("lead", kind, arg, list(numbers)))
+    def summary(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]], int]:
+        rows, samples, waiting = self._ask(self.quick, "summary", now, timeout=1.5)
+        return list(rows), list(samples), int(waiting)
 
     def tell(self, number: int, on: bool) -> bool:
-        return bool(self.link.call("tell", number, on))
+        return bool(self._ask(self.quick, "tell", number, on, timeout=CALL_TIMEOUT))
 
-    def frame(self, number: int, seconds: float | None) -> tuple[Snapshot, Any, Any] | None:
-        return self.link.call("frame", number, seconds)  # type: ignore[no-any-return]
+    def lead(self, kind: str, arg: str, numbers: Sequence[int]) -> int:
+        return int(self._ask(self.bulk, "lead", kind, arg, list(numbers), timeout=LEAD_TIMEOUT))
+
+    def ever(self, now: float) -> list[SeatRow]:
+        return list(self._ask(self.bulk, "ever", now, timeout=10.0))
 
     def runs(self, numbers: Sequence[int] | None = None) -> list[tuple[str, bytes]]:
-        return list(self.link.call("runs", None if numbers is None else list(numbers), timeout=60.0))
+        return list(self._ask(self.bulk, "runs", None if numbers is None else list(numbers), timeout=60.0))
 
     def spot(self, number: int, seconds: float) -> RemoteSpot:
         """Seat `number` as the teacher's spotlight shows it (its frames fetched from its process)."""
-        return RemoteSpot(self, number, seconds)
+        return RemoteSpot(PeerLink(self.address, self._key), number, seconds)
+
+    def close(self) -> None:
+        """Hang up every line."""
+        for link in (self.counts, self.quick, self.bulk):
+            link.close()
 
 
 class _Frame:
@@ -154,10 +196,11 @@ class RemoteSpot:
     the teacher's own run).
     """
 
-    def __init__(self, room: RemoteRoom, number: int, seconds: float) -> None:
-        self.room, self.number, self.seconds = room, number, seconds
-        first = room.frame(number, seconds)
+    def __init__(self, link: PeerLink, number: int, seconds: float) -> None:
+        self.link, self.number, self.seconds = link, number, seconds
+        first = self._fetch(seconds)
         if first is None:
+            link.close()
             raise PeerError(f"seat {number} is not in that lab process any more")
         snap, rows, twin_rows = first
         self._latest = _Frame(snap, rows, twin_rows)
@@ -179,19 +222,27 @@ class RemoteSpot:
 
     def close(self) -> None:
         self._stop.set()
+        self.link.close()
+
+    def _fetch(self, seconds: float | None) -> tuple[Snapshot, Any, Any] | None:
+        return self.link.call("frame", self.number, seconds, timeout=1.0)  # type: ignore[no-any-return]
 
     def _run(self) -> None:
-        k = 0
+        k = misses = 0
         while not self._stop.wait(1.0 / SPOT_HZ):
             k += 1
             with_rows = k % SPOT_ROWS_EVERY == 0
             try:
-                got = self.room.frame(self.number, self.seconds if with_rows else None)
+                got = self._fetch(self.seconds if with_rows else None)
             except PeerError:
+                misses += 1
+                if misses < SPOT_MISSES:  # a busy moment of its process: keep the last frame
+                    continue
                 got = None
-            if got is None:
-                self._stop.set()
+            if got is None:  # the seat left, or its process stopped answering
+                self.close()
                 return
+            misses = 0
             snap, rows, twin_rows = got
             last = self._latest
             self._latest = _Frame(snap, rows if with_rows else last._rows, twin_rows if with_rows else last._twin_rows)

@@ -17,7 +17,7 @@ import signal
 import sys
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -35,11 +35,11 @@ class SiblingPlan:
 
     index: int
     count: int
-    key: bytes
+    key: bytes = field(repr=False)
     scenario: Scenario
     host: str
     port: int  #: 0: any free port
-    passcode: str
+    passcode: str = field(repr=False)
     max_sims: int | None
     lesson: str | None
     lessons: tuple[str, ...] | None  #: slugs of the lessons offered (None: every lesson in lessons/)
@@ -60,7 +60,7 @@ class Sibling:
     address: tuple[str, int]
 
     def stop(self, timeout: float) -> None:
-        """Ask it to stop; terminate it if it has not after `timeout` seconds."""
+        """Ask it to stop (again); terminate it if it has not after `timeout` seconds."""
         with contextlib.suppress(OSError, ValueError):
             self.conn.send(("stop",))
         self.process.join(timeout)

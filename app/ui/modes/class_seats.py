@@ -71,12 +71,12 @@ def seat_file(record: SeatRecord) -> tuple[str, bytes]:
     return f"seat{record.number:02d}_{export.file_stem(rec)}.csv", export.csv_bytes(rec)
 
 
-def ask_all(rooms: Sequence[Any], operation: str, *args: Any) -> list[tuple[Any, Any]]:
-    """`operation` on every room; the ones that answered, with their answers (the others are skipped)."""
-    out = []
+def ask_all(rooms: Sequence[Any], operation: str, *args: Any) -> tuple[list[Any], list[int]]:
+    """`operation` on every room: the answers of those that answered, and the web ports of those that did not."""
+    answers, missed = [], []
     for room in rooms:
         try:
-            out.append((room, getattr(room, operation)(*args)))
+            answers.append(getattr(room, operation)(*args))
         except RoomError:
-            continue
-    return out
+            missed.append(room.port)
+    return answers, missed

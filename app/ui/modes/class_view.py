@@ -47,6 +47,11 @@ _COLORS: tuple[str, ...] = (palette.BLUE, palette.VERMILLION, palette.BLUISH_GRE
 _COLORS += (palette.REDDISH_PURPLE, palette.SKY_BLUE, palette.BLACK, palette.GREY)
 
 
+def _missing(ports: Sequence[int]) -> str:
+    """What a download leaves out: the seats of the lab processes that did not answer."""
+    return f"; NOT included: the seats of the lab process(es) at port {', '.join(map(str, ports))}" if ports else ""
+
+
 class ClassView:
     """The Class tab of the unlocked teacher's panel (`seat`, on `session`, in `client`'s page)."""
 
@@ -159,9 +164,9 @@ class ClassView:
             note = f"message sent to {done} student{'s' if done != 1 else ''}"
         else:
             note = f"done on {done} seat{'s' if done != 1 else ''}"
-        self.seat.notify(
-            note + (f"; {missed} in a lab process that did not answer" if missed else ""), warning=bool(missed)
-        )
+        if missed:
+            note += f"; {missed} in a lab process that did not answer in time (it may or may not have been done)"
+        self.seat.notify(note, warning=bool(missed))
         return done
 
     # -- leading the room -------------------------------------------------------------------------
@@ -212,8 +217,13 @@ class ClassView:
         self._unspot()
         try:
             spot = room.spot(number, WINDOW)
+        except RoomError as exc:
+            self.seat.notify(f"spotlight: {exc}")
+            return
+        try:
             room.tell(number, True)
         except RoomError as exc:
+            spot.close()
             self.seat.notify(f"spotlight: {exc}")
             return
         self.session.spotlight = spot
@@ -237,22 +247,25 @@ class ClassView:
     # -- collecting -------------------------------------------------------------------------------
     def _download_table(self) -> None:
         now = time.monotonic()
-        rows = [read_row(r, now) for r in self.roll.ever()]
-        for _, got in ask_all(self._rooms(), "ever", now):
-            rows += got
+        rows = [self._row(r, now) for r in self.roll.ever()]
+        got, missed = ask_all(self._rooms(), "ever", now)
+        for more in got:
+            rows += more
         rows.sort(key=lambda row: row.number)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.client.send_file_download(f"mm-lab_class_{stamp}.csv", class_csv(rows), save_immediately=True)
-        self.seat.notify(f"class table sent ({len(rows)} seats)", warning=False)
+        self.seat.notify(f"class table sent ({len(rows)} seats)" + _missing(missed), warning=bool(missed))
 
     def _download_runs(self) -> None:
         files = [seat_file(r) for r in self.roll.connected() if r.session is not None]
-        for _, got in ask_all(self._rooms(), "runs"):
-            files += got
+        got, missed = ask_all(self._rooms(), "runs")
+        for more in got:
+            files += more
         data = zip_files(sorted(files))
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.client.send_file_download(f"mm-lab_class_runs_{stamp}.zip", data, save_immediately=True)
-        self.seat.notify(f"every run sent ({len(files)} recordings, {len(data) / 1e6:.1f} MB)", warning=False)
+        note = f"every run sent ({len(files)} recordings, {len(data) / 1e6:.1f} MB)" + _missing(missed)
+        self.seat.notify(note, warning=bool(missed))
 
     # -- refreshing -------------------------------------------------------------------------------
     def _add_chart(self, numbers: tuple[int, ...], order: float | None = None) -> viser.GuiUplotHandle:
@@ -284,23 +297,25 @@ class ClassView:
             self.unreadable += 1
             return unreadable_row(record, exc)
 
-    def _remote(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]]]:
-        """The other processes' seats: their rows and ‖e_ee‖ samples (a process that does not answer is skipped)."""
+    def _remote(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]], int]:
+        """The other processes' seats: rows, ‖e_ee‖ samples and waiting lines (a process that does not
+        answer is skipped, and left alone a while: app.ui.hall.room.BACKOFF)."""
         rows: list[SeatRow] = []
         samples: list[tuple[int, list[tuple[float, float]]]] = []
         where: dict[int, Any] = {}
-        silent = []
+        silent, waiting = [], 0
         for room in self._rooms():
             try:
-                got, history = room.rows(now), room.samples()
+                got, history, queued = room.summary(now)
             except RoomError:
                 silent.append(room.port)
                 continue
             rows += got
             samples += history
+            waiting += queued
             where.update({row.number: room for row in got})
         self._where, self.silent = where, silent
-        return rows, samples
+        return rows, samples, waiting
 
     def refresh(self, now: float | None = None) -> None:
         """Summary, table, chart and the spotlight's choices, from the seats' snapshots (in every lab process)."""
@@ -309,19 +324,19 @@ class ClassView:
         now = time.monotonic() if now is None else now
         records = [r for r in self.roll.connected() if r.session is not None]
         rows = [self._row(r, now) for r in records]
-        far_rows, far_samples = self._remote(now)
+        far_rows, far_samples, far_waiting = self._remote(now)
         spotlit = self._spotlit
-        if spotlit is not None and (
-            spotlit[1][1].closed if isinstance(spotlit[0], int) else spotlit[0].left is not None
-        ):
+        far_ended = spotlit is not None and isinstance(spotlit[0], int) and spotlit[1][1].closed
+        if spotlit is not None and (far_ended or (not isinstance(spotlit[0], int) and spotlit[0].left is not None)):
             self._unspot()
+        if far_ended:  # the seat left or its process stopped answering: say so, and show the choice undone
+            set_value(self.spotlight, NO_SPOTLIGHT)
+            self.seat.notify("spotlight ended: that seat left, or its lab process stopped answering")
         own = {r.number for r in records if r.session is self.session}
         rows = sorted(rows + far_rows, key=lambda row: row.number)
         labels = {f"{r.number}. {r.name}"[:60]: r.number for r in rows if r.number not in own}
         samples = sorted([(r.number, list(r.samples)) for r in records] + far_samples)
-        waiting = (
-            self._waiting() + sum(n for _, n in ask_all(self._rooms(), "waiting")) if self._where else self._waiting()
-        )
+        waiting = self._waiting() + far_waiting
         with self.client.atomic():
             summary = summary_markdown(rows, waiting)
             if self.silent:
