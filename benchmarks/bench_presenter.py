@@ -28,6 +28,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from machine import print_machine  # benchmarks/ is the script's own folder
@@ -51,37 +52,14 @@ class Probe(WireClient):
         self.lateness: list[float] = []  #: receive time - the frame's timestampSec [s]
         self.spring_shown: list[float] = []  #: time.monotonic() of frames that showed the drag's spring
 
-    async def read_forever(self) -> None:  # one pass over the frame for lateness, then the usual
-        import msgspec
-        import websockets
-        import zstandard
-
-        try:
-            async for frame in self._ws:
-                now = time.monotonic()
-                self.frames += 1
-                self.bytes += len(frame)
-                self.last_frame = now
-                n_inner = int.from_bytes(frame[0:8], "little")
-                n_c = int.from_bytes(frame[8:16], "little")
-                inner = msgspec.msgpack.decode(
-                    zstandard.ZstdDecompressor().decompress(frame[16 : 16 + n_c], max_output_size=n_inner)
-                )
-                self.lateness.append(now - float(inner["timestampSec"]))
-                moved = False
-                for message in inner["messages"]:
-                    self._take(message)
-                    name = str(message.get("name", ""))
-                    moved = moved or (message.get("type") == "SetOrientationMessage" and name.startswith("/robot"))
-                    spring = name == "/spring" and message.get("type") == "SetSceneNodeVisibilityMessage"
-                    if spring and message.get("visible"):
-                        self.spring_shown.append(now)
-                self.robot_frames += moved
-        except websockets.ConnectionClosed as exc:
-            self.closed = f"closed: {exc}"
-        finally:
-            if self.closed is None:
-                self.closed = "closed"
+    def took(self, window: dict[str, Any], now: float) -> None:
+        """The usual, and how late the frame came and whether it showed the drag's spring."""
+        self.lateness.append(now - float(window["timestampSec"]))
+        for message in window["messages"]:
+            spring = message.get("name") == "/spring" and message.get("type") == "SetSceneNodeVisibilityMessage"
+            if spring and message.get("visible"):
+                self.spring_shown.append(now)
+        super().took(window, now)
 
 
 class Teacher:

@@ -65,12 +65,17 @@ def shown(markdown: str) -> str:
     return html.unescape(_ESCAPED.sub(r"\1", markdown.replace("<wbr>", "")))
 
 
-def decode_frame(frame: bytes) -> list[dict[str, Any]]:
-    """The messages of one server frame (numpy payloads stay as placeholders)."""
+def decode_window(frame: bytes) -> dict[str, Any]:
+    """One server frame as sent: its 'messages' (numpy payloads stay as placeholders) and 'timestampSec'."""
     n_inner = int.from_bytes(frame[0:8], "little")
     n_compressed = int.from_bytes(frame[8:16], "little")
     inner = zstandard.ZstdDecompressor().decompress(frame[16 : 16 + n_compressed], max_output_size=n_inner)
-    return list(msgspec.msgpack.decode(inner)["messages"])
+    return dict(msgspec.msgpack.decode(inner))
+
+
+def decode_frame(frame: bytes) -> list[dict[str, Any]]:
+    """The messages of one server frame."""
+    return list(decode_window(frame)["messages"])
 
 
 @dataclass
@@ -130,19 +135,22 @@ class WireClient:
                 self.bytes += len(frame)
                 self.last_frame = time.monotonic()
                 if self.decode:
-                    moved = False
-                    for message in decode_frame(frame):
-                        self._take(message)
-                        moved = moved or (
-                            message.get("type") == "SetOrientationMessage"
-                            and str(message.get("name", "")).startswith("/robot")
-                        )
-                    self.robot_frames += moved
+                    self.took(decode_window(frame), self.last_frame)
         except websockets.ConnectionClosed as exc:
             self.closed = f"closed: {exc}"
         finally:
             if self.closed is None:
                 self.closed = "closed"
+
+    def took(self, window: dict[str, Any], now: float) -> None:
+        """A decoded frame (`decode_window`) received at `now` (time.monotonic()): its messages taken in."""
+        moved = False
+        for message in window["messages"]:
+            self._take(message)
+            moved = moved or (
+                message.get("type") == "SetOrientationMessage" and str(message.get("name", "")).startswith("/robot")
+            )
+        self.robot_frames += moved
 
     def _take(self, m: dict[str, Any]) -> None:
         kind = m.get("type", "?")
