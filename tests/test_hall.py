@@ -16,6 +16,7 @@ import socket
 import threading
 import time
 import zipfile
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -25,6 +26,7 @@ from live_app import lab_mode
 from test_class_view import PASSCODE, RATES, table_rows, unlock
 from viser_wire import WireClient, WireSwarm
 
+from app.sim import controller_files
 from app.sim.scenario import Scenario
 from app.ui.hall.door import PENDING_SECONDS, Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
@@ -33,6 +35,7 @@ from app.ui.panel.link_panel import LINK_LABEL
 from app.ui.server import AppServer
 
 wait_for = functools.partial(polling.wait_for, timeout=30.0, poll=0.05)
+SOLUTIONS = Path(__file__).resolve().parents[1] / "lessons" / "exercises" / "solutions"
 
 
 def test_the_door_sends_a_page_to_the_fewest_seats_counting_those_on_their_way() -> None:
@@ -164,6 +167,9 @@ def _page_location(port: int) -> str | None:
 
 @pytest.fixture(scope="module")
 def hall() -> Any:
+    # a file the command line named: every process must be able to run it (its workers are the
+    # processes' own children, so a lab process is not a daemon)
+    controller_files.trust(SOLUTIONS / "05_force_estimation.py")
     app = AppServer(Scenario(), port=0, mode="lab", passcode=PASSCODE, rates=RATES, lessons=[], processes=2).start()
     try:
         yield app

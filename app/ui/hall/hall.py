@@ -10,6 +10,7 @@ seats k + 1, k + 1 + N, k + 1 + 2N, ...
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import math
 import threading
@@ -73,6 +74,8 @@ class Hall:
                     process.terminate()
             self.close()
             raise
+        # before multiprocessing's own exit handler, which would wait for them forever (they wait for us)
+        atexit.register(self.close, 3.0)
         table = [(port, self.address)] + [(s.port, s.address) for s in self.siblings]
         for s in self.siblings:
             s.conn.send(("peers", table))
@@ -142,6 +145,7 @@ class Hall:
         for s in self.siblings:
             s.stop(0.5)
         self.siblings = []
+        atexit.unregister(self.close)
         for room in self._rooms:
             room.close()
         if self.desk is not None:

@@ -74,7 +74,9 @@ def spawn_sibling(plan: SiblingPlan) -> tuple[Any, Connection]:
     """Spawn lab process `plan.index` (it reports on the returned pipe: `await_sibling`)."""
     ctx = multiprocessing.get_context("spawn")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(target=sibling_main, args=(plan, theirs), name=f"mm-lab-lab-{plan.index}", daemon=True)
+    # not a daemon: it starts processes of its own (controller files' supervised workers); it ends
+    # when told, or when this process is gone (its pipe closes), and `Hall` stops it at exit
+    process = ctx.Process(target=sibling_main, args=(plan, theirs), name=f"mm-lab-lab-{plan.index}")
     process.start()
     theirs.close()
     return process, ours
