@@ -128,7 +128,7 @@ def measure(pid: int, viewers: list[WireClient], probes: list[Probe], teacher: T
     frames0 = [c.frames for c in viewers]
     robot0 = [p.robot_frames for p in probes]
     late0 = [len(p.lateness) for p in probes]
-    for p in probes:
+    for p in [*probes, teacher.client]:
         p.spring_shown.clear()
     teacher.sent.clear()
     teacher.start()
@@ -143,11 +143,13 @@ def measure(pid: int, viewers: list[WireClient], probes: list[Probe], teacher: T
     drag = np.array([x for p in probes for x in drag_latency(teacher.sent, p.spring_shown)])
     d_med = f"{1e3 * np.median(drag):4.0f}" if drag.size else " n/a"
     d_p90 = f"{1e3 * np.percentile(drag, 90):4.0f}" if drag.size else " n/a"
+    own = np.array(drag_latency(teacher.sent, teacher.client.spring_shown))  # on the teacher's own page
+    t_med = f"{1e3 * np.median(own):4.0f}" if own.size else " n/a"
     return (
         f"{len(viewers):>7d} {cpu:7.0f} {rss_mb(pid):7.0f}   {np.percentile(fps, 10):5.1f} / {np.median(fps):5.1f}"
         f"   {min(robot):5.1f}   {min(clock):5.3f}"
         f"   {1e3 * np.median(late):5.0f} / {1e3 * np.percentile(late, 90):5.0f}"
-        f"   {d_med} / {d_p90}   {os.getloadavg()[0]:5.2f}"
+        f"   {d_med} / {d_p90}   {t_med:>7s}   {os.getloadavg()[0]:5.2f}"
     )
 
 
@@ -179,7 +181,7 @@ def main() -> int:
         print(f"presenter mode, {os.cpu_count()} cores; 2 decoding probes and a dragging teacher among the viewers")
         print(
             "viewers  CPU[%] RSS[MB]  frames/s p10 / med  robot Hz  clock   late ms med / p90"
-            "   drag ms med / p90   load"
+            "   drag ms med / p90   teacher ms   load"
         )
         viewers: list[WireClient] = []
         for n in sorted(args.counts):
