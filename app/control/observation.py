@@ -29,6 +29,7 @@ _Q, _ETA, _X, _X_DOT, _STATE = (
 _J_E, _J_E_DOT, _J_SHAPE = obs_buffer.J_E, obs_buffer.J_E_DOT, (4, 4)
 _LAZY = {"q": (obs_buffer.Q, (7,)), "eta_dot": (obs_buffer.ETA, (4,)), "J_e_dot": (_J_E_DOT, _J_SHAPE)}
 _GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
+_GEO, _PI, _PSI_NOMINAL = 0, 1, 2  #: geo, Pi, psi_nominal in a ControllerModel (an index: cheaper than a name)
 _new = object.__new__
 _F64 = np.dtype(np.float64)
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
@@ -93,17 +94,35 @@ class Observation:
     )
 
     E_x = E_X
+    t: float
+    X: np.ndarray
+    X_dot: np.ndarray
+    J_e: np.ndarray
+    state: np.ndarray
+    Xd: np.ndarray
+    Xd_dot: np.ndarray
+    Xd_ddot: np.ndarray
+    F_sensor: np.ndarray
+    lam: np.ndarray
+    K: np.ndarray
+    Kf: np.ndarray
+    Ku: np.ndarray
+    psi_nominal: np.ndarray
+    _buf: np.ndarray
+    _model: ControllerModel
+    M_x_: np.ndarray | None
+    C_x_: np.ndarray | None
 
-    def __init__(
-        self, t: float, y: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, state: np.ndarray, model: ControllerModel
-    ) -> None:
+    def __new__(
+        cls, t: float, y: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, state: np.ndarray, model: ControllerModel
+    ) -> Observation:
         """Observe plant state y = [q (7), eta_dot (4)] at time t; ref (3, 4) = X_d and derivatives."""
         buf = np.empty(obs_buffer.size(len(state)))
         buf[obs_buffer.Q] = y[0:7]
         buf[obs_buffer.ETA] = y[7:11]
         buf[_STATE] = state
         obs_buffer.observe_into(model.geo, buf)
-        self._show(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
+        return cls.of(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
 
     @classmethod
     def of(
@@ -117,31 +136,16 @@ class Observation:
         model: ControllerModel,
     ) -> Observation:
         """The observation of a buffer `obs_buffer.observe_state_into` filled (fresh: this observation's own)."""
-        obs = _new(cls)
-        obs._show(t, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
+        obs = _new(cls)  # not __new__'s observe: the loop's kernel has filled buf (one call, every stage)
+        obs.t = t
+        obs.X, obs.X_dot, obs.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
+        obs.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (__getattr__)
+        obs.Xd, obs.Xd_dot, obs.Xd_ddot, obs.F_sensor = Xd, Xd_dot, Xd_ddot, F_sensor
+        obs.lam, obs.K, obs.Kf, obs.Ku = model[_GAINS]
+        obs.psi_nominal = model[_PSI_NOMINAL]
+        obs._buf, obs._model = buf, model
+        obs.M_x_ = obs.C_x_ = None
         return obs
-
-    def _show(
-        self,
-        t: float,
-        buf: np.ndarray,
-        Xd: np.ndarray,
-        Xd_dot: np.ndarray,
-        Xd_ddot: np.ndarray,
-        F_sensor: np.ndarray,
-        model: ControllerModel,
-    ) -> None:
-        self.t = t
-        self.X, self.X_dot, self.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
-        self.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (__getattr__)
-        self.Xd, self.Xd_dot, self.Xd_ddot = Xd, Xd_dot, Xd_ddot
-        self.F_sensor = F_sensor
-        self.lam, self.K, self.Kf, self.Ku = model[_GAINS]
-        self.psi_nominal = model.psi_nominal
-        self._buf = buf
-        self._model = model
-        self.M_x_: np.ndarray | None = None
-        self.C_x_: np.ndarray | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         """q, eta_dot, J_e_dot: views of this observation's buffer, made when first read (few laws read them)."""
@@ -187,5 +191,5 @@ class Observation:
             b = np.ascontiguousarray(b, dtype=float).reshape(4)
         Y = np.empty(_SHAPE_Y)
         m = self._model
-        obs_buffer.regressor_of(self._buf, m.geo, m.Pi, a, b, Y)
+        obs_buffer.regressor_of(self._buf, m[_GEO], m[_PI], a, b, Y)
         return Y

@@ -170,14 +170,18 @@ class LoadedController:
         except BaseException as exc:  # whatever the file raises ends its run, never the process
             if clock is not None:
                 clock[0] = 0.0
-            if isinstance(exc, MemoryError) and MEMORY_MB:
-                text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
-            else:
-                text = f"raised {describe(exc)}"
-            raise ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__) from None
+            raise self.failure(exc, fn, what) from None
         if clock is not None:
             clock[0] = 0.0
         return value
+
+    def failure(self, exc: BaseException, fn: Callable[[Any], Any], what: str) -> ControllerError:
+        """The one-line ControllerError for an exception that fn (what: 'control(obs)', ...) raised."""
+        if isinstance(exc, MemoryError) and MEMORY_MB:
+            text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
+        else:
+            text = f"raised {describe(exc)}"
+        return ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__)
 
     def command(self, obs: Any) -> Command:
         """control(obs), checked against the contract."""

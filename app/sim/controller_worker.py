@@ -3,9 +3,10 @@
 It loads the file, keeps the `StudentLoop` of the run and answers the server's messages, one at a
 time, over a pipe from the server (never from a browser): ("probe", path), ("load", path, law,
 plant, limits), ("configure", law, plant, limits), ("returns", value), ("initial_state", q0,
-scenario), ("adopt", plant_state, scenario), ("steps", ...), ("outputs", ...). Each answer is
-("ok", (value, returns)), ("controller_error", message, kind), ("file_error", message) or
-("internal", traceback).
+scenario), ("adopt", plant_state, scenario), ("steps", ...), ("steps_in_parts", part, ...),
+("outputs", ...). Each answer is ("ok", (value, returns)), ("controller_error", message, kind),
+("file_error", message) or ("internal", traceback); "steps_in_parts" sends ("part", (Steps,
+returns)) after each part of its steps before its answer.
 """
 
 from __future__ import annotations
@@ -21,13 +22,17 @@ import sys
 import tempfile
 import threading
 import traceback
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from app.control import student
 from app.control.observation import ControllerModel
 from app.control.student import ControllerError, ControllerFileError, LoadedController, load
+from app.sim import closed_loop as cl
 from app.sim.student_loop import StudentLoop
 
 
@@ -45,9 +50,10 @@ def _limit_address_space(memory_mb: float) -> None:
 class _Runs:
     """The file loaded in this worker and the loop of its current run."""
 
-    def __init__(self) -> None:
+    def __init__(self, send: Callable[[tuple[Any, ...]], None]) -> None:
         self.controller: LoadedController | None = None
         self.loop: StudentLoop | None = None
+        self.send = send  #: sends one part of an answer given in parts
 
     def load(self, path: str) -> LoadedController:
         previous = self.controller
@@ -87,7 +93,24 @@ class _Runs:
             return None
         if op in ("initial_state", "adopt", "steps", "outputs"):
             return getattr(loop, op)(*args)
+        if op == "steps_in_parts":
+            self.steps_in_parts(loop, *args)
+            return None
         raise RuntimeError(f"unknown request {op!r}")
+
+    def steps_in_parts(self, loop: StudentLoop, part: int, w0: np.ndarray, *plan: np.ndarray | None) -> None:
+        """`steps` over the plan (starts, hs, refs, forces, sensors, log_after, complete) in parts of
+        `part` sub-steps, each part's Steps sent as it ends: the server keeps the rows of every part
+        it got if the worker has to be stopped later, and waits once, not once a part. Ends after a
+        part that stopped."""
+        w, n = w0, len(plan[1])  # type: ignore[arg-type]
+        for a in range(0, n, part):
+            piece: tuple[Any, ...] = tuple(None if x is None else x[a : a + part] for x in plan)
+            out = loop.steps(w, *piece)
+            self.send(("part", (out, loop.returns)))
+            if out.status != cl.STATUS_OK or out.done < min(part, n - a):
+                return
+            w = out.w
 
 
 def _answer(runs: _Runs, message: tuple[Any, ...]) -> tuple[Any, ...]:
@@ -129,7 +152,7 @@ def main(conn: Connection, clock: Any, memory_mb: float) -> None:
     _limit_address_space(memory_mb)
     student.set_call_clock(clock, memory_mb)
     conn.send(("ready", dump_path, base_rss))
-    runs = _Runs()
+    runs = _Runs(conn.send)
     while True:
         try:
             message = conn.recv()

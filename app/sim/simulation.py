@@ -36,7 +36,7 @@ from app.sim.student_loop import (
     STATUS_CONTROLLER,
     unloaded_spec,
 )
-from app.sim.supervised_loop import SupervisedLoop, supervised_loop
+from app.sim.supervised_loop import FILE_CHUNK, SupervisedLoop, supervised_loop
 from app.sim.supervisor import Supervision, Worker
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
@@ -44,10 +44,6 @@ from app.sim.supervisor import Supervision, Worker
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
-#: Steps per request to a controller file's worker: a worker that has to be stopped loses at most
-#: this many steps of rows (0.1 s at dt = 1 ms), at ~4 % of the run's time in messages and the
-#: server's side of a request for the 15-line Theorem 3 at ~120 us a step (docs/performance.md).
-_FILE_CHUNK = 100
 
 
 @dataclass(frozen=True)
@@ -269,15 +265,15 @@ class Simulation:
         done (the live app keeps a slow file answering its buttons); the compiled laws ignore it.
         """
         n_steps = min(int(n_steps), _MAX_CHUNK)
-        if self.student is None:
+        if self.student is None or budget is None:  # a file's worker answers a long plan in parts
             return self._advance_chunk(n_steps)
-        end = None if budget is None else time.perf_counter() + budget
+        end = time.perf_counter() + budget
         done = 0
-        while done < n_steps and self.stop is None:  # a file's worker: in smaller requests (rows kept)
-            left = None if end is None else end - time.perf_counter()
-            if left is not None and left <= 0:
+        while done < n_steps and self.stop is None:  # a file's worker, with a budget: in smaller requests
+            left = end - time.perf_counter()
+            if left <= 0:
                 break
-            did = self._advance_chunk(min(_FILE_CHUNK, n_steps - done), left)
+            did = self._advance_chunk(min(FILE_CHUNK, n_steps - done), left)
             if did == 0:
                 break
             done += did

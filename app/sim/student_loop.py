@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from app.control import obs_buffer
+from app.control import obs_buffer, student
 from app.control.controllers import ControllerSpec, ForceSource
 from app.control.laws import LawParams
 from app.control.observation import ControllerModel, Observation
@@ -35,6 +35,8 @@ STATUS_CONTROLLER = 4
 CONTROLLER_STATUS_NAME = "controller_error"
 N_PLANT = 11
 _CONTROL = "control(obs)"
+_ARRAY = np.ndarray
+_NO_STATES = np.zeros(0)
 _TAU = slice(cl.OUTPUT_COLUMNS.index("tau_r"), cl.OUTPUT_COLUMNS.index("tau_2") + 1)
 #: Columns that come from the controller: NaN in a row whose controller call failed.
 _CONTROLLER_COLUMNS = [
@@ -73,6 +75,8 @@ class StudentLoop:
         self.plant = plant
         self.limits = limits
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
+        self._plain = True  #: the returns go to the kernel unconverted (until one is not a float64 vector)
+        self._no_states = _NO_STATES if controller.n_states == 0 else None  #: state_dot when not returned
         self._row_ws = student_row.workspace(law, plant)
         self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
         stage.compiled()
@@ -132,60 +136,87 @@ class StudentLoop:
         end = None if budget is None else time.perf_counter() + budget
         rows = np.empty((int(np.count_nonzero(log_after)), len(cl.OUTPUT_COLUMNS)))
         r = 0
-        # What the controller sees: read-only copies (X_d, X_d_dot, X_d_ddot of step i's stage input k
-        # at row 9 i + 3 k; the sensor at 3 i + k); the kernels get the originals.
+        # What the controller sees: read-only copies, as row views made at once (X_d, X_d_dot, X_d_ddot
+        # of step i's stage input k at 9 i + 3 k; the sensor at 3 i + k); the kernels get the originals.
         seen, readings = refs.reshape(-1, 4).copy(), sensors.reshape(-1, 2).copy()
         seen.flags.writeable = readings.flags.writeable = False
+        seen_rows, reading_rows = list(seen), list(readings)
         pushes = np.array(forces, dtype=float, order="C")  # the kernel's own
         ws, (w, w_next) = self._ws, stage.states(self._ws)
         size = obs_buffer.size(self.controller.n_states)
         buf = np.empty(size)
         stage.begin_into(ws, np.array(w0, dtype=float), buf)
-        ctrl, model, returns = self.controller, self.model, self.returns
-        control, call, returned, observe, stage_into = (
-            ctrl.control,
-            ctrl.call,
-            ctrl.returned,
-            Observation.of,
-            stage.stage_into,
-        )
+        ctrl, model, observe = self.controller, self.model, Observation.of
+        control, clock = ctrl.control, student.CALL_CLOCK
+        if clock is not None:
+            clock[1] = student.CALL_CONTROL  # then only each call's start: cleared once, after the chunk
         status = cl.STATUS_OK
-        for i in range(hs.shape[0]):
-            h, t = hs[i], starts[i]
-            a, b = 9 * i, 3 * i
-            first = seen[a], seen[a + 1], seen[a + 2], readings[b]
-            mid = seen[a + 3], seen[a + 4], seen[a + 5], readings[b + 1]
-            last = seen[a + 6], seen[a + 7], seen[a + 8], readings[b + 2]
-            t_mid = t + 0.5 * h
-            try:
-                for s, t_s, (Xd, Xd_dot, Xd_ddot, F_sensor) in (
-                    (0, t, first),
-                    (1, t_mid, mid),
-                    (2, t_mid, mid),
-                    (3, t + h, last),
-                ):
-                    out = call(control, observe(t_s, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model), _CONTROL)
-                    tau, state_dot, F_hat, psi_hat = returned(out)
-                    if returns is None:
-                        returns = self.returns = (F_hat is not None, psi_hat is not None)
-                    buf = np.empty(size)
-                    F_hat = stage.NO_F_HAT if F_hat is None else F_hat
-                    psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
-                    status = stage_into(ws, tau, state_dot, F_hat, psi_hat, pushes, i, s, h, buf)
-                    if status == stage.BAD_RETURN:
-                        raise _refused(ctrl, out)
-            except ControllerError as exc:
-                return Steps(w.copy(), i, STATUS_CONTROLLER, rows, r, w.copy(), str(exc))
-            if status != cl.STATUS_OK:
-                return Steps(w.copy(), i, status, rows, r, w_next.copy(), None)
-            if log_after[i]:
-                error = self._recorded(t + h, w, last, refs[i, 2], forces[i, 2], sensors[i, 2], rows[r])
-                r += 1
-                if error is not None:
-                    return Steps(w.copy(), i + 1, STATUS_CONTROLLER, rows, r, w.copy(), error)
-            if end is not None and complete is not None and complete[i] and time.perf_counter() > end:
-                return Steps(w.copy(), i + 1, cl.STATUS_OK, rows, r, w.copy(), None)
+        try:
+            for i, h in enumerate(hs.tolist()):
+                t, a, b = starts[i], 9 * i, 3 * i
+                first = seen_rows[a], seen_rows[a + 1], seen_rows[a + 2], reading_rows[b]
+                mid = seen_rows[a + 3], seen_rows[a + 4], seen_rows[a + 5], reading_rows[b + 1]
+                last = seen_rows[a + 6], seen_rows[a + 7], seen_rows[a + 8], reading_rows[b + 2]
+                t_mid = t + 0.5 * h
+                try:
+                    for s, t_s, (Xd, Xd_dot, Xd_ddot, F_sensor) in (
+                        (0, t, first),
+                        (1, t_mid, mid),
+                        (2, t_mid, mid),
+                        (3, t + h, last),
+                    ):
+                        obs = observe(t_s, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
+                        if clock is not None:
+                            clock[0] = time.monotonic()
+                        try:
+                            out = control(obs)
+                        except BaseException as exc:  # whatever the file raises ends its run, never the process
+                            raise ctrl.failure(exc, control, _CONTROL) from None
+                        buf = np.empty(size)
+                        status = self._stage(out, i, s, h, pushes, buf)
+                except ControllerError as exc:
+                    return Steps(w.copy(), i, STATUS_CONTROLLER, rows, r, w.copy(), str(exc))
+                if status != cl.STATUS_OK:
+                    return Steps(w.copy(), i, status, rows, r, w_next.copy(), None)
+                if log_after[i]:
+                    error = self._recorded(t + h, w, last, refs[i, 2], forces[i, 2], sensors[i, 2], rows[r])
+                    r += 1
+                    if error is not None:
+                        return Steps(w.copy(), i + 1, STATUS_CONTROLLER, rows, r, w.copy(), error)
+                if end is not None and complete is not None and complete[i] and time.perf_counter() > end:
+                    return Steps(w.copy(), i + 1, cl.STATUS_OK, rows, r, w.copy(), None)
+        finally:
+            if clock is not None:
+                clock[0] = 0.0
         return Steps(w.copy(), hs.shape[0], cl.STATUS_OK, rows, r, w.copy(), None)
+
+    def _stage(self, out: object, i: int, s: int, h: float, pushes: np.ndarray, buf: np.ndarray) -> int:
+        """The compiled stage on what control(obs) returned (checked: ControllerError if it breaks the contract)."""
+        if type(out) is dict and self._plain:
+            get = out.get
+            tau, state_dot, F_hat, psi_hat = get("tau"), get("state_dot", self._no_states), get("F_hat"), get("psi_hat")
+            # Vectors go to the kernel as they are: its signature checks float64 and 1-D, it checks lengths.
+            if not (
+                type(tau) is _ARRAY and type(state_dot) is _ARRAY
+                and (F_hat is None or type(F_hat) is _ARRAY) and (psi_hat is None or type(psi_hat) is _ARRAY)
+            ):  # fmt: skip
+                tau, state_dot, F_hat, psi_hat = self.controller.returned(out)
+        else:
+            tau, state_dot, F_hat, psi_hat = self.controller.returned(out)
+        if self.returns is None:
+            self.returns = (F_hat is not None, psi_hat is not None)
+        F_hat = stage.NO_F_HAT if F_hat is None else F_hat
+        psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
+        try:
+            status: int = stage.stage_into(self._ws, tau, state_dot, F_hat, psi_hat, pushes, i, s, h, buf)
+        except TypeError:  # another dtype or a column: from now on this loop converts as `checked` does
+            if not self._plain:
+                raise
+            self._plain = False
+            return self._stage(out, i, s, h, pushes, buf)
+        if status == stage.BAD_RETURN:
+            raise _refused(self.controller, out)
+        return status
 
     def outputs(
         self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True

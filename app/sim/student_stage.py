@@ -25,7 +25,8 @@ from app.model import planar
 from app.model.linalg import ANY_VECTOR, VECTOR, compile_only, stage_kernel
 from app.sim import closed_loop as cl
 
-#: A stage whose returned arrays hold a non-finite value (`LoadedController.checked` says which).
+#: A stage whose returned vectors have a wrong length or hold a non-finite value (`LoadedController.checked`
+#: says which).
 BAD_RETURN = -1
 #: The workspace: body kinematics, the plant's dynamics scratch, the saturated tau, the settings,
 #: the padded state `check_state` reads; then w, the stage's state, the step's result, k1..k4.
@@ -102,6 +103,12 @@ def _finite(a):  # type: ignore[no-untyped-def]
     return True
 
 
+@stage_kernel(inline="always")
+def _lengths_ok(tau, state_dot, F_hat, psi_hat, n_states):  # type: ignore[no-untyped-def]
+    """Whether the returned vectors have the contract's lengths (the loop passes any float64 vectors)."""
+    return tau.shape[0] == 4 and state_dot.shape[0] == n_states and F_hat.shape[0] == 2 and psi_hat.shape[0] == 8
+
+
 @stage_kernel()
 def returns_finite(tau, state_dot, F_hat, psi_hat):  # type: ignore[no-untyped-def]
     """Whether every value the file returned is finite."""
@@ -154,12 +161,15 @@ def _check(ws, w, w_next):  # type: ignore[no-untyped-def]
 def stage_into(ws, tau, state_dot, F_hat, psi_hat, forces, i, s, h, buf):  # type: ignore[no-untyped-def]
     """Stage s (0-3) of step i of size h, given the file's returns: k_s, then the next `obs` into buf.
 
-    Returns BAD_RETURN (nothing done) when a returned array holds a non-finite value; after stage 3
-    the status of the step's result (cl.STATUS_*): w becomes it only when it is STATUS_OK.
+    Returns BAD_RETURN (nothing done) when a returned vector has the wrong length or holds a
+    non-finite value; after stage 3 the status of the step's result (cl.STATUS_*): w becomes it
+    only when it is STATUS_OK.
     """
+    w, w_stage, w_next, k = _parts(ws)
+    if not _lengths_ok(tau, state_dot, F_hat, psi_hat, w.shape[0] - N_PLANT):
+        return BAD_RETURN
     if not returns_finite(tau, state_dot, F_hat, psi_hat):
         return BAD_RETURN
-    w, w_stage, w_next, k = _parts(ws)
     node = 0 if s == 0 else (1 if s < 3 else 2)
     rates_into(ws, w_stage, tau, state_dot, forces[i, node], k[s])
     geo = ws[GEO_MODEL0 : GEO_MODEL0 + 6]

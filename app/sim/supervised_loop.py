@@ -8,6 +8,9 @@ message), so the run stops with everything recorded up to the last chunk the wor
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from app.control.controllers import ControllerSpec
@@ -17,6 +20,11 @@ from app.sim import closed_loop as cl
 from app.sim.controller_files import ControllerFile
 from app.sim.student_loop import STATUS_CONTROLLER, Steps, record_row
 from app.sim.supervisor import Worker, WorkerStoppedError
+
+#: Sub-steps per request (a run with a budget: the live app) or per part of a request (a headless
+#: run) to a controller file's worker: a worker that has to be stopped loses at most this many
+#: steps of rows (0.1 s at dt = 1 ms).
+FILE_CHUNK = 100
 
 
 class SupervisedLoop:
@@ -46,8 +54,8 @@ class SupervisedLoop:
         force, psi = self._returns or (False, False)
         return self.controller.spec(force, psi)
 
-    def _call(self, op: str, *args: object) -> object:
-        value, returns = self.worker.request((op, *args))
+    def _call(self, op: str, *args: object, on_part: Callable[[Any], None] | None = None) -> object:
+        value, returns = self.worker.request((op, *args), on_part)
         if returns is not None:
             self._returns = returns
         return value
@@ -79,14 +87,39 @@ class SupervisedLoop:
         complete: np.ndarray | None = None,
         budget: float | None = None,
     ) -> Steps:
-        """RK4 over the planned sub-steps, in the worker; a stopped worker stops the run at w0."""
+        """RK4 over the planned sub-steps, in the worker; a stopped worker stops the run at w0.
+
+        Without a budget, a plan longer than FILE_CHUNK goes in one request answered in parts of
+        FILE_CHUNK sub-steps (`steps_in_parts`): the worker never waits for the server between two
+        parts, and a worker stopped mid-plan stops the run after the last part it sent.
+        """
+        plan = (starts, hs, refs, forces, sensors, log_after, complete)
+        if budget is None and hs.shape[0] > FILE_CHUNK:
+            return self._in_parts(w0, plan)
         try:
-            steps = self._call("steps", w0, starts, hs, refs, forces, sensors, log_after, complete, budget)
+            steps = self._call("steps", w0, *plan, budget)
         except ControllerError as exc:  # the worker was stopped (or failed outside a step)
-            empty = np.empty((0, len(cl.OUTPUT_COLUMNS)))
-            return Steps(w0, 0, STATUS_CONTROLLER, empty, 0, w0, str(exc))
+            return _stopped_at(w0, [], str(exc))
         assert isinstance(steps, Steps)
         return steps
+
+    def _in_parts(self, w0: np.ndarray, plan: tuple[np.ndarray | None, ...]) -> Steps:
+        """`steps` as one "steps_in_parts" request: the parts' Steps joined."""
+        parts: list[Steps] = []
+
+        def take(part: tuple[Steps, tuple[bool, bool] | None]) -> None:
+            parts.append(part[0])
+            if part[1] is not None:
+                self._returns = part[1]
+
+        try:
+            self._call("steps_in_parts", FILE_CHUNK, w0, *plan, on_part=take)
+        except ControllerError as exc:  # stopped (or failed outside a step) after the parts it sent
+            if not parts or parts[-1].status == cl.STATUS_OK:
+                return _stopped_at(parts[-1].w if parts else w0, parts, str(exc))
+        last = parts[-1]
+        return Steps(last.w, sum(p.done for p in parts), last.status, _rows(parts), sum(p.n_rows for p in parts),
+                     last.w_rejected, last.error)  # fmt: skip
 
     def outputs(
         self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True
@@ -100,6 +133,16 @@ class SupervisedLoop:
             return value[0], value[1]
         except ControllerError as exc:
             return record_row(self.law, self.plant, w, ref, F, F_sensor, None), str(exc)
+
+
+def _rows(parts: list[Steps]) -> np.ndarray:
+    """The recorder rows of these parts of a plan, in order."""
+    return np.concatenate([np.empty((0, len(cl.OUTPUT_COLUMNS)))] + [p.rows[: p.n_rows] for p in parts])
+
+
+def _stopped_at(w: np.ndarray, parts: list[Steps], error: str) -> Steps:
+    """Steps of a worker stopped at state w, after the parts it completed."""
+    return Steps(w, sum(p.done for p in parts), STATUS_CONTROLLER, _rows(parts), sum(p.n_rows for p in parts), w, error)
 
 
 def supervised_loop(

@@ -29,6 +29,7 @@ import re
 import signal
 import time
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -234,11 +235,13 @@ class Worker:
         """End the worker (the same as kill: it holds nothing worth a goodbye)."""
         self.kill()
 
-    def request(self, message: tuple[Any, ...]) -> Any:
+    def request(self, message: tuple[Any, ...], on_part: Callable[[Any], None] | None = None) -> Any:
         """Send `message`, wait for the answer within the limits; its value, or the error it raised.
 
-        Raises ControllerError (the file raised or returned something wrong: the worker goes on),
-        ControllerFileError (the file does not load), or WorkerStoppedError (the worker was stopped).
+        A request answered in parts (`on_part`: each part's value, as it arrives) is watched the same
+        way all along. Raises ControllerError (the file raised or returned something wrong: the
+        worker goes on), ControllerFileError (the file does not load), or WorkerStoppedError (the
+        worker was stopped).
         """
         if not self.alive:
             if self._proc is not None:
@@ -253,7 +256,7 @@ class Worker:
             self._conn.send(message)
         except (OSError, ValueError):
             raise self._died() from None
-        reply = self._wait()
+        reply = self._wait(on_part)
         kind = reply[0]
         if kind == "ok":
             return reply[1]
@@ -263,16 +266,18 @@ class Worker:
             raise ControllerFileError(reply[1])
         raise RuntimeError(f"internal error in the controller's worker:\n{reply[1]}")
 
-    def _wait(self) -> tuple[Any, ...]:
+    def _wait(self, on_part: Callable[[Any], None] | None = None) -> tuple[Any, ...]:
         conn, clock = self._conn, self._clock
         assert conn is not None and clock is not None
         while True:
             if conn.poll(POLL_SECONDS):
                 try:
                     reply: tuple[Any, ...] = conn.recv()
-                    return reply
                 except (EOFError, OSError):
                     raise self._died() from None
+                if reply[0] != "part" or on_part is None:
+                    return reply
+                on_part(reply[1])  # then the same watch as after a quiet poll: parts may come for long
             now = time.monotonic()
             started, what = clock[0], clock[1]
             limit = self.supervision.load_seconds if what == CALL_LOAD else self.supervision.call_seconds
