@@ -74,13 +74,17 @@ def task_model_of(buf, geo, beta):  # type: ignore[no-untyped-def]
 
 @stage_kernel()
 def regressor_of(buf, geo, Pi, X_dot_r, X_ddot_r, Y):  # type: ignore[no-untyped-def]
-    """Y (4 x 8) of Property 6 at the buffer's state, into Y (X_dot_r, X_ddot_r: (4,) each)."""
+    """Y (4 x 8) of Property 6 at the buffer's state, into Y; False (nothing done) unless X_dot_r and
+    X_ddot_r have 4 entries each (a caller's vectors of any length reach it)."""
+    if X_dot_r.shape[0] != 4 or X_ddot_r.shape[0] != 4:
+        return False
     kin = kinematics_of(buf)
     task_space.task_regressor_into(
         kin.P, kin.P_dot, kin.u, kin.rates, geo, Pi, X_dot_r, X_ddot_r, buf[SCRATCH0:STATE], Y
     )
+    return True
 
 
 def compiled() -> None:
     """Compile `regressor_of` for any float64 vectors X_dot_r, X_ddot_r (a controller's own arrays)."""
-    compile_only(regressor_of, types.none(VECTOR, VECTOR, MATRIX, ANY_VECTOR, ANY_VECTOR, MATRIX))
+    compile_only(regressor_of, types.boolean(VECTOR, VECTOR, MATRIX, ANY_VECTOR, ANY_VECTOR, MATRIX))

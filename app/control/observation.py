@@ -18,7 +18,7 @@ import numpy as np
 from app.control import obs_buffer
 
 N_PSI = 8  #: the paper's Psi: m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2
-_SHAPE_4, _SHAPE_Y = (4,), (4, N_PSI)
+_SHAPE_Y = (4, N_PSI)
 _Q, _ETA, _X, _X_DOT, _STATE = (
     obs_buffer.Q,
     obs_buffer.ETA,
@@ -32,6 +32,10 @@ _GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
 _GEO, _PI, _PSI_NOMINAL = 0, 1, 2  #: geo, Pi, psi_nominal in a ControllerModel (an index: cheaper than a name)
 _new = object.__new__
 _F64 = np.dtype(np.float64)
+_ARRAY, regressor_of = np.ndarray, obs_buffer.regressor_of
+#: Whether `regressor` hands a controller's ndarrays to the kernel unconverted (False, in this process,
+#: after one that the kernel's signature refused).
+_VECTORS_AS_GIVEN = [True]
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
 E_X = np.vstack([np.eye(2), np.zeros((2, 2))])
 E_X.flags.writeable = False
@@ -41,6 +45,16 @@ def read_only(a: np.ndarray) -> np.ndarray:
     """The same array, marked read-only (no copy)."""
     a.flags.writeable = False
     return a
+
+
+def own_float64(a: object) -> np.ndarray:
+    """A float64 copy of a whose dtype is numpy's own float64.
+
+    An array unpickled in the worker has an equal copy of that dtype, which every numpy result
+    computed from it inherits, and a result whose dtype is not numpy's own misses every
+    `dtype is float64` fast path (the returns' check, the regressor's: measured ~4 us a step).
+    """
+    return np.asarray(a).astype(_F64)
 
 
 class ControllerModel(NamedTuple):
@@ -60,8 +74,8 @@ class ControllerModel(NamedTuple):
         cls, geo: np.ndarray, Pi: np.ndarray, psi_nominal: np.ndarray, gains: tuple[np.ndarray, ...]
     ) -> ControllerModel:
         """Read-only copies of everything a controller may read; writable copies of what the kernels take."""
-        lam, K, Kf, Ku = (read_only(np.array(g, dtype=float)) for g in gains)
-        psi = read_only(np.array(psi_nominal, dtype=float))
+        lam, K, Kf, Ku = (read_only(own_float64(g)) for g in gains)
+        psi = read_only(own_float64(psi_nominal))
         geo, Pi = np.array(geo, dtype=float), np.array(Pi, dtype=float)
         return cls(geo, Pi, psi, Pi @ psi, lam, K, Kf, Ku)
 
@@ -184,12 +198,14 @@ class Observation:
 
     def regressor(self, X_dot_r: np.ndarray, X_ddot_r: np.ndarray) -> np.ndarray:
         """Y (4, 8) with Y psi = M_x(psi) X_ddot_r + C_x(psi) X_dot_r + G_x(psi), Property 6."""
-        a, b = X_dot_r, X_ddot_r
-        if not (type(a) is np.ndarray and a.dtype is _F64 and a.shape == _SHAPE_4):
-            a = np.ascontiguousarray(a, dtype=float).reshape(4)  # a list, a (4, 1) column; else numpy's error
-        if not (type(b) is np.ndarray and b.dtype is _F64 and b.shape == _SHAPE_4):
-            b = np.ascontiguousarray(b, dtype=float).reshape(4)
-        Y = np.empty(_SHAPE_Y)
-        m = self._model
-        obs_buffer.regressor_of(self._buf, m[_GEO], m[_PI], a, b, Y)
+        Y, m = np.empty(_SHAPE_Y), self._model
+        if type(X_dot_r) is _ARRAY and type(X_ddot_r) is _ARRAY and _VECTORS_AS_GIVEN[0]:
+            try:  # the kernel's signature checks float64 and 1-D, the kernel the lengths
+                if regressor_of(self._buf, m[_GEO], m[_PI], X_dot_r, X_ddot_r, Y):
+                    return Y
+            except TypeError:  # another dtype or a column: convert from now on (a refused call costs ~0.1 ms)
+                _VECTORS_AS_GIVEN[0] = False
+        a = np.ascontiguousarray(X_dot_r, dtype=float).reshape(4)  # a list, a (4, 1) column; else numpy's error
+        b = np.ascontiguousarray(X_ddot_r, dtype=float).reshape(4)
+        regressor_of(self._buf, m[_GEO], m[_PI], a, b, Y)
         return Y

@@ -44,6 +44,9 @@ from app.sim.supervisor import Supervision, Worker
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
+#: Steps of a controller file's run without a budget per request to its worker (answered in parts):
+#: each request costs ~1.7 ms of the server's side and messages (measured), 0.3 us a step at this.
+_MAX_FILE_PLAN = 5000
 
 
 @dataclass(frozen=True)
@@ -259,14 +262,15 @@ class Simulation:
         return nodes[:-1], np.diff(nodes), ends
 
     def advance(self, n_steps: int, budget: float | None = None) -> int:
-        """Integrate up to n_steps steps of dt (at most _MAX_CHUNK), recording every log_dt; returns the steps done.
+        """Integrate up to n_steps steps of dt (at most _MAX_CHUNK, a file's without a budget _MAX_FILE_PLAN),
+        recording every log_dt; returns the steps done.
 
         `budget` [s of wall time]: a controller file's run returns once it is spent, with fewer steps
         done (the live app keeps a slow file answering its buttons); the compiled laws ignore it.
         """
-        n_steps = min(int(n_steps), _MAX_CHUNK)
         if self.student is None or budget is None:  # a file's worker answers a long plan in parts
-            return self._advance_chunk(n_steps)
+            return self._advance_chunk(min(int(n_steps), _MAX_CHUNK if self.student is None else _MAX_FILE_PLAN))
+        n_steps = min(int(n_steps), _MAX_CHUNK)
         end = time.perf_counter() + budget
         done = 0
         while done < n_steps and self.stop is None:  # a file's worker, with a budget: in smaller requests
@@ -320,7 +324,7 @@ class Simulation:
         total = round((duration if duration is not None else self.scenario.duration) / self.scenario.dt)
         done = 0
         while done < total and self.stop is None:
-            done += self.advance(min(_MAX_CHUNK, total - done))
+            done += self.advance(min(_MAX_CHUNK if self.student is None else _MAX_FILE_PLAN, total - done))
             if progress is not None:
                 progress(done / total)
         last = self.recorder.last()

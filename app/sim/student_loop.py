@@ -18,14 +18,14 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from app.control import obs_buffer, student
 from app.control.controllers import ControllerSpec, ForceSource
 from app.control.laws import LawParams
-from app.control.observation import ControllerModel, Observation
+from app.control.observation import ControllerModel, Observation, own_float64
 from app.control.student import Command, ControllerError, LoadedController
 from app.sim import closed_loop as cl
 from app.sim import student_row
@@ -37,6 +37,7 @@ N_PLANT = 11
 _CONTROL = "control(obs)"
 _ARRAY = np.ndarray
 _NO_STATES = np.zeros(0)
+_NO_F, _NO_PSI, _STAGE = stage.NO_F_HAT, stage.NO_PSI_HAT, stage.stage_into
 _TAU = slice(cl.OUTPUT_COLUMNS.index("tau_r"), cl.OUTPUT_COLUMNS.index("tau_2") + 1)
 #: Columns that come from the controller: NaN in a row whose controller call failed.
 _CONTROLLER_COLUMNS = [
@@ -77,6 +78,7 @@ class StudentLoop:
         self.returns: tuple[bool, bool] | None = None  #: (F_hat, psi_hat) returned, from the first call
         self._plain = True  #: the returns go to the kernel unconverted (until one is not a float64 vector)
         self._no_states = _NO_STATES if controller.n_states == 0 else None  #: state_dot when not returned
+        self._size = obs_buffer.size(controller.n_states)
         self._row_ws = student_row.workspace(law, plant)
         self._ws = stage.workspace(N_PLANT + controller.n_states, law, plant, limits, model.geo)
         stage.compiled()
@@ -138,42 +140,23 @@ class StudentLoop:
         r = 0
         # What the controller sees: read-only copies, as row views made at once (X_d, X_d_dot, X_d_ddot
         # of step i's stage input k at 9 i + 3 k; the sensor at 3 i + k); the kernels get the originals.
-        seen, readings = refs.reshape(-1, 4).copy(), sensors.reshape(-1, 2).copy()
+        seen, readings = own_float64(refs.reshape(-1, 4)), own_float64(sensors.reshape(-1, 2))
         seen.flags.writeable = readings.flags.writeable = False
         seen_rows, reading_rows = list(seen), list(readings)
         pushes = np.array(forces, dtype=float, order="C")  # the kernel's own
         ws, (w, w_next) = self._ws, stage.states(self._ws)
-        size = obs_buffer.size(self.controller.n_states)
-        buf = np.empty(size)
+        buf = np.empty(self._size)
         stage.begin_into(ws, np.array(w0, dtype=float), buf)
-        ctrl, model, observe = self.controller, self.model, Observation.of
-        control, clock = ctrl.control, student.CALL_CLOCK
+        clock = student.CALL_CLOCK
         if clock is not None:
             clock[1] = student.CALL_CONTROL  # then only each call's start: cleared once, after the chunk
         status = cl.STATUS_OK
         try:
             for i, h in enumerate(hs.tolist()):
                 t, a, b = starts[i], 9 * i, 3 * i
-                first = seen_rows[a], seen_rows[a + 1], seen_rows[a + 2], reading_rows[b]
-                mid = seen_rows[a + 3], seen_rows[a + 4], seen_rows[a + 5], reading_rows[b + 1]
                 last = seen_rows[a + 6], seen_rows[a + 7], seen_rows[a + 8], reading_rows[b + 2]
-                t_mid = t + 0.5 * h
                 try:
-                    for s, t_s, (Xd, Xd_dot, Xd_ddot, F_sensor) in (
-                        (0, t, first),
-                        (1, t_mid, mid),
-                        (2, t_mid, mid),
-                        (3, t + h, last),
-                    ):
-                        obs = observe(t_s, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
-                        if clock is not None:
-                            clock[0] = time.monotonic()
-                        try:
-                            out = control(obs)
-                        except BaseException as exc:  # whatever the file raises ends its run, never the process
-                            raise ctrl.failure(exc, control, _CONTROL) from None
-                        buf = np.empty(size)
-                        status = self._stage(out, i, s, h, pushes, buf)
+                    status, buf = self._step(i, t, h, seen_rows, reading_rows, last, pushes, buf, clock)
                 except ControllerError as exc:
                     return Steps(w.copy(), i, STATUS_CONTROLLER, rows, r, w.copy(), str(exc))
                 if status != cl.STATUS_OK:
@@ -190,33 +173,77 @@ class StudentLoop:
                 clock[0] = 0.0
         return Steps(w.copy(), hs.shape[0], cl.STATUS_OK, rows, r, w.copy(), None)
 
-    def _stage(self, out: object, i: int, s: int, h: float, pushes: np.ndarray, buf: np.ndarray) -> int:
-        """The compiled stage on what control(obs) returned (checked: ControllerError if it breaks the contract)."""
-        if type(out) is dict and self._plain:
-            get = out.get
-            tau, state_dot, F_hat, psi_hat = get("tau"), get("state_dot", self._no_states), get("F_hat"), get("psi_hat")
-            # Vectors go to the kernel as they are: its signature checks float64 and 1-D, it checks lengths.
-            if not (
-                type(tau) is _ARRAY and type(state_dot) is _ARRAY
-                and (F_hat is None or type(F_hat) is _ARRAY) and (psi_hat is None or type(psi_hat) is _ARRAY)
-            ):  # fmt: skip
-                tau, state_dot, F_hat, psi_hat = self.controller.returned(out)
-        else:
-            tau, state_dot, F_hat, psi_hat = self.controller.returned(out)
-        if self.returns is None:
-            self.returns = (F_hat is not None, psi_hat is not None)
-        F_hat = stage.NO_F_HAT if F_hat is None else F_hat
-        psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
-        try:
-            status: int = stage.stage_into(self._ws, tau, state_dot, F_hat, psi_hat, pushes, i, s, h, buf)
-        except TypeError:  # another dtype or a column: from now on this loop converts as `checked` does
-            if not self._plain:
-                raise
-            self._plain = False
-            return self._stage(out, i, s, h, pushes, buf)
-        if status == stage.BAD_RETURN:
-            raise _refused(self.controller, out)
-        return status
+    def _step(
+        self,
+        i: int,
+        t: float,
+        h: float,
+        seen: list[np.ndarray],
+        readings: list[np.ndarray],
+        last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        pushes: np.ndarray,
+        buf: np.ndarray,
+        clock: Any,
+    ) -> tuple[int, np.ndarray]:
+        """Step i's four stages: the file's control(obs), then the compiled stage, each (ControllerError
+        when the file raises or breaks the contract); the status and the next step's `obs` buffer."""
+        ctrl, model, observe, stage_into, ws, size = (
+            self.controller,
+            self.model,
+            Observation.of,
+            _STAGE,
+            self._ws,
+            self._size,
+        )
+        control, no_states, plain, status = ctrl.control, self._no_states, self._plain, cl.STATUS_OK
+        a, b, t_mid = 9 * i, 3 * i, t + 0.5 * h
+        mid = seen[a + 3], seen[a + 4], seen[a + 5], readings[b + 1]
+        for s, t_s, (Xd, Xd_dot, Xd_ddot, F_sensor) in (
+            (0, t, (seen[a], seen[a + 1], seen[a + 2], readings[b])),
+            (1, t_mid, mid),
+            (2, t_mid, mid),
+            (3, t + h, last),
+        ):
+            obs = observe(t_s, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
+            if clock is not None:
+                clock[0] = time.monotonic()
+            try:
+                out = control(obs)
+            except BaseException as exc:  # whatever the file raises ends its run, never the process
+                raise ctrl.failure(exc, control, _CONTROL) from None
+            # Vectors go to the kernel as they are (its signature checks float64 and 1-D, it checks
+            # lengths); anything else gets the full check, which converts or says what is wrong.
+            if type(out) is dict and plain:
+                get = out.get
+                tau, state_dot, F_hat, psi_hat = (
+                    get("tau"),
+                    get("state_dot", no_states),
+                    get("F_hat", _NO_F),
+                    get("psi_hat", _NO_PSI),
+                )
+                vectors = type(tau) is _ARRAY and type(state_dot) is _ARRAY
+                if not (vectors and type(F_hat) is _ARRAY and type(psi_hat) is _ARRAY):
+                    tau, state_dot, F_hat, psi_hat = self._returned(out)
+            else:
+                tau, state_dot, F_hat, psi_hat = self._returned(out)
+            if self.returns is None:
+                self.returns = (F_hat is not _NO_F, psi_hat is not _NO_PSI)
+            buf = np.empty(size)
+            try:
+                status = stage_into(ws, tau, state_dot, F_hat, psi_hat, pushes, i, s, h, buf)
+            except TypeError:  # another dtype or a column: from now on this loop converts as `checked` does
+                if not plain:
+                    raise
+                plain = self._plain = False
+                status = stage_into(ws, *self._returned(out), pushes, i, s, h, buf)
+            if status == stage.BAD_RETURN:
+                raise _refused(ctrl, out)
+        return status, buf
+
+    def _returned(self, out: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`LoadedController.returned`, with the kernel's zeros for an F_hat or psi_hat not returned."""
+        tau, state_dot, F_hat, psi_hat = self.controller.returned(out)
+        return tau, state_dot, _NO_F if F_hat is None else F_hat, _NO_PSI if psi_hat is None else psi_hat
 
     def outputs(
         self, t: float, w: np.ndarray, ref: np.ndarray, F: np.ndarray, F_sensor: np.ndarray, call: bool = True
@@ -224,7 +251,7 @@ class StudentLoop:
         """One recorder row for state w, and the controller's error (its columns NaN) if it failed."""
         if not call:
             return record_row(self.law, self.plant, w, ref, F, F_sensor, None), None
-        ro_ref, ro_sensor = ref.copy(), F_sensor.copy()
+        ro_ref, ro_sensor = own_float64(ref), own_float64(F_sensor)
         ro_ref.flags.writeable = ro_sensor.flags.writeable = False
         row = np.empty(len(cl.OUTPUT_COLUMNS))
         seen = (ro_ref[0], ro_ref[1], ro_ref[2], ro_sensor)
