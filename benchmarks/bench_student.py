@@ -71,11 +71,19 @@ def pieces(path: Path) -> None:
     stage.begin_into(loop._ws, w, buf)
     pushes, X = np.array(forces), np.ones(4)
 
+    control, ndarray = loop.controller.control, np.ndarray
+
     def checked() -> object:
-        out = loop.controller.call(loop.controller.control, obs, "control(obs)")
-        tau, state_dot, F_hat, psi_hat = loop.controller.returned(out)
-        F_hat = stage.NO_F_HAT if F_hat is None else F_hat
-        psi_hat = stage.NO_PSI_HAT if psi_hat is None else psi_hat
+        """As `StudentLoop._step` checks a return: its keys and types here, lengths and values compiled."""
+        try:
+            out = control(obs)
+        except BaseException as exc:
+            raise loop.controller.failure(exc, control, "control(obs)") from None
+        get = out.get
+        tau, state_dot = get("tau"), get("state_dot")
+        F_hat, psi_hat = get("F_hat", stage.NO_F_HAT), get("psi_hat", stage.NO_PSI_HAT)
+        assert type(out) is dict and type(tau) is ndarray and type(state_dot) is ndarray
+        assert type(F_hat) is ndarray and type(psi_hat) is ndarray
         return stage.returns_finite(tau, state_dot, F_hat, psi_hat)
 
     rows: dict[str, Callable[[], object]] = {

@@ -47,7 +47,9 @@ class ControllerError(MMLabError):
 
 
 #: What a call of the file is doing, written where the supervisor reads it (`app.sim.supervisor`):
-#: [monotonic time the call started (0: none), which call (CALL_*)]. None outside a worker.
+#: [monotonic time the call started (0: none), which call (CALL_*)]. None outside a worker. (The
+#: loop's stages leave the last call's start there through the compiled stage that follows it, a
+#: few microseconds, and clear it after their chunk: one write a call.)
 CALL_CLOCK: Any = None
 #: The memory limit of the worker [MB], named when the file runs out of it (0: none known).
 MEMORY_MB = 0.0

@@ -23,8 +23,9 @@ from app.sim.supervisor import Worker, WorkerStoppedError
 
 #: Sub-steps per request (a run with a budget: the live app) or per part of a request (a headless
 #: run) to a controller file's worker: a worker that has to be stopped loses at most this many
-#: steps of rows (0.1 s at dt = 1 ms).
-FILE_CHUNK = 100
+#: steps of rows (0.25 s at dt = 1 ms). Each part costs the worker ~80 us of message and wake-up
+#: (measured): 0.3 us a step at 250, 0.8 at 100 (a headless Theorem 3 run 2.4 % faster at 250).
+FILE_CHUNK = 250
 
 
 class SupervisedLoop:

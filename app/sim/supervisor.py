@@ -4,7 +4,8 @@ Whatever the file does (loops, sleeps, raises any BaseException, calls `os._exit
 without bound, prints), only its own run stops: the server, every other simulation and every
 other browser go on. The worker (`app.sim.controller_worker`) loads the file and runs the Python
 RK4 loop (`app.sim.student_loop.StudentLoop`); the server sends it one chunk of steps at a time
-and, while it waits (the GIL released), watches three things:
+(a run without a budget: its whole plan in one request, answered chunk by chunk) and, while it
+waits (the GIL released), watches three things:
 - the call of the file in progress (the worker stamps its start on a shared clock): longer than
   `Supervision.call_seconds` (loading: `load_seconds`) and the worker is killed, after a stack dump
   that names the line it was stuck on;
