@@ -306,9 +306,8 @@ class Simulation:
                 self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
             )
         self.y = y
-        log_steps = ends[log_after]
-        for j in range(n_rows):
-            self.recorder.append(log_steps[j] * self.scenario.dt, rows[j])
+        times = ends[log_after][:n_rows] * self.scenario.dt
+        self.recorder.extend(np.column_stack([times, rows[:n_rows]]))  # one copy, not a call a row
         done_ends = ends[:m][ends[:m] > 0]
         self.step_count = int(done_ends[-1]) if done_ends.size else k0
         if status == STATUS_CONTROLLER:
