@@ -27,7 +27,6 @@ _Q, _ETA, _X, _X_DOT, _STATE = (
     slice(obs_buffer.STATE, None),
 )
 _J_E, _J_E_DOT, _J_SHAPE = obs_buffer.J_E, obs_buffer.J_E_DOT, (4, 4)
-_LAZY = {"q": (obs_buffer.Q, (7,)), "eta_dot": (obs_buffer.ETA, (4,)), "J_e_dot": (_J_E_DOT, _J_SHAPE)}
 _GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
 _GEO, _PI, _PSI_NOMINAL = 0, 1, 2  #: geo, Pi, psi_nominal in a ControllerModel (an index: cheaper than a name)
 _new = object.__new__
@@ -87,7 +86,6 @@ class Observation:
         "C_x_",
         "F_sensor",
         "J_e",
-        "J_e_dot",
         "K",
         "Kf",
         "Ku",
@@ -97,12 +95,13 @@ class Observation:
         "Xd",
         "Xd_ddot",
         "Xd_dot",
+        "_J_e_dot",
         "_buf",
+        "_eta_dot",
         "_model",
-        "eta_dot",
+        "_q",
         "lam",
         "psi_nominal",
-        "q",
         "state",
         "t",
     )
@@ -153,7 +152,7 @@ class Observation:
         obs = _new(cls)  # not __new__'s observe: the loop's kernel has filled buf (one call, every stage)
         obs.t = t
         obs.X, obs.X_dot, obs.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
-        obs.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (__getattr__)
+        obs.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (their properties)
         obs.Xd, obs.Xd_dot, obs.Xd_ddot, obs.F_sensor = Xd, Xd_dot, Xd_ddot, F_sensor
         obs.lam, obs.K, obs.Kf, obs.Ku = model[_GAINS]
         obs.psi_nominal = model[_PSI_NOMINAL]
@@ -161,14 +160,43 @@ class Observation:
         obs.M_x_ = obs.C_x_ = None
         return obs
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        """q, eta_dot, J_e_dot: views of this observation's buffer, made when first read (few laws read them)."""
-        where = _LAZY.get(name)
-        if where is None:
-            raise AttributeError(f"'Observation' object has no attribute {name!r}")
-        view = self._buf[where[0]].reshape(where[1])
-        object.__setattr__(self, name, view)
+    # Lazy views are properties, not a __getattr__: a class with __getattr__ gets none of the
+    # interpreter's fast attribute reads, and a file reads ~20 attributes of `obs` a call (~2 us a step).
+    def _view(self, slot: str, at: slice, shape: tuple[int, ...]) -> np.ndarray:
+        """A view of this observation's buffer, kept in `slot`, made when first read (few laws read it)."""
+        try:
+            view: np.ndarray = getattr(self, slot)
+        except AttributeError:
+            view = self._buf[at].reshape(shape)
+            setattr(self, slot, view)
         return view
+
+    @property
+    def q(self) -> np.ndarray:
+        """(7,) generalized coordinates."""
+        return self._view("_q", _Q, (7,))
+
+    @q.setter
+    def q(self, value: np.ndarray) -> None:
+        self._q = value
+
+    @property
+    def eta_dot(self) -> np.ndarray:
+        """(4,) wheel and joint rates."""
+        return self._view("_eta_dot", _ETA, (4,))
+
+    @eta_dot.setter
+    def eta_dot(self, value: np.ndarray) -> None:
+        self._eta_dot = value
+
+    @property
+    def J_e_dot(self) -> np.ndarray:
+        """(4, 4) time derivative of J_e."""
+        return self._view("_J_e_dot", _J_E_DOT, _J_SHAPE)
+
+    @J_e_dot.setter
+    def J_e_dot(self, value: np.ndarray) -> None:
+        self._J_e_dot = value
 
     def _task_model(self) -> None:
         buf = self._buf
