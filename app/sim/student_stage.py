@@ -1,8 +1,8 @@
 """The compiled half of a controller file's RK4 stage: everything between two `control(obs)` calls.
 
 `app.sim.student_loop` calls the file once per stage and this module once per stage:
-`stage_into` checks the returned arrays are finite, saturates tau, evaluates the plant's rates
-(7) and (14) at the stage's state, and then either forms the next stage's state and fills the
+`stage_into` checks the returned arrays' lengths and values, saturates tau, evaluates the plant's
+rates (7) and (14) at the stage's state, and then either forms the next stage's state and fills the
 next `obs` buffer (`app.control.obs_buffer`), or, after the fourth stage, combines the RK4 step,
 checks the new state with the compiled loop's `check_state` and observes it for the next step.
 The arithmetic is the compiled loop's (`app.sim.closed_loop.rk4_step_into`), so a file that
