@@ -18,7 +18,7 @@ import numpy as np
 from app.control import obs_buffer
 
 N_PSI = 8  #: the paper's Psi: m_c, m_w, m_1, m_2, I_c, I_w, I_1, I_2
-_SHAPE_4, _SHAPE_Y = (4,), (4, N_PSI)
+_SHAPE_Y = (4, N_PSI)
 _Q, _ETA, _X, _X_DOT, _STATE = (
     obs_buffer.Q,
     obs_buffer.ETA,
@@ -27,10 +27,14 @@ _Q, _ETA, _X, _X_DOT, _STATE = (
     slice(obs_buffer.STATE, None),
 )
 _J_E, _J_E_DOT, _J_SHAPE = obs_buffer.J_E, obs_buffer.J_E_DOT, (4, 4)
-_LAZY = {"q": (obs_buffer.Q, (7,)), "eta_dot": (obs_buffer.ETA, (4,)), "J_e_dot": (_J_E_DOT, _J_SHAPE)}
 _GAINS = slice(4, 8)  #: lam, K, Kf, Ku in a ControllerModel
+_GEO, _PI, _PSI_NOMINAL = 0, 1, 2  #: geo, Pi, psi_nominal in a ControllerModel (an index: cheaper than a name)
 _new = object.__new__
 _F64 = np.dtype(np.float64)
+_ARRAY, regressor_of = np.ndarray, obs_buffer.regressor_of
+#: Whether `regressor` hands a controller's ndarrays to the kernel unconverted (False, in this process,
+#: after one that the kernel's signature refused).
+_VECTORS_AS_GIVEN = [True]
 #: E_x = J_e^-T J^T = [I_2; 0]: the force enters the end-effector rows of (22) only.
 E_X = np.vstack([np.eye(2), np.zeros((2, 2))])
 E_X.flags.writeable = False
@@ -40,6 +44,16 @@ def read_only(a: np.ndarray) -> np.ndarray:
     """The same array, marked read-only (no copy)."""
     a.flags.writeable = False
     return a
+
+
+def own_float64(a: object) -> np.ndarray:
+    """A float64 copy of a whose dtype is numpy's own float64.
+
+    An array unpickled in the worker has an equal copy of that dtype, which every numpy result
+    computed from it inherits, and a result whose dtype is not numpy's own misses every
+    `dtype is float64` fast path (the returns' check, the regressor's: measured ~4 us a step).
+    """
+    return np.asarray(a).astype(_F64)
 
 
 class ControllerModel(NamedTuple):
@@ -59,8 +73,8 @@ class ControllerModel(NamedTuple):
         cls, geo: np.ndarray, Pi: np.ndarray, psi_nominal: np.ndarray, gains: tuple[np.ndarray, ...]
     ) -> ControllerModel:
         """Read-only copies of everything a controller may read; writable copies of what the kernels take."""
-        lam, K, Kf, Ku = (read_only(np.array(g, dtype=float)) for g in gains)
-        psi = read_only(np.array(psi_nominal, dtype=float))
+        lam, K, Kf, Ku = (read_only(own_float64(g)) for g in gains)
+        psi = read_only(own_float64(psi_nominal))
         geo, Pi = np.array(geo, dtype=float), np.array(Pi, dtype=float)
         return cls(geo, Pi, psi, Pi @ psi, lam, K, Kf, Ku)
 
@@ -72,7 +86,6 @@ class Observation:
         "C_x_",
         "F_sensor",
         "J_e",
-        "J_e_dot",
         "K",
         "Kf",
         "Ku",
@@ -82,28 +95,47 @@ class Observation:
         "Xd",
         "Xd_ddot",
         "Xd_dot",
+        "_J_e_dot",
         "_buf",
+        "_eta_dot",
         "_model",
-        "eta_dot",
+        "_q",
         "lam",
         "psi_nominal",
-        "q",
         "state",
         "t",
     )
 
     E_x = E_X
+    t: float
+    X: np.ndarray
+    X_dot: np.ndarray
+    J_e: np.ndarray
+    state: np.ndarray
+    Xd: np.ndarray
+    Xd_dot: np.ndarray
+    Xd_ddot: np.ndarray
+    F_sensor: np.ndarray
+    lam: np.ndarray
+    K: np.ndarray
+    Kf: np.ndarray
+    Ku: np.ndarray
+    psi_nominal: np.ndarray
+    _buf: np.ndarray
+    _model: ControllerModel
+    M_x_: np.ndarray | None
+    C_x_: np.ndarray | None
 
-    def __init__(
-        self, t: float, y: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, state: np.ndarray, model: ControllerModel
-    ) -> None:
+    def __new__(
+        cls, t: float, y: np.ndarray, ref: np.ndarray, F_sensor: np.ndarray, state: np.ndarray, model: ControllerModel
+    ) -> Observation:
         """Observe plant state y = [q (7), eta_dot (4)] at time t; ref (3, 4) = X_d and derivatives."""
         buf = np.empty(obs_buffer.size(len(state)))
         buf[obs_buffer.Q] = y[0:7]
         buf[obs_buffer.ETA] = y[7:11]
         buf[_STATE] = state
         obs_buffer.observe_into(model.geo, buf)
-        self._show(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
+        return cls.of(t, buf, ref[0], ref[1], ref[2], F_sensor, model)
 
     @classmethod
     def of(
@@ -117,40 +149,54 @@ class Observation:
         model: ControllerModel,
     ) -> Observation:
         """The observation of a buffer `obs_buffer.observe_state_into` filled (fresh: this observation's own)."""
-        obs = _new(cls)
-        obs._show(t, buf, Xd, Xd_dot, Xd_ddot, F_sensor, model)
+        obs = _new(cls)  # not __new__'s observe: the loop's kernel has filled buf (one call, every stage)
+        obs.t = t
+        obs.X, obs.X_dot, obs.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
+        obs.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (their properties)
+        obs.Xd, obs.Xd_dot, obs.Xd_ddot, obs.F_sensor = Xd, Xd_dot, Xd_ddot, F_sensor
+        obs.lam, obs.K, obs.Kf, obs.Ku = model[_GAINS]
+        obs.psi_nominal = model[_PSI_NOMINAL]
+        obs._buf, obs._model = buf, model
+        obs.M_x_ = obs.C_x_ = None
         return obs
 
-    def _show(
-        self,
-        t: float,
-        buf: np.ndarray,
-        Xd: np.ndarray,
-        Xd_dot: np.ndarray,
-        Xd_ddot: np.ndarray,
-        F_sensor: np.ndarray,
-        model: ControllerModel,
-    ) -> None:
-        self.t = t
-        self.X, self.X_dot, self.J_e = buf[_X], buf[_X_DOT], buf[_J_E].reshape(_J_SHAPE)
-        self.state = buf[_STATE]  # q, eta_dot and J_e_dot are made when first read (__getattr__)
-        self.Xd, self.Xd_dot, self.Xd_ddot = Xd, Xd_dot, Xd_ddot
-        self.F_sensor = F_sensor
-        self.lam, self.K, self.Kf, self.Ku = model[_GAINS]
-        self.psi_nominal = model.psi_nominal
-        self._buf = buf
-        self._model = model
-        self.M_x_: np.ndarray | None = None
-        self.C_x_: np.ndarray | None = None
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        """q, eta_dot, J_e_dot: views of this observation's buffer, made when first read (few laws read them)."""
-        where = _LAZY.get(name)
-        if where is None:
-            raise AttributeError(f"'Observation' object has no attribute {name!r}")
-        view = self._buf[where[0]].reshape(where[1])
-        object.__setattr__(self, name, view)
+    # Lazy views are properties, not a __getattr__: a class with __getattr__ gets none of the
+    # interpreter's fast attribute reads, and a file reads ~20 attributes of `obs` a call (~2 us a step).
+    def _view(self, slot: str, at: slice, shape: tuple[int, ...]) -> np.ndarray:
+        """A view of this observation's buffer, kept in `slot`, made when first read (few laws read it)."""
+        try:
+            view: np.ndarray = getattr(self, slot)
+        except AttributeError:
+            view = self._buf[at].reshape(shape)
+            setattr(self, slot, view)
         return view
+
+    @property
+    def q(self) -> np.ndarray:
+        """(7,) generalized coordinates."""
+        return self._view("_q", _Q, (7,))
+
+    @q.setter
+    def q(self, value: np.ndarray) -> None:
+        self._q = value
+
+    @property
+    def eta_dot(self) -> np.ndarray:
+        """(4,) wheel and joint rates."""
+        return self._view("_eta_dot", _ETA, (4,))
+
+    @eta_dot.setter
+    def eta_dot(self, value: np.ndarray) -> None:
+        self._eta_dot = value
+
+    @property
+    def J_e_dot(self) -> np.ndarray:
+        """(4, 4) time derivative of J_e."""
+        return self._view("_J_e_dot", _J_E_DOT, _J_SHAPE)
+
+    @J_e_dot.setter
+    def J_e_dot(self, value: np.ndarray) -> None:
+        self._J_e_dot = value
 
     def _task_model(self) -> None:
         buf = self._buf
@@ -180,12 +226,14 @@ class Observation:
 
     def regressor(self, X_dot_r: np.ndarray, X_ddot_r: np.ndarray) -> np.ndarray:
         """Y (4, 8) with Y psi = M_x(psi) X_ddot_r + C_x(psi) X_dot_r + G_x(psi), Property 6."""
-        a, b = X_dot_r, X_ddot_r
-        if not (type(a) is np.ndarray and a.dtype is _F64 and a.shape == _SHAPE_4):
-            a = np.ascontiguousarray(a, dtype=float).reshape(4)  # a list, a (4, 1) column; else numpy's error
-        if not (type(b) is np.ndarray and b.dtype is _F64 and b.shape == _SHAPE_4):
-            b = np.ascontiguousarray(b, dtype=float).reshape(4)
-        Y = np.empty(_SHAPE_Y)
-        m = self._model
-        obs_buffer.regressor_of(self._buf, m.geo, m.Pi, a, b, Y)
+        Y, m = np.empty(_SHAPE_Y), self._model
+        if type(X_dot_r) is _ARRAY and type(X_ddot_r) is _ARRAY and _VECTORS_AS_GIVEN[0]:
+            try:  # the kernel's signature checks float64 and 1-D, the kernel the lengths
+                if regressor_of(self._buf, m[_GEO], m[_PI], X_dot_r, X_ddot_r, Y):
+                    return Y
+            except TypeError:  # another dtype or a column: convert from now on (a refused call costs ~0.1 ms)
+                _VECTORS_AS_GIVEN[0] = False
+        a = np.ascontiguousarray(X_dot_r, dtype=float).reshape(4)  # a list, a (4, 1) column; else numpy's error
+        b = np.ascontiguousarray(X_ddot_r, dtype=float).reshape(4)
+        regressor_of(self._buf, m[_GEO], m[_PI], a, b, Y)
         return Y

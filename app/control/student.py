@@ -47,7 +47,9 @@ class ControllerError(MMLabError):
 
 
 #: What a call of the file is doing, written where the supervisor reads it (`app.sim.supervisor`):
-#: [monotonic time the call started (0: none), which call (CALL_*)]. None outside a worker.
+#: [monotonic time the call started (0: none), which call (CALL_*)]. None outside a worker. (The
+#: loop's stages leave the last call's start there through the compiled stage that follows it, a
+#: few microseconds, and clear it after their chunk: one write a call.)
 CALL_CLOCK: Any = None
 #: The memory limit of the worker [MB], named when the file runs out of it (0: none known).
 MEMORY_MB = 0.0
@@ -170,14 +172,18 @@ class LoadedController:
         except BaseException as exc:  # whatever the file raises ends its run, never the process
             if clock is not None:
                 clock[0] = 0.0
-            if isinstance(exc, MemoryError) and MEMORY_MB:
-                text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
-            else:
-                text = f"raised {describe(exc)}"
-            raise ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__) from None
+            raise self.failure(exc, fn, what) from None
         if clock is not None:
             clock[0] = 0.0
         return value
+
+    def failure(self, exc: BaseException, fn: Callable[[Any], Any], what: str) -> ControllerError:
+        """The one-line ControllerError for an exception that fn (what: 'control(obs)', ...) raised."""
+        if isinstance(exc, MemoryError) and MEMORY_MB:
+            text = f"used more than {MEMORY_MB:g} MB of memory (the limit; MemoryError)"
+        else:
+            text = f"raised {describe(exc)}"
+        return ControllerError(f"{where(exc, self.path, fn)}: {what} {text}", type(exc).__name__)
 
     def command(self, obs: Any) -> Command:
         """control(obs), checked against the contract."""

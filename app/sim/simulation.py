@@ -36,7 +36,7 @@ from app.sim.student_loop import (
     STATUS_CONTROLLER,
     unloaded_spec,
 )
-from app.sim.supervised_loop import SupervisedLoop, supervised_loop
+from app.sim.supervised_loop import FILE_CHUNK, SupervisedLoop, supervised_loop
 from app.sim.supervisor import Supervision, Worker
 
 #: Stage times are pulled this fraction of a step inside the step, so a piecewise force is read on
@@ -44,10 +44,9 @@ from app.sim.supervisor import Supervision, Worker
 _EDGE_NUDGE = 1e-9
 #: Steps integrated per call into the compiled loop (inputs for them are sampled at once).
 _MAX_CHUNK = 1000
-#: Steps per request to a controller file's worker: a worker that has to be stopped loses at most
-#: this many steps of rows (0.1 s at dt = 1 ms), at ~4 % of the run's time in messages and the
-#: server's side of a request for the 15-line Theorem 3 at ~120 us a step (docs/performance.md).
-_FILE_CHUNK = 100
+#: Steps of a controller file's run without a budget per request to its worker (answered in parts):
+#: each request costs ~1.7 ms of the server's side and messages (measured), 0.3 us a step at this.
+_MAX_FILE_PLAN = 5000
 
 
 @dataclass(frozen=True)
@@ -263,21 +262,22 @@ class Simulation:
         return nodes[:-1], np.diff(nodes), ends
 
     def advance(self, n_steps: int, budget: float | None = None) -> int:
-        """Integrate up to n_steps steps of dt (at most _MAX_CHUNK), recording every log_dt; returns the steps done.
+        """Integrate up to n_steps steps of dt (at most _MAX_CHUNK, a file's without a budget _MAX_FILE_PLAN),
+        recording every log_dt; returns the steps done.
 
         `budget` [s of wall time]: a controller file's run returns once it is spent, with fewer steps
         done (the live app keeps a slow file answering its buttons); the compiled laws ignore it.
         """
+        if self.student is None or budget is None:  # a file's worker answers a long plan in parts
+            return self._advance_chunk(min(int(n_steps), _MAX_CHUNK if self.student is None else _MAX_FILE_PLAN))
         n_steps = min(int(n_steps), _MAX_CHUNK)
-        if self.student is None:
-            return self._advance_chunk(n_steps)
-        end = None if budget is None else time.perf_counter() + budget
+        end = time.perf_counter() + budget
         done = 0
-        while done < n_steps and self.stop is None:  # a file's worker: in smaller requests (rows kept)
-            left = None if end is None else end - time.perf_counter()
-            if left is not None and left <= 0:
+        while done < n_steps and self.stop is None:  # a file's worker, with a budget: in smaller requests
+            left = end - time.perf_counter()
+            if left <= 0:
                 break
-            did = self._advance_chunk(min(_FILE_CHUNK, n_steps - done), left)
+            did = self._advance_chunk(min(FILE_CHUNK, n_steps - done), left)
             if did == 0:
                 break
             done += did
@@ -306,9 +306,8 @@ class Simulation:
                 self.y, hs, refs, forces, sensors, log_after, self.law, self.plant, self.limits
             )
         self.y = y
-        log_steps = ends[log_after]
-        for j in range(n_rows):
-            self.recorder.append(log_steps[j] * self.scenario.dt, rows[j])
+        times = ends[log_after][:n_rows] * self.scenario.dt
+        self.recorder.extend(np.column_stack([times, rows[:n_rows]]))  # one copy, not a call a row
         done_ends = ends[:m][ends[:m] > 0]
         self.step_count = int(done_ends[-1]) if done_ends.size else k0
         if status == STATUS_CONTROLLER:
@@ -324,7 +323,7 @@ class Simulation:
         total = round((duration if duration is not None else self.scenario.duration) / self.scenario.dt)
         done = 0
         while done < total and self.stop is None:
-            done += self.advance(min(_MAX_CHUNK, total - done))
+            done += self.advance(min(_MAX_CHUNK if self.student is None else _MAX_FILE_PLAN, total - done))
             if progress is not None:
                 progress(done / total)
         last = self.recorder.last()

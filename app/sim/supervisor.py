@@ -4,7 +4,8 @@ Whatever the file does (loops, sleeps, raises any BaseException, calls `os._exit
 without bound, prints), only its own run stops: the server, every other simulation and every
 other browser go on. The worker (`app.sim.controller_worker`) loads the file and runs the Python
 RK4 loop (`app.sim.student_loop.StudentLoop`); the server sends it one chunk of steps at a time
-and, while it waits (the GIL released), watches three things:
+(a run without a budget: its whole plan in one request, answered chunk by chunk) and, while it
+waits (the GIL released), watches three things:
 - the call of the file in progress (the worker stamps its start on a shared clock): longer than
   `Supervision.call_seconds` (loading: `load_seconds`) and the worker is killed, after a stack dump
   that names the line it was stuck on;
@@ -29,6 +30,7 @@ import re
 import signal
 import time
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -234,11 +236,13 @@ class Worker:
         """End the worker (the same as kill: it holds nothing worth a goodbye)."""
         self.kill()
 
-    def request(self, message: tuple[Any, ...]) -> Any:
+    def request(self, message: tuple[Any, ...], on_part: Callable[[Any], None] | None = None) -> Any:
         """Send `message`, wait for the answer within the limits; its value, or the error it raised.
 
-        Raises ControllerError (the file raised or returned something wrong: the worker goes on),
-        ControllerFileError (the file does not load), or WorkerStoppedError (the worker was stopped).
+        A request answered in parts (`on_part`: each part's value, as it arrives) is watched the same
+        way all along. Raises ControllerError (the file raised or returned something wrong: the
+        worker goes on), ControllerFileError (the file does not load), or WorkerStoppedError (the
+        worker was stopped).
         """
         if not self.alive:
             if self._proc is not None:
@@ -253,7 +257,7 @@ class Worker:
             self._conn.send(message)
         except (OSError, ValueError):
             raise self._died() from None
-        reply = self._wait()
+        reply = self._wait(on_part)
         kind = reply[0]
         if kind == "ok":
             return reply[1]
@@ -263,16 +267,18 @@ class Worker:
             raise ControllerFileError(reply[1])
         raise RuntimeError(f"internal error in the controller's worker:\n{reply[1]}")
 
-    def _wait(self) -> tuple[Any, ...]:
+    def _wait(self, on_part: Callable[[Any], None] | None = None) -> tuple[Any, ...]:
         conn, clock = self._conn, self._clock
         assert conn is not None and clock is not None
         while True:
             if conn.poll(POLL_SECONDS):
                 try:
                     reply: tuple[Any, ...] = conn.recv()
-                    return reply
                 except (EOFError, OSError):
                     raise self._died() from None
+                if reply[0] != "part" or on_part is None:
+                    return reply
+                on_part(reply[1])  # then the same watch as after a quiet poll: parts may come for long
             now = time.monotonic()
             started, what = clock[0], clock[1]
             limit = self.supervision.load_seconds if what == CALL_LOAD else self.supervision.call_seconds
