@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -54,3 +55,20 @@ def capture(session: Session, monkeypatch: Any) -> dict[str, Any]:
     monkeypatch.setattr(session.scene, "update_robot", robot)
     monkeypatch.setattr(session.plots, "update", plots)
     return seen
+
+
+def far_rows(room: Any, timeout: float = 30.0) -> list[Any]:
+    """The class rows of another lab process (app.ui.hall.room.RemoteRoom), asked until it answers:
+    on a loaded machine one answer may miss the class view's short limit (the class view skips that
+    refresh and leaves the process alone a while; a test waits and asks again at once)."""
+    from app.ui.hall.peers import PeerError
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return list(room.summary(time.monotonic())[0])
+        except PeerError:
+            if time.monotonic() > deadline:
+                raise
+            room._silent_until = 0.0
+            time.sleep(0.2)

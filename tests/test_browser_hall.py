@@ -17,7 +17,7 @@ from pathlib import Path
 import polling
 import pytest
 from chromium import input_for, launch_chromium, require_chromium, sim_time
-from live_app import lab_mode
+from live_app import far_rows, lab_mode
 
 from app.sim.scenario import Scenario
 from app.ui.server import AppServer, Rates
@@ -55,19 +55,17 @@ def test_the_one_url_shares_pages_out_and_a_reload_stays_with_its_process() -> N
             assert ports == sorted([port0, port1]), [p.url for p in pages]
             here, there = pages if f":{port0}/" in pages[0].url else pages[::-1]
             assert len(lab_mode(lab).roll.connected()) == 1
-            wait_for(lambda: len(room.summary(time.monotonic())[0]) == 1, what="process 1's seat")
+            wait_for(lambda: len(far_rows(room)) == 1, what="process 1's seat")
             name = input_for(there, "your name", TIMEOUT)
             name.fill("Ada", timeout=TIMEOUT * 1000)
             name.press("Enter", timeout=TIMEOUT * 1000)
-            wait_for(
-                lambda: [r.name for r in room.summary(time.monotonic())[0]] == ["Ada"], what="the name on process 1"
-            )
-            (before,) = room.summary(time.monotonic())[0]
+            wait_for(lambda: [r.name for r in far_rows(room)] == ["Ada"], what="the name on process 1")
+            (before,) = far_rows(room)
             wait_for(lambda: sim_time(there, TIMEOUT) > 1.0, what="its clock running")
             there.reload(timeout=TIMEOUT * 1000)
             there.get_by_text("welcome back").first.wait_for(timeout=TIMEOUT * 1000)
             assert f":{port1}/" in there.url  # the reload went to process 1, not through the door
-            (after,) = room.summary(time.monotonic())[0]
+            (after,) = far_rows(room)
             assert (after.number, after.name) == (before.number, "Ada") and after.t >= before.t
             assert sim_time(here, TIMEOUT) > 0.0  # the student served by process 0 runs on
             shots = os.environ.get("MM_LAB_SCREENSHOT_DIR")

@@ -22,7 +22,7 @@ from typing import Any
 
 import polling
 import pytest
-from live_app import lab_mode
+from live_app import far_rows, lab_mode
 from test_class_view import PASSCODE, RATES, table_rows, unlock
 from viser_wire import WireClient, WireSwarm
 
@@ -196,22 +196,20 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
     far = _join(swarm, port1, 2)
     mode = lab_mode(hall)
     (room,) = hall.hall.rooms()
-    wait_for(lambda: len(room.summary(time.monotonic())[0]) == 2, what="process 1's two seats")
+    wait_for(lambda: len(far_rows(room)) == 2, what="process 1's two seats")
     local = sorted(r.number for r in mode.roll.connected())
-    remote = sorted(r.number for r in room.summary(time.monotonic())[0])
+    remote = sorted(r.number for r in far_rows(room))
     assert set(local).isdisjoint(remote) and all(n % 2 == 1 for n in local) and all(n % 2 == 0 for n in remote)
     unlock(swarm, teacher)
     wait_for(lambda: len(table_rows(teacher)) == 4, what="the teacher's table: every seat of both processes")
     # pause every student, wherever they run; the teacher's own seat runs on
     swarm.set_value(teacher, teacher.find("Pause"), True)
-    wait_for(
-        lambda: all(r.state == "paused" for r in room.summary(time.monotonic())[0]), what="process 1's seats paused"
-    )
+    wait_for(lambda: all(r.state == "paused" for r in far_rows(room)), what="process 1's seats paused")
     own = mode.by_client[min(mode.by_client)]
     wait_for(lambda: any(s.runner.paused for s in mode.by_client.values() if s is not own), what="the near student")
     assert not own.runner.paused
     swarm.set_value(teacher, teacher.find("Resume"), True)
-    wait_for(lambda: all(r.state == "running" for r in room.summary(time.monotonic())[0]), what="running again")
+    wait_for(lambda: all(r.state == "running" for r in far_rows(room)), what="running again")
     swarm.set_value(teacher, teacher.find("message"), "Look at the board")
     swarm.set_value(teacher, teacher.find("Send message"), True)
     wait_for(lambda: all(any(n.get("body") == "Look at the board" for n in c.notifications) for c in far + near))
@@ -246,9 +244,15 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
     # a link copied on process 1 carries the one URL: whoever opens it goes through the door
     student = far[1]
     swarm.set_value(student, student.find("page"), f"url:http://127.0.0.1:{port1}/?name=Ada|1")
-    swarm.set_value(student, student.find("Copy link"), True)
     field = student.find(LINK_LABEL)
-    wait_for(lambda: student.values.get(field), what="the link in its field")
+
+    def copied() -> str | None:  # the address report and the click may be handled in either order: click again
+        swarm.set_value(student, student.find("Copy link"), True)
+        time.sleep(0.2)
+        value = str(student.values.get(field, ""))
+        return value if value.startswith("http") else None
+
+    wait_for(copied, what="the link in its field")
     assert student.values[field].startswith(f"http://127.0.0.1:{port0}/")
     # a teacher whose page landed on process 1 sees the same class, process 0's seats included
     (second,) = _join(swarm, port1, 1)
@@ -279,7 +283,8 @@ def test_a_process_that_stops_answering_never_freezes_the_class_view(hall: AppSe
         assert time.monotonic() - t0 < 1.0 and view.silent == [9]
         wait_for(lambda: "not answering (ports 9)" in teacher.markdown_text(), what="the summary naming it")
         swarm.set_value(teacher, teacher.find("Download class table"), True)
-        wait_for(lambda: "NOT included" in teacher.shown_text(), what="the download saying what it left out")
+        told = lambda: (view.seat._notice or ("",))[0]  # noqa: E731 (what the teacher's status line is given)
+        wait_for(lambda: "NOT included" in told() and "port 9" in told(), what="the download saying so")
         t0 = time.monotonic()
         stuck.close()
         hall.hall._rooms = rooms

@@ -156,12 +156,14 @@ class PeerLink:
         self._sock: socket.socket | None = None  #: a duplicate of the connection's socket, to shut it from close()
         self._closed = False
 
-    def call(self, operation: str, *args: Any, timeout: float = CALL_TIMEOUT) -> Any:
-        """The result of `operation(*args)` on the other process's room; PeerError if it does not answer in time."""
+    def call(self, operation: str, *args: Any, timeout: float = CALL_TIMEOUT, wait: float | None = None) -> Any:
+        """The result of `operation(*args)` on the other process's room; PeerError if it does not answer in
+        `timeout` seconds, or if another call holds the line longer than `wait` (default: `timeout`)."""
         if operation not in ROOM_OPERATIONS:
             raise ValueError(f"not a room operation: {operation!r}")
-        if not self._lock.acquire(timeout=timeout):
-            raise PeerError(f"lab process at {self.address[1]}: busy for {timeout:g} s")
+        turn = timeout if wait is None else wait
+        if not self._lock.acquire(timeout=turn):
+            raise PeerError(f"lab process at {self.address[1]}: its line busy for {turn:g} s")
         try:
             if self._closed:
                 raise PeerError("lab process link closed")

@@ -27,7 +27,7 @@ from app.ui.run.snapshot import Snapshot
 #: after SPOT_MISSES frames in a row that did not come.
 SPOT_HZ, SPOT_ROWS_EVERY, SPOT_MISSES = 20.0, 6, 10
 #: Seconds a process that did not answer is left alone; a Class-tab action's limit (30 seats relaunched).
-BACKOFF, LEAD_TIMEOUT = 10.0, 30.0
+BACKOFF, LEAD_TIMEOUT = 5.0, 30.0
 
 
 class LocalRoom:
@@ -139,11 +139,11 @@ class RemoteRoom:
         self.counts, self.quick, self.bulk = (PeerLink(address, key) for _ in range(3))
         self._silent_until = 0.0
 
-    def _ask(self, link: PeerLink, operation: str, *args: Any, timeout: float) -> Any:
+    def _ask(self, link: PeerLink, operation: str, *args: Any, timeout: float, wait: float | None = None) -> Any:
         if time.monotonic() < self._silent_until:
             raise PeerError(f"lab process at port {self.port} is not answering")
         try:
-            return link.call(operation, *args, timeout=timeout)
+            return link.call(operation, *args, timeout=timeout, wait=wait)
         except PeerError:
             self._silent_until = time.monotonic() + BACKOFF
             raise
@@ -152,7 +152,8 @@ class RemoteRoom:
         return int(self.counts.call("seats", timeout=1.0))
 
     def summary(self, now: float) -> tuple[list[SeatRow], list[tuple[int, list[tuple[float, float]]]], int]:
-        rows, samples, waiting = self._ask(self.quick, "summary", now, timeout=1.5)
+        # a refresh already asking (another teacher's, or a sort change): this one skips, it does not queue
+        rows, samples, waiting = self._ask(self.quick, "summary", now, timeout=CALL_TIMEOUT, wait=0.2)
         return list(rows), list(samples), int(waiting)
 
     def tell(self, number: int, on: bool) -> bool:
