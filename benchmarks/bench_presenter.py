@@ -67,7 +67,8 @@ class Teacher:
 
     def __init__(self, swarm: WireSwarm, url: str) -> None:
         self.swarm = swarm
-        self.client = swarm.add(Probe(url))
+        self.client = Probe(url)
+        swarm.add(self.client)
         c = self.client
         wait_for_panels([c])
         deadline = time.monotonic() + 30.0
@@ -143,7 +144,7 @@ def measure(pid: int, viewers: list[WireClient], probes: list[Probe], teacher: T
     drag = np.array([x for p in probes for x in drag_latency(teacher.sent, p.spring_shown)])
     d_med = f"{1e3 * np.median(drag):4.0f}" if drag.size else " n/a"
     d_p90 = f"{1e3 * np.percentile(drag, 90):4.0f}" if drag.size else " n/a"
-    own = np.array(drag_latency(teacher.sent, teacher.client.spring_shown))  # on the teacher's own page
+    own = np.array(drag_latency(teacher.sent, teacher.client.spring_shown), dtype=float)  # on the teacher's own page
     t_med = f"{1e3 * np.median(own):4.0f}" if own.size else " n/a"
     return (
         f"{len(viewers):>7d} {cpu:7.0f} {rss_mb(pid):7.0f}   {np.percentile(fps, 10):5.1f} / {np.median(fps):5.1f}"

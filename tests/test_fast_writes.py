@@ -25,7 +25,12 @@ def _sent(server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) -> list[An
     """Every message queued on the server from now on."""
     sent: list[Any] = []
     queue = server._websock_server.queue_message
-    monkeypatch.setattr(server._websock_server, "queue_message", lambda m: (sent.append(m), queue(m))[1])
+
+    def record(message: Any) -> None:
+        sent.append(message)
+        queue(message)
+
+    monkeypatch.setattr(server._websock_server, "queue_message", record)
     return sent
 
 
