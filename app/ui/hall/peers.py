@@ -28,7 +28,7 @@ from typing import Any
 from app.ui.modes.class_seats import RoomError
 
 #: What one process may ask of another's room.
-ROOM_OPERATIONS = ("seats", "waiting", "summary", "rows", "ever", "samples", "lead", "tell", "frame", "runs")
+ROOM_OPERATIONS = ("seats", "summary", "ever", "lead", "tell", "frame", "runs")
 #: Seconds a call waits for its reply (and a connection for its handshake) unless told otherwise.
 CALL_TIMEOUT = 3.0
 #: Connections a desk serves at once (each process holds a few: the door's, the class view's, a spotlight's).
