@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import sys
 import threading
 import time
@@ -87,6 +88,7 @@ class Teacher:
         self.sent: list[float] = []  #: time.monotonic() of each drag move sent
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._jitter = random.Random(24)
 
     def start(self) -> None:
         self._stop.clear()
@@ -99,7 +101,7 @@ class Teacher:
             self._thread.join(5.0)
 
     def _drag(self) -> None:
-        """A 1 Hz pull, 0.5 s on and 0.5 s off, each pull a start, a few moves and an end."""
+        """A pull about once a second, 0.5 s on and 0.5-0.6 s off, each a start, a few moves and an end."""
         c, s = self.client, self.swarm
         x0 = (0.0, 0.0, 0.3)
         while not self._stop.is_set():
@@ -109,7 +111,7 @@ class Teacher:
                 s.drag(c, self.handle, "move", (0.05 * (k + 1), 0.0, 0.3))
                 time.sleep(0.1)
             s.drag(c, self.handle, "end")
-            self._stop.wait(0.5)
+            self._stop.wait(0.5 + self._jitter.uniform(0.0, 0.1))  # no phase lock with the 30 Hz rounds
 
 
 def drag_latency(sent: list[float], moves: list[float]) -> list[float]:

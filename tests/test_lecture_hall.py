@@ -109,7 +109,7 @@ def test_a_camera_translation_is_what_the_setter_does(hall: viser.ViserServer, s
 def test_one_wake_holds_a_rounds_messages_until_its_end(hall: viser.ViserServer, swarm: WireSwarm) -> None:
     c, client = _one_client(hall, swarm)
     before = c.types["SetCameraPositionMessage"]
-    with shared_frames.one_wake([client]):
+    with shared_frames.one_wake(shared_frames.RoundBuffers([shared_frames.client_buffer(client)])):
         translate(client.camera, np.array([0.1, 0.0, 0.0]))
         time.sleep(0.3)  # held: nothing reaches the page inside the block
         assert c.types["SetCameraPositionMessage"] == before

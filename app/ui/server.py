@@ -109,7 +109,7 @@ class AppServer:
         self.wait_for_client = wait_for_client
         self._halt = threading.Event()
         self.server: viser.ViserServer | None = None
-        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene, self._connected_clients)
+        self.render_loop = RenderLoop(self.mode.sessions, self._watched, self.rates.scene, self._round_buffers)
         #: Re-loads the scenario's controller file when it is saved (sessions restart on it).
         choices = ControllerChoices.for_recording if replay is not None else ControllerChoices.for_scenario
         self.watcher = FileWatcher(choices(self.scenario).files)
@@ -125,12 +125,14 @@ class AppServer:
         lessons = list(self._lessons) if self._lessons is not None else _discover()
         robot = self.robot = self.robot or load_robot()
         start_lesson = _find_lesson(lessons, self.lesson_slug) if self.lesson_slug else None
-        shared_frames.install()
+        shared = shared_frames.install()
         hall = self.hall
         if hall is not None and isinstance(self.mode, LabMode):
             self.mode.join_hall(hall)
         with door.serving(hall.door if hall is not None else None):
             self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
+        if shared:
+            shared_frames.serve_first(server, self._drivers)
         try:
             server.gui.configure_theme(
                 titlebar_content=None,
@@ -139,7 +141,15 @@ class AppServer:
                 brand_color=(30, 90, 220),
             )
             stage = Stage(
-                server, self.scenario, robot, lessons, start_lesson, self.rates, self.wait_for_client, self.replay
+                server,
+                self.scenario,
+                robot,
+                lessons,
+                start_lesson,
+                self.rates,
+                self.wait_for_client,
+                self.replay,
+                self.render_loop.nudge,
             )
             self.mode.open(stage)
             if hall is not None:
@@ -222,8 +232,26 @@ class AppServer:
         self.stop()
 
     # -- clients ---------------------------------------------------------------------------------
-    def _connected_clients(self) -> list[viser.ClientHandle]:
-        return [] if self.server is None else list(self.server.get_clients().values())
+    def _round_buffers(self) -> shared_frames.RoundBuffers:
+        """What a render round writes to: the shared scene's buffer, the drivers' own (sent at once), the others'."""
+        server = self.server
+        if server is None:
+            return shared_frames.RoundBuffers()
+        clients = server.get_clients()
+        drivers = self._drivers()
+        ahead = [shared_frames.server_buffer(server)]
+        ahead += [shared_frames.client_buffer(clients[i]) for i in drivers if i in clients]
+        rest = [shared_frames.client_buffer(c) for i, c in clients.items() if i not in drivers]
+        return shared_frames.RoundBuffers([*ahead, *rest], prompt=ahead)
+
+    def _drivers(self) -> frozenset[int]:
+        """The browsers that drive a run (the unlocked teacher; everyone in open and lab mode)."""
+        return frozenset(
+            seat.client.client_id
+            for session in self.mode.sessions()
+            for seat in session.seats
+            if seat.client is not None and not seat.locked
+        )
 
     def _watched(self) -> bool:
         server = self.server

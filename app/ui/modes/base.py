@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -28,6 +28,7 @@ class Stage:
     rates: Rates  #: push rates of the render loop
     wait_for_client: bool  #: hold a shared simulation while no browser watches
     replay: SavedRun | None = None  #: a recording every session replays first (`scenario` is its scenario)
+    nudge: Callable[[], None] | None = None  #: starts the render loop's next round now (RenderLoop.nudge)
 
     def connected(self, client_id: int) -> bool:
         """Whether this browser is still connected."""

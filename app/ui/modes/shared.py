@@ -63,6 +63,9 @@ class SharedMode(ABC):
             replay=stage.replay,
         )
         session.runner.waiting = stage.wait_for_client
+        # One shared run: the driver's pull is drawn at once. Not in lab mode, where a round draws
+        # every seat and a class of pulls would multiply the rounds.
+        session.runner.on_pull = stage.nudge
         self._session = session
         self._furnish(stage, session)
         session.start()

@@ -310,6 +310,7 @@ class Commands:
             raise ConfigError(untrusted_file(scenario.controller, name))
         live = SimThread(scenario, tick=replay.tick, robot=replay.sim.robot, pacer=replay.pacer)
         live.waiting = replay.waiting
+        live.on_pull = replay.on_pull
         timeline = Timeline(live)
         note = f"**the recording** {name}: the translucent robot replays it in step with this run (until Reset)"
         timeline.keep_recording(replay.run.recording.data, f"the recording {name}", note)

@@ -104,6 +104,10 @@ class SimThread:
         self._last = time.perf_counter()
         self._pacer = pacer
         self._thread = None if pacer else threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
+        #: Called in the stepping thread once a snapshot holds a new pull of the handle (the render
+        #: loop's `nudge`: the pull is drawn now, not at the next frame); None: nobody asks.
+        self.on_pull: Callable[[], None] | None = None
+        self._pulled = False  #: drag() since the last snapshot
         self.snapshot = self._make_snapshot(0.0)
 
     # -- life cycle ----------------------------------------------------------------------------
@@ -171,6 +175,9 @@ class SimThread:
         self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
         if p_handle is None:
             self.post(self._release)
+        else:
+            self._pulled = True
+            self._wake.set()  # a tick now: the pull is in the next snapshot, not up to TICK later
 
     # -- commands (applied in the sim thread between two advances) -----------------------------
     def post(self, command: Callable[[], None]) -> None:
@@ -361,7 +368,11 @@ class SimThread:
             self._history.clear()
         self._last = now
         self._history.append((now, self.sim.t))
+        pulled, self._pulled = self._pulled, False
         self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
+        on_pull = self.on_pull
+        if pulled and on_pull is not None:
+            on_pull()
         spent = time.perf_counter() - now
         if self.backlog:  # commands left over by the drain budget: the next tick soon, even while idle
             return max(0.0, self.tick - spent)

@@ -11,17 +11,18 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
-
-import viser
+from collections.abc import Callable, Sequence
 
 from app.ui.session import Session
-from app.ui.wire.shared_frames import one_wake
+from app.ui.wire.shared_frames import RoundBuffers, one_wake
 
 #: A session whose render fails this many times in a row is no longer rendered.
 RENDER_FAILURES = 10
 #: Tracebacks printed at most (the count goes on in `errors`).
 PRINTED_ERRORS = 5
+#: A nudged round starts at least this fraction of a period after the last one began: a drag's
+#: moves at the pointer's rate cost at most twice the scene rate, never a round per move.
+NUDGE_GAP = 0.5
 
 
 class RenderLoop:
@@ -31,8 +32,9 @@ class RenderLoop:
         sessions: the live sessions now (asked every round).
         watched: whether any browser is connected.
         rate: rounds per second [Hz].
-        clients: the browsers connected now; what a round queues for them is sent after one wake of
-            viser's event loop (`shared_frames.one_wake`), not one per message.
+        buffers: the message buffers a round writes to (the server's, every browser's); what it
+            queues is sent after one wake of viser's event loop (`shared_frames.one_wake`), not one
+            per message.
     """
 
     def __init__(
@@ -40,14 +42,16 @@ class RenderLoop:
         sessions: Callable[[], Sequence[Session]],
         watched: Callable[[], bool],
         rate: float,
-        clients: Callable[[], Iterable[viser.ClientHandle]] = tuple,
+        buffers: Callable[[], RoundBuffers] = RoundBuffers,
     ) -> None:
         self._sessions = sessions
         self._watched = watched
-        self._clients = clients
+        self._buffers = buffers
         self.period = 1.0 / rate
         self.errors = 0  #: renders that raised, since the start
+        self.nudged = 0  #: rounds started early by a nudge, since the start
         self._halt = threading.Event()
+        self._nudged = threading.Event()
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
@@ -55,9 +59,15 @@ class RenderLoop:
         self._thread = threading.Thread(target=self._run, name="mm-lab-render", daemon=True)
         self._thread.start()
 
+    def nudge(self) -> None:
+        """Start the next round now, not at the next tick (a driver's pull is in a snapshot): the
+        teacher sees the spring in the frame after the pull, whatever the phase of the rounds."""
+        self._nudged.set()
+
     def stop(self, timeout: float = 2.0) -> None:
         """End the thread (waits at most `timeout` seconds for the round in progress)."""
         self._halt.set()
+        self._nudged.set()
         if self._thread is not None:
             self._thread.join(timeout)
 
@@ -66,11 +76,19 @@ class RenderLoop:
             start = time.perf_counter()
             try:
                 if self._watched():
-                    with one_wake(self._clients()):
+                    with one_wake(self._buffers()):
                         self.round(start)
             except Exception:
                 self._count_error()
-            self._halt.wait(max(0.0, self.period - (time.perf_counter() - start)))
+            self._pause(start)
+
+    def _pause(self, start: float) -> None:
+        """Until a period after `start`, or a nudge (but not before NUDGE_GAP of a period after it)."""
+        left = self.period - (time.perf_counter() - start)
+        if left > 0 and self._nudged.wait(left) and not self._halt.is_set():
+            self._halt.wait(max(0.0, NUDGE_GAP * self.period - (time.perf_counter() - start)))
+            self.nudged += 1
+        self._nudged.clear()
 
     def round(self, now: float) -> None:
         """Render every session once (a function of its own: no local outlives the round and keeps

@@ -22,13 +22,16 @@ and says so otherwise (then every viewer encodes its own frames, as before).
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import contextvars
 import inspect
 import sys
 import time
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator, Sequence
-from typing import Any
+from collections.abc import Callable, Collection, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import msgspec
 import viser
@@ -39,6 +42,8 @@ from viser.infra._async_message_buffer import AsyncMessageBuffer
 #: Encoded windows kept (a viewer more than this many windows behind encodes its own).
 KEPT = 32
 _PARAMETERS = ["websocket", "buffer", "client_id", "backlog_done_message"]
+#: The client whose producer runs in this task (FirstServed tells its waiters apart by it).
+_CLIENT: contextvars.ContextVar[int | None] = contextvars.ContextVar("mm_lab_client", default=None)
 
 
 class SharedWindows:
@@ -104,6 +109,7 @@ async def shared_producer(
     websocket: Any, buffer: AsyncMessageBuffer, client_id: int, backlog_done_message: Any = None
 ) -> None:
     """viser's producer loop, with the encoding of server-scope windows shared between viewers."""
+    _CLIENT.set(client_id)  # this task's context, and the flush waits its generator starts
     windows = windows_of(buffer)
     generator = buffer.window_generator(client_id, backlog_done_message=backlog_done_message)
     zstd = zstandard.ZstdCompressor(level=1)
@@ -139,15 +145,97 @@ def install() -> bool:
     return True
 
 
+class FirstServed(asyncio.Event):
+    """An asyncio.Event that wakes the waiting producers of `first()`'s clients before the others.
+
+    Every viewer's producer of the shared scene waits on the same two events of the server's buffer,
+    and asyncio wakes waiters in the order they began to wait: in a full room the teacher's frame
+    went out anywhere in the burst (at 120 viewers a median 19 ms after the round, the event loop
+    sending to everyone before it; benchmarks/bench_presenter.py). The teacher's goes first.
+    viser also sets these events from the render thread (`AsyncMessageBuffer.push`), as it does
+    with asyncio's own; `first` is asked only when more than one producer waits.
+    """
+
+    def __init__(self, first: Callable[[], Collection[int]]) -> None:
+        super().__init__()
+        self._first = first
+        self._waiting: dict[asyncio.Future[bool], int | None] = {}  #: what wait() parks, in order
+
+    async def wait(self) -> Literal[True]:
+        """Until set (as asyncio.Event.wait)."""
+        if self.is_set():
+            return True
+        future: asyncio.Future[bool] = asyncio.get_running_loop().create_future()
+        self._waiting[future] = _CLIENT.get()
+        try:
+            await future
+            return True
+        finally:
+            del self._waiting[future]
+
+    def set(self) -> None:
+        """Set, and wake the first-served clients' waiters, then the others'."""
+        if self.is_set():
+            return
+        super().set()  # the flag (its own waiters: none, wait() parks here)
+        waiting = list(self._waiting.items())
+        first = self._first() if len(waiting) > 1 else ()
+        ahead = [f for f, client in waiting if client in first]
+        behind = [f for f, client in waiting if client not in first]
+        for future in ahead + behind:
+            if not future.done():
+                future.set_result(True)
+
+    def wake_first(self) -> None:
+        """Wake only the first-served clients' waiters (the flag stays as it is): a flush for the teacher."""
+        first = self._first()
+        for future, client in list(self._waiting.items()):
+            if client in first and not future.done():
+                future.set_result(True)
+
+
+def serve_first(server: viser.ViserServer, first: Callable[[], Collection[int]]) -> None:
+    """Have the shared scene's frames reach `first()`'s clients (the teacher) before the rest of a room."""
+    buffer = server_buffer(server)
+    old = (buffer.message_event, buffer.flush_event)
+    buffer.message_event, buffer.flush_event = FirstServed(first), FirstServed(first)
+    for event in old:  # a producer already parked on the old ones wakes and parks on the new
+        with contextlib.suppress(RuntimeError):
+            buffer.event_loop.call_soon_threadsafe(event.set)
+
+
+def server_buffer(server: viser.ViserServer) -> AsyncMessageBuffer:
+    """The server-scope ("broadcast") buffer: the shared scene's messages."""
+    return server._websock_server._broadcast_buffer
+
+
+def client_buffer(client: viser.ClientHandle) -> AsyncMessageBuffer:
+    """A client's own buffer: its camera and panel."""
+    return client._websock_connection.get_message_buffer()
+
+
+@dataclass(frozen=True)
+class RoundBuffers:
+    """The buffers a render round writes to, woken at its end in this order; `prompt`'s are sent at once.
+
+    viser's producer waits window_duration_sec (1/60 s) after each window to gather more; a round is
+    one window already, and for the teacher's page that wait held the frame of a drag up to 17 ms.
+    The other viewers keep viser's wait: their sends stay spread out, not one burst.
+    """
+
+    buffers: Sequence[AsyncMessageBuffer] = ()
+    prompt: Sequence[AsyncMessageBuffer] = ()
+
+
 @contextlib.contextmanager
-def one_wake(clients: Iterable[viser.ClientHandle]) -> Iterator[None]:
-    """Hold what is queued for `clients` meanwhile, then wake viser's event loop once for all of them.
+def one_wake(round_buffers: RoundBuffers) -> Iterator[None]:
+    """Hold what is queued in the round's buffers meanwhile, then wake viser's event loop once for all.
 
     Each message queued outside an atomic block wakes the event loop (a write to its self-pipe, and
     the GIL handed over), and a render round queues a camera move and panel updates for every
     viewer: one wake per message was a fifth of the server's time at 60 viewers.
     """
-    buffers = [client._websock_connection.get_message_buffer() for client in clients]
+    buffers = round_buffers.buffers
     for buffer in buffers:
         buffer.atomic_start()
     try:
@@ -160,10 +248,18 @@ def one_wake(clients: Iterable[viser.ClientHandle]) -> Iterator[None]:
                 if buffer.atomic_counter == 0:
                     ready.append(buffer)
         if ready:
+            woken = {id(b) for b in ready}  # by identity: a buffer is a dataclass, == compares its contents
+            prompt = [b for b in round_buffers.prompt if id(b) in woken]
             with contextlib.suppress(RuntimeError):  # the event loop closed (the server stopped)
-                ready[0].event_loop.call_soon_threadsafe(_set_all, ready)
+                ready[0].event_loop.call_soon_threadsafe(_set_all, ready, prompt)
 
 
-def _set_all(buffers: list[AsyncMessageBuffer]) -> None:
+def _set_all(buffers: list[AsyncMessageBuffer], prompt: list[AsyncMessageBuffer]) -> None:
     for buffer in buffers:
         buffer.message_event.set()
+    for buffer in prompt:
+        flush = buffer.flush_event
+        if isinstance(flush, FirstServed):
+            flush.wake_first()  # the server's buffer: only the teacher's producer skips the wait
+        else:
+            flush.set()
