@@ -16,7 +16,8 @@ hall/           a lab on several processes behind one URL (`--processes`): the d
                 started (siblings.py), requests between them (peers.py) and a room of seats asked across
                 (room.py: the class view sees, leads and spotlights every seat)
 wire/           the fan-out to viewers: RenderLoop (render_loop.py: every live session at the scene rate,
-                one wake per round), the shared scene's frames encoded once (shared_frames.py; one_wake),
+                one wake per round, a round at once when the teacher pulls: nudge), the shared scene's
+                frames encoded once and the teacher's sent first (shared_frames.py; one_wake, FirstServed),
                 rates that adapt to the room (rota.py: viewers' cameras and locked panels in turn)
 panel/          the control panel: Panels and its tabs (panels.py; each declared setting's widget:
                 setting_widgets.py; fixed texts: panel_text.py), the Run tab made in one place (run_tab.py)

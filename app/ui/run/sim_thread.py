@@ -104,9 +104,7 @@ class SimThread:
         self._last = time.perf_counter()
         self._pacer = pacer
         self._thread = None if pacer else threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
-        #: Called in the stepping thread once a snapshot holds a new pull of the handle (the render
-        #: loop's `nudge`: the pull is drawn now, not at the next frame); None: nobody asks.
-        self.on_pull: Callable[[], None] | None = None
+        self.on_pull: Callable[[], None] | None = None  #: called once a snapshot holds a new pull (RenderLoop.nudge)
         self._pulled = False  #: drag() since the last snapshot
         self.snapshot = self._make_snapshot(0.0)
 
@@ -173,11 +171,10 @@ class SimThread:
         if offset is not None:
             self._drag_offset = (float(offset[0]), float(offset[1]))
         self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
+        self._pulled = p_handle is not None
         if p_handle is None:
             self.post(self._release)
-        else:
-            self._pulled = True
-            self._wake.set()  # a tick now: the pull is in the next snapshot, not up to TICK later
+        self._wake.set()  # a tick now: the pull is in the next snapshot, not up to TICK later
 
     # -- commands (applied in the sim thread between two advances) -----------------------------
     def post(self, command: Callable[[], None]) -> None:
@@ -370,9 +367,8 @@ class SimThread:
         self._history.append((now, self.sim.t))
         pulled, self._pulled = self._pulled, False
         self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
-        on_pull = self.on_pull
-        if pulled and on_pull is not None:
-            on_pull()
+        if pulled and self.on_pull is not None:
+            self.on_pull()
         spent = time.perf_counter() - now
         if self.backlog:  # commands left over by the drain budget: the next tick soon, even while idle
             return max(0.0, self.tick - spent)
