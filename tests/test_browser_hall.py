@@ -3,7 +3,8 @@
 Debian Chromium on SwiftShader, driven by playwright. Two students open the lab's one URL: one is
 served there, the other is sent on to process 1 (a 307 the browser follows), where its seat runs;
 that student names themselves and reloads, and gets the same seat back from process 1 (the seat
-token is kept per origin, and the reload goes to the address the page is at). Set
+token is kept per origin, and the reload goes to the address the page is at). Then process 1 is
+killed: it is started again on its port, and the page reconnects there to a new seat. Set
 MM_LAB_SCREENSHOT_DIR to keep the screenshot (hall.png).
 """
 
@@ -33,7 +34,7 @@ RATES = Rates(scene=10.0, camera=5.0, plots=3.0, paths=1.0, status=3.0)
 wait_for = functools.partial(polling.wait_for, timeout=TIMEOUT, poll=0.1)
 
 
-def test_the_one_url_shares_pages_out_and_a_reload_stays_with_its_process() -> None:
+def test_the_one_url_shares_pages_out_a_reload_stays_and_a_dead_process_comes_back() -> None:
     lab = AppServer(Scenario(), port=0, lessons=[], mode="lab", rates=RATES, processes=2).start()
     errors: list[str] = []
     try:
@@ -68,6 +69,16 @@ def test_the_one_url_shares_pages_out_and_a_reload_stays_with_its_process() -> N
             (after,) = far_rows(room)
             assert (after.number, after.name) == (before.number, "Ada") and after.t >= before.t
             assert sim_time(here, TIMEOUT) > 0.0  # the student served by process 0 runs on
+            # process 1 dies (a crash, an out-of-memory kill): it is started again on its port and
+            # the page, which keeps retrying its address, gets a new seat there; process 0's runs on
+            t_here = sim_time(here, TIMEOUT)
+            lab.hall.siblings[0].process.kill()
+            wait_for(lambda: lab.hall is not None and lab.hall.restarts == 1, what="process 1 started again")
+            (room,) = lab.hall.rooms()
+            wait_for(lambda: len(far_rows(room)) == 1, what="the page's new seat on process 1")
+            there.get_by_text("Your own simulation").first.wait_for(timeout=TIMEOUT * 1000)
+            wait_for(lambda: sim_time(there, TIMEOUT) > 0.5, what="its new run going")
+            assert f":{port1}/" in there.url and sim_time(here, TIMEOUT) > t_here
             shots = os.environ.get("MM_LAB_SCREENSHOT_DIR")
             if shots:
                 Path(shots).mkdir(parents=True, exist_ok=True)

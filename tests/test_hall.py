@@ -31,6 +31,7 @@ from app.sim.scenario import Scenario
 from app.ui.hall.door import PENDING_SECONDS, Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
 from app.ui.hall.room import RemoteRoom
+from app.ui.hall.siblings import START_SECONDS
 from app.ui.panel.link_panel import LINK_LABEL
 from app.ui.server import AppServer
 
@@ -292,3 +293,22 @@ def test_a_process_that_stops_answering_never_freezes_the_class_view(hall: AppSe
     finally:
         hall.hall._rooms = rooms
         silent.close()
+
+
+def test_a_lab_process_that_dies_is_started_again_on_its_port(hall: AppServer, swarm: WireSwarm) -> None:
+    """Last in this module: it kills process 1 (what an out-of-memory kill or a crash would do)."""
+    assert hall.hall is not None
+    lab = hall.hall
+    port1 = lab.ports[1]
+    (student,) = _join(swarm, port1, 1)
+    dead = lab.siblings[0].process
+    dead.kill()
+    wait_for(lambda: student.closed is not None, what="the student's page losing its process")
+    wait_for(lambda: lab.restarts == 1, timeout=START_SECONDS + 60.0, what="process 1 started again")
+    fresh = lab.siblings[0].process
+    assert fresh.pid != dead.pid and fresh.is_alive() and lab.ports[1] == port1  # the same port: pages reconnect
+    (again,) = _join(swarm, port1, 1)  # a page on that port gets a seat again
+    (room,) = lab.rooms()
+    wait_for(lambda: len(far_rows(room)) == 1, what="the class view's line to the new process")
+    wait_for(lambda: lab.counts[1] == 1.0, what="the door counting its seat")
+    assert again.closed is None

@@ -82,6 +82,8 @@ def test_a_reloaded_lab_page_gets_its_run_back_and_forged_tokens_get_nothing(swa
 
         forged = _page(swarm, app)  # a stranger's made-up token: a run of its own, a token of its own
         assert _hello(swarm, forged, new_token()) != token and len(mode.holds) == 1
+        wait_for(lambda: "no longer on the server" in forged.shown_text(), what="the page told its run is gone")
+        assert "no longer on the server" not in first.shown_text()  # a first visit is not told anything
 
         back = _page(swarm, app)  # the same tab, reloaded
         assert _hello(swarm, back, token) == token
@@ -117,7 +119,8 @@ def test_a_held_lab_seat_is_freed_after_its_hold(swarm: WireSwarm) -> None:
         swarm.disconnect([first])
         wait_for(lambda: not app.clients() and len(mode.holds) == 0 and runner._halt.is_set(), what="the hold over")
         late = _page(swarm, app)
-        assert _hello(swarm, late, token) != token  # too late: a run of its own
+        assert _hello(swarm, late, token) != token  # too late: a run of its own, and told so
+        wait_for(lambda: "longer than 0.00833333 minutes" in late.shown_text(), what="why the run starts anew")
         assert mode.by_client[max(app.clients())].runner is not runner
     finally:
         app.stop()

@@ -50,6 +50,11 @@ TEACHER_FOLDER = "Teacher: open the class view"
 NAME_LABEL = "your name"
 #: What a student whose page reloaded is told (numbers only).
 WELCOME_BACK = "welcome back: your run continues from t = {t:.1f} s with its settings and history"
+#: What a page is told that comes back to a run this server no longer holds.
+RUN_GONE = (
+    "your earlier run is no longer on the server (it was restarted, or the tab was away longer than "
+    "{minutes:g} minutes): this is a new run"
+)
 
 
 class TeacherBox:
@@ -246,6 +251,9 @@ class LabMode:
             self._tokens[cid] = kept
         client.gui.add_html(keep_token_html(kept))
         if held is None:
+            seat = session.seats[0] if session is not None and session.seats else None
+            if token and isinstance(seat, Seat):  # the page had a run here: say why it starts anew
+                seat.notify(RUN_GONE.format(minutes=self.holds.seconds / 60.0), warning=True)
             return
         if session is None:  # left again meanwhile: keep holding the run
             self.holds.hold(token, held)
