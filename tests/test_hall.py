@@ -20,6 +20,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+import numpy as np
 import polling
 import pytest
 from live_app import far_rows, lab_mode
@@ -30,10 +31,11 @@ from app.sim import controller_files
 from app.sim.scenario import Scenario
 from app.ui.hall.door import PENDING_SECONDS, Door
 from app.ui.hall.peers import PeerDesk, PeerError, PeerLink, new_key
-from app.ui.hall.room import RemoteRoom
+from app.ui.hall.room import RemoteRoom, RemoteSpot
 from app.ui.hall.siblings import START_SECONDS
 from app.ui.panel.link_panel import LINK_LABEL
 from app.ui.server import AppServer
+from app.ui.view.plots import WINDOW
 
 wait_for = functools.partial(polling.wait_for, timeout=30.0, poll=0.05)
 SOLUTIONS = Path(__file__).resolve().parents[1] / "lessons" / "exercises" / "solutions"
@@ -227,6 +229,11 @@ def test_a_class_on_two_processes_is_one_class(hall: AppServer, swarm: WireSwarm
     wait_for(lambda: spot.runner.current().t > t0 + 0.3, what="the spotlit run's frames arriving")
     frames = own.frames
     wait_for(lambda: own.frames > frames + 5, what="the teacher's scene redrawn from them")
+    assert isinstance(spot, RemoteSpot)
+    wait_for(lambda: spot.tails >= 3, what="rows sent as tails after the first window")
+    rows, _ = spot.view(spot.current()).windows(WINDOW)
+    steps = np.diff(rows[:, 0])  # the window put together from tails: every row once, in order
+    assert rows.shape[0] > 10 and np.allclose(steps, Scenario().log_dt, atol=1e-9), steps
     told = [c for c in far if any("showing your run" in n.get("body", "") for n in c.notifications)]
     assert len(told) == 1  # the student shown is told, on their own process
     swarm.set_value(teacher, spot_box, "(your own run)")

@@ -108,10 +108,12 @@ class LocalRoom:
                 note.remove()
         return record is not None
 
-    def frame(self, number: int, seconds: float | None) -> tuple[Snapshot, Any, Any] | None:
-        """The spotlight's frame of a seat (None: not here any more)."""
+    def frame(
+        self, number: int, seconds: float | None, since: tuple[int, float] | None = None
+    ) -> tuple[Snapshot, Any, Any, bool] | None:
+        """The spotlight's frame of a seat (None: not here any more); `since`: see `seat_frame`."""
         record = self._seat(number)
-        return None if record is None else seat_frame(record, seconds)
+        return None if record is None else seat_frame(record, seconds, since)
 
     def runs(self, numbers: Sequence[int] | None = None) -> list[tuple[str, bytes]]:
         """The connected seats' recordings (these numbers only, if given; one that cannot be read is left out)."""
@@ -189,6 +191,14 @@ class _Frame:
         return self._rows, self._twin_rows
 
 
+def _last_seconds(rows: np.ndarray, seconds: float) -> np.ndarray:
+    """The rows of the last `seconds` of simulated time (as `Recorder.window` cuts them)."""
+    if not rows.shape[0]:
+        return rows
+    t = rows[:, 0]
+    return rows[int(np.searchsorted(t, t[-1] - seconds)) :]
+
+
 class RemoteSpot:
     """A seat of another process in the teacher's scene and charts (what `Session.render` reads of a session).
 
@@ -199,12 +209,13 @@ class RemoteSpot:
 
     def __init__(self, link: PeerLink, number: int, seconds: float) -> None:
         self.link, self.number, self.seconds = link, number, seconds
-        first = self._fetch(seconds)
+        first = self._fetch(seconds, None)
         if first is None:
             link.close()
             raise PeerError(f"seat {number} is not in that lab process any more")
-        snap, rows, twin_rows = first
+        snap, rows, twin_rows, _ = first
         self._latest = _Frame(snap, rows, twin_rows)
+        self.tails = 0  #: row fetches answered with only the rows after those held (tests)
         self._stop = threading.Event()
         self.runner, self.commands = self, self  # Session.render: shown.runner.current(), shown.commands.timeline
         self.timeline = self
@@ -225,8 +236,25 @@ class RemoteSpot:
         self._stop.set()
         self.link.close()
 
-    def _fetch(self, seconds: float | None) -> tuple[Snapshot, Any, Any] | None:
-        return self.link.call("frame", self.number, seconds, timeout=1.0)  # type: ignore[no-any-return]
+    def _fetch(self, seconds: float | None, since: tuple[int, float] | None) -> tuple[Snapshot, Any, Any, bool] | None:
+        return self.link.call("frame", self.number, seconds, since, timeout=1.0)  # type: ignore[no-any-return]
+
+    def _since(self) -> tuple[int, float] | None:
+        """(generation, t) of the newest row held: what a tail must continue."""
+        last = self._latest
+        rows = last._rows
+        return None if rows is None or not rows.shape[0] else (last.snap.generation, float(rows[-1, 0]))
+
+    def _merged(self, snap: Snapshot, rows: Any, twin_rows: Any, tail: bool) -> _Frame:
+        """The frame to draw: a whole window as it came, or a tail after the rows held (kept to `seconds`)."""
+        last = self._latest
+        if not tail:
+            return _Frame(snap, rows, twin_rows)
+        self.tails += 1
+        twin = twin_rows
+        if snap.twin is not None and last._twin_rows is not None and twin_rows is not None:
+            twin = _last_seconds(np.concatenate([last._twin_rows, twin_rows]), self.seconds)
+        return _Frame(snap, _last_seconds(np.concatenate([last._rows, rows]), self.seconds), twin)
 
     def _run(self) -> None:
         k = misses = 0
@@ -234,7 +262,7 @@ class RemoteSpot:
             k += 1
             with_rows = k % SPOT_ROWS_EVERY == 0
             try:
-                got = self._fetch(self.seconds if with_rows else None)
+                got = self._fetch(self.seconds, self._since()) if with_rows else self._fetch(None, None)
             except PeerError:
                 misses += 1
                 if misses < SPOT_MISSES:  # a busy moment of its process: keep the last frame
@@ -244,6 +272,9 @@ class RemoteSpot:
                 self.close()
                 return
             misses = 0
-            snap, rows, twin_rows = got
-            last = self._latest
-            self._latest = _Frame(snap, rows if with_rows else last._rows, twin_rows if with_rows else last._twin_rows)
+            snap, rows, twin_rows, tail = got
+            if with_rows:
+                self._latest = self._merged(snap, rows, twin_rows, tail)
+            else:
+                last = self._latest
+                self._latest = _Frame(snap, last._rows, last._twin_rows)

@@ -52,16 +52,32 @@ def lead_record(record: SeatRecord, kind: str, arg: str) -> None:
     session.commands.guard(actions[kind])()
 
 
-def seat_frame(record: SeatRecord, seconds: float | None) -> tuple[Snapshot, np.ndarray | None, np.ndarray | None]:
-    """What the spotlight draws of a seat: its snapshot (no recorders in it) and, if asked, its rows' window."""
+def seat_frame(
+    record: SeatRecord, seconds: float | None, since: tuple[int, float] | None = None
+) -> tuple[Snapshot, np.ndarray | None, np.ndarray | None, bool]:
+    """What the spotlight draws of a seat: its snapshot (no recorders in it) and, if asked, its rows' window.
+
+    `since` = (generation, t) of the newest row the asker holds: when this window continues it (same
+    run, at the present, that row still in it), only the rows after t come, and the last item is True
+    (a tail); otherwise the whole window (False): 0.3 s of rows a fetch (30 rows, 13 kB), not 20 s (0.85 MB).
+    """
     session = record.session
     view = session.commands.timeline.view(session.runner.current())
     rows, twin_rows = view.windows(seconds) if seconds else (None, None)
     snap = view.snap
+    tail = rows is not None and since is not None and since[0] == snap.generation and view.held is None
+    if tail:
+        assert rows is not None and since is not None
+        k = int(np.searchsorted(rows[:, 0], since[1], side="right"))
+        tail = k > 0 and abs(float(rows[k - 1, 0]) - since[1]) < 1e-9
+        if tail:
+            rows = rows[k:]
+            if twin_rows is not None and snap.twin is not None:  # a twin runs in lockstep: its rows too
+                twin_rows = twin_rows[twin_rows[:, 0] > since[1]]
     twin = snap.twin
     if twin is not None:  # its recorder stays here: the twin's rows travel with the frame
         twin = dataclasses.replace(twin, recorder=None)  # type: ignore[arg-type]
-    return dataclasses.replace(snap, twin=twin, replay=None), rows, twin_rows
+    return dataclasses.replace(snap, twin=twin, replay=None), rows, twin_rows, tail
 
 
 def seat_file(record: SeatRecord) -> tuple[str, bytes]:
