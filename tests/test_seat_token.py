@@ -101,6 +101,8 @@ def test_a_reloaded_lab_page_gets_its_run_back_and_forged_tokens_get_nothing(swa
 
         twin = _page(swarm, app)  # a second tab that copied the token while its seat is connected
         assert _hello(swarm, twin, token) != token
+        time.sleep(0.5)  # what the server sends with the token has arrived by then
+        assert "no longer on the server" not in twin.shown_text()  # that run is connected, not gone
         assert mode.by_client[cid].runner is session.runner
         assert mode.by_client[max(app.clients())].runner is not session.runner
         assert len(mode.holds) == 0
@@ -120,7 +122,7 @@ def test_a_held_lab_seat_is_freed_after_its_hold(swarm: WireSwarm) -> None:
         wait_for(lambda: not app.clients() and len(mode.holds) == 0 and runner._halt.is_set(), what="the hold over")
         late = _page(swarm, app)
         assert _hello(swarm, late, token) != token  # too late: a run of its own, and told so
-        wait_for(lambda: "longer than 0.00833333 minutes" in late.shown_text(), what="why the run starts anew")
+        wait_for(lambda: "no longer on the server" in late.shown_text(), what="why the run starts anew")
         assert mode.by_client[max(app.clients())].runner is not runner
     finally:
         app.stop()

@@ -35,7 +35,8 @@ async def _park(event: shared_frames.FirstServed, client: int, woken: list[int])
 
 
 async def _parked(first: set[int], clients: list[int]) -> tuple[shared_frames.FirstServed, list[int], list[Any]]:
-    event, woken = shared_frames.FirstServed(lambda: first), list[int]()
+    event, woken = shared_frames.FirstServed(), list[int]()
+    event.first = frozenset(first)
     tasks = [asyncio.create_task(_park(event, c, woken)) for c in clients]
     for _ in range(3):
         await asyncio.sleep(0)  # every task parked on the event
@@ -51,6 +52,18 @@ def test_first_served_wakes_the_teachers_producer_before_the_class() -> None:
         return woken
 
     assert asyncio.run(run()) == [7, 1, 2, 3, 4, 5]  # the teacher, then the class in the order it waited
+
+
+def test_a_waiter_gone_meanwhile_never_stops_the_others_being_woken() -> None:
+    async def run() -> list[int]:
+        event, woken, tasks = await _parked({2}, [1, 2, 3])
+        waiting = list(event._waiting)
+        waiting[0].cancel()  # client 1's producer cancelled (it left) before its task ran again
+        event.set()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        return woken
+
+    assert asyncio.run(run()) == [2, 3]
 
 
 def test_first_served_is_asyncios_order_when_nobody_is_first() -> None:
@@ -155,8 +168,8 @@ def test_the_unlocked_teacher_is_served_first_and_a_pull_is_drawn_at_once(swarm:
         assert buffers.buffers[0] is server_buffer and buffers.buffers[1] is teacher_buffer
         assert len(buffers.prompt) == 2 and buffers.prompt[1] is teacher_buffer  # the class keeps viser's wait
         assert len(buffers.buffers) == 12
-        assert isinstance(server_buffer.message_event, shared_frames.FirstServed)
-        assert isinstance(server_buffer.flush_event, shared_frames.FirstServed)
+        for event in (server_buffer.message_event, server_buffer.flush_event):
+            assert isinstance(event, shared_frames.FirstServed) and event.first == {driver}
 
         wait_for(lambda: any(n.startswith("/drag") or "handle" in n for n in teacher.nodes), what="a drag handle")
         handle = next(n for n in teacher.nodes if n.startswith("/drag") or "handle" in n)
@@ -164,7 +177,7 @@ def test_the_unlocked_teacher_is_served_first_and_a_pull_is_drawn_at_once(swarm:
         swarm.drag(teacher, handle, "start", (0.0, 0.0, 0.3))
         swarm.drag(teacher, handle, "move", (0.2, 0.0, 0.3))
         wait_for(lambda: teacher.springs > 0, what="the spring on the teacher's page")
-        assert app.render_loop.nudged > nudged  # drawn in a round the pull started
+        wait_for(lambda: app.render_loop.nudged > nudged, what="a round the pull started")
         swarm.drag(teacher, handle, "end")
         assert app.render_loop.errors == 0
     finally:

@@ -39,6 +39,7 @@ from app.ui.hall.hall import Hall
 from app.ui.hall.siblings import SiblingPlan
 from app.ui.modes import Mode, Stage, make_mode
 from app.ui.modes.lab import LabMode
+from app.ui.modes.shared import SharedMode
 from app.ui.panel.lock import default_mode
 from app.ui.run.controller_choices import ControllerChoices
 from app.ui.run.controller_watch import FileWatcher
@@ -132,7 +133,7 @@ class AppServer:
         with door.serving(hall.door if hall is not None else None):
             self.server = server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         if shared:
-            shared_frames.serve_first(server, self._drivers)
+            shared_frames.serve_first(server)
         try:
             server.gui.configure_theme(
                 titlebar_content=None,
@@ -233,16 +234,20 @@ class AppServer:
 
     # -- clients ---------------------------------------------------------------------------------
     def _round_buffers(self) -> shared_frames.RoundBuffers:
-        """What a render round writes to: the shared scene's buffer, the drivers' own (sent at once), the others'."""
+        """What a render round writes to: every browser's buffer; with one shared run (presenter, open
+        mode) also the shared scene's, and the drivers' are served first and sent at once."""
         server = self.server
         if server is None:
             return shared_frames.RoundBuffers()
         clients = server.get_clients()
+        if not isinstance(self.mode, SharedMode):  # lab mode: each seat's scene is its own, all drive
+            return shared_frames.RoundBuffers([shared_frames.client_buffer(c) for c in clients.values()])
         drivers = self._drivers()
-        ahead = [shared_frames.server_buffer(server)]
-        ahead += [shared_frames.client_buffer(clients[i]) for i in drivers if i in clients]
+        ahead = [shared_frames.client_buffer(clients[i]) for i in drivers if i in clients]
         rest = [shared_frames.client_buffer(c) for i, c in clients.items() if i not in drivers]
-        return shared_frames.RoundBuffers([*ahead, *rest], prompt=ahead)
+        shared = shared_frames.server_buffer(server)
+        prompt = [shared, *ahead] if shared_frames.set_first(server, drivers) else ahead
+        return shared_frames.RoundBuffers([shared, *ahead, *rest], prompt=prompt)
 
     def _drivers(self) -> frozenset[int]:
         """The browsers that drive a run (the unlocked teacher; everyone in open and lab mode)."""

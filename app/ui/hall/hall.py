@@ -20,7 +20,6 @@ from collections.abc import Callable, Sequence
 from typing import Any
 from urllib.parse import urlsplit, urlunsplit
 
-from app.errors import MMLabError
 from app.ui.hall.door import Door
 from app.ui.hall.peers import PeerDesk, new_key
 from app.ui.hall.room import LocalRoom, RemoteRoom
@@ -32,6 +31,8 @@ COUNT_EVERY = 0.5
 WATCH_EVERY = 1.0
 #: Waits between attempts to start an exited sibling again [s]: doubling up to the last.
 RESTART_BACKOFF = (1.0, 60.0)
+#: A sibling that ran this long before it exited is started again at once [s] (no crash loop).
+STABLE_SECONDS = 60.0
 
 
 class Hall:
@@ -54,6 +55,7 @@ class Hall:
         self._plan: Callable[[int, int], SiblingPlan] | None = None  #: process 0: how siblings start
         self._port = 0  #: process 0's web port (once its siblings started)
         self._siblings_lock = threading.Lock()  #: a restart's swap against close()
+        self._starting: Any = None  #: the process a restart is waiting for (multiprocessing.Process)
         self.restarts = 0  #: siblings started again after they exited (tests, the terminal)
 
     @property
@@ -103,49 +105,65 @@ class Hall:
             self.door.set_ports([p for p, _ in table])
 
     def connect(self, table: Sequence[tuple[int, tuple[str, int]]]) -> None:
-        """Lines to every other process's desk: table[k] = (its web port, its desk's address)."""
+        """Lines to every other process's desk: table[k] = (its web port, its desk's address); the
+        lines to a process whose place did not change are kept (calls in flight go on)."""
         self._door_port = int(table[0][0]) if table else None
-        old, self._rooms = (
-            self._rooms,
-            [
-                RemoteRoom(tuple(address), self.key, port)  # type: ignore[arg-type]
-                for k, (port, address) in enumerate(table)
-                if k != self.index
-            ],
-        )
-        for room in old:
+        kept = {(tuple(r.address), r.port): r for r in self._rooms}
+        rooms = []
+        for k, (port, address) in enumerate(table):
+            if k != self.index:
+                room = kept.pop((tuple(address), port), None)
+                rooms.append(room if room is not None else RemoteRoom(tuple(address), self.key, port))  # type: ignore[arg-type]
+        self._rooms = rooms
+        for room in kept.values():
             room.close()
 
     def _watch(self) -> None:
-        """Process 0: start a sibling that exited again, on its port (its students' pages reconnect there)."""
-        wait = {k: RESTART_BACKOFF[0] for k in range(1, self.count)}
-        next_try = dict.fromkeys(wait, 0.0)
+        """Process 0: start a sibling that exited again, on its port (its students' pages reconnect there);
+        one that exits again within STABLE_SECONDS waits RESTART_BACKOFF, doubling, before the next try."""
+        backoff = dict.fromkeys(range(1, self.count), RESTART_BACKOFF[0])
+        started = dict.fromkeys(backoff, time.monotonic())
+        due: dict[int, float] = {}  #: siblings found exited: when to try starting each
         while not self._halt.wait(WATCH_EVERY):
             for i, s in enumerate(list(self.siblings)):
-                k = i + 1
-                if s.process.is_alive() or time.monotonic() < next_try[k] or self._halt.is_set():
+                k, now = i + 1, time.monotonic()
+                if s.process.is_alive():
+                    continue
+                if k not in due:
+                    print(
+                        f"mm-lab: lab process {k} (port {s.port}) exited (code {s.process.exitcode}); "
+                        "its students lost their runs; starting it again",
+                        file=sys.stderr,
+                    )
+                    stable = now - started[k] >= STABLE_SECONDS
+                    backoff[k] = RESTART_BACKOFF[0] if stable else backoff[k]
+                    due[k] = now if stable else now + backoff[k]
+                if now < due[k] or self._halt.is_set():
                     continue
                 if self._restart(i, s):
-                    wait[k] = RESTART_BACKOFF[0]
+                    started[k] = time.monotonic()
+                    del due[k]
                 else:
-                    next_try[k] = time.monotonic() + wait[k]
-                    wait[k] = min(2.0 * wait[k], RESTART_BACKOFF[1])
+                    due[k] = time.monotonic() + backoff[k]
+                backoff[k] = min(2.0 * backoff[k], RESTART_BACKOFF[1])
 
     def _restart(self, i: int, dead: Sibling) -> bool:
         """Start sibling i + 1 again in place of `dead`; False (said why) if it did not start."""
         k, plan = i + 1, self._plan
         assert plan is not None
-        print(
-            f"mm-lab: lab process {k} (port {dead.port}) exited (code {dead.process.exitcode}); "
-            "its students lost their runs; starting it again",
-            file=sys.stderr,
-        )
-        dead.stop(0.5)
-        process, conn = spawn_sibling(plan(k, dead.port))
         try:
-            fresh = await_sibling(k, process, conn, time.monotonic() + START_SECONDS)
-        except MMLabError as exc:
-            print(f"mm-lab: {exc}; trying again later", file=sys.stderr)
+            dead.stop(0.5)
+            with self._siblings_lock:
+                if self._halt.is_set():
+                    return True
+                process, conn = spawn_sibling(plan(k, dead.port))
+                self._starting = process  # close() ends it while it starts
+            try:
+                fresh = await_sibling(k, process, conn, time.monotonic() + START_SECONDS)
+            finally:
+                self._starting = None
+        except Exception as exc:  # MMLabError, or the spawn itself (out of memory after a kill): later
+            print(f"mm-lab: lab process {k} did not start again ({exc}); trying again later", file=sys.stderr)
             return False
         with self._siblings_lock:
             if self._halt.is_set():  # the lab stopped meanwhile: this one goes too
@@ -154,7 +172,14 @@ class Hall:
             self.siblings[i] = fresh
             self.restarts += 1
             self._link_all()
-        print(f"mm-lab: lab process {k} is back on port {fresh.port}", file=sys.stderr)
+        if fresh.port != dead.port:  # viser moved on: the port was taken meanwhile
+            print(
+                f"mm-lab: lab process {k} is back on port {fresh.port}, not {dead.port} (taken): its "
+                "students must open the lab's URL again",
+                file=sys.stderr,
+            )
+        else:
+            print(f"mm-lab: lab process {k} is back on port {fresh.port}", file=sys.stderr)
         return True
 
     def door_base(self, base: str) -> str:
@@ -205,6 +230,9 @@ class Hall:
         deadline = time.monotonic() + timeout
         with self._siblings_lock:  # a restart in progress sees the halt, or its sibling is stopped here
             self.halt()
+            starting = self._starting
+        if starting is not None and starting.is_alive():  # its restart then gives up (the pipe closes)
+            starting.terminate()
         for s in self.siblings:  # all were told: wait for all by one deadline, then end the rest
             s.process.join(max(0.0, deadline - time.monotonic()))
         for s in self.siblings:

@@ -52,8 +52,8 @@ NAME_LABEL = "your name"
 WELCOME_BACK = "welcome back: your run continues from t = {t:.1f} s with its settings and history"
 #: What a page is told that comes back to a run this server no longer holds.
 RUN_GONE = (
-    "your earlier run is no longer on the server (it was restarted, or the tab was away longer than "
-    "{minutes:g} minutes): this is a new run"
+    "your earlier run is no longer on the server (the server was restarted, or the tab was away longer "
+    "than the {minutes:.0f} minutes a seat is kept): this is a new run"
 )
 
 
@@ -248,11 +248,12 @@ class LabMode:
         with self._lock:
             session = self.by_client.get(cid)
             kept = token if held is not None and session is not None else new_token()
+            copied = token in self._tokens.values()  # a duplicated tab: that run is connected, not gone
             self._tokens[cid] = kept
         client.gui.add_html(keep_token_html(kept))
         if held is None:
             seat = session.seats[0] if session is not None and session.seats else None
-            if token and isinstance(seat, Seat):  # the page had a run here: say why it starts anew
+            if token and not copied and isinstance(seat, Seat):  # the page had a run here: why it starts anew
                 seat.notify(RUN_GONE.format(minutes=self.holds.seconds / 60.0), warning=True)
             return
         if session is None:  # left again meanwhile: keep holding the run

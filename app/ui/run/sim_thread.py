@@ -105,7 +105,7 @@ class SimThread:
         self._pacer = pacer
         self._thread = None if pacer else threading.Thread(target=self._run, name="mm-lab-sim", daemon=True)
         self.on_pull: Callable[[], None] | None = None  #: called once a snapshot holds a new pull (RenderLoop.nudge)
-        self._pulled = False  #: drag() since the last snapshot
+        self._pulls = self._pulls_shown = 0  #: drag()s with a handle (one writer), and as of the last snapshot
         self.snapshot = self._make_snapshot(0.0)
 
     # -- life cycle ----------------------------------------------------------------------------
@@ -171,10 +171,8 @@ class SimThread:
         if offset is not None:
             self._drag_offset = (float(offset[0]), float(offset[1]))
         self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
-        self._pulled = p_handle is not None
-        if p_handle is None:
-            self.post(self._release)
-        self._wake.set()  # a tick now: the pull is in the next snapshot, not up to TICK later
+        self._pulls += p_handle is not None
+        self.post(self._release) if p_handle is None else self._wake.set()  # a pull: a tick now, not TICK later
 
     # -- commands (applied in the sim thread between two advances) -----------------------------
     def post(self, command: Callable[[], None]) -> None:
@@ -365,10 +363,11 @@ class SimThread:
             self._history.clear()
         self._last = now
         self._history.append((now, self.sim.t))
-        pulled, self._pulled = self._pulled, False
+        pulls = self._pulls
         self.snapshot = self._make_snapshot(self._measured_rtf() if active else 0.0)
-        if pulled and self.on_pull is not None:
+        if pulls != self._pulls_shown and self.on_pull is not None:
             self.on_pull()
+        self._pulls_shown = pulls
         spent = time.perf_counter() - now
         if self.backlog:  # commands left over by the drain budget: the next tick soon, even while idle
             return max(0.0, self.tick - spent)

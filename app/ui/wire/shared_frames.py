@@ -29,7 +29,7 @@ import inspect
 import sys
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Collection, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -146,19 +146,20 @@ def install() -> bool:
 
 
 class FirstServed(asyncio.Event):
-    """An asyncio.Event that wakes the waiting producers of `first()`'s clients before the others.
+    """An asyncio.Event that wakes the waiting producers of the clients in `first` before the others.
 
     Every viewer's producer of the shared scene waits on the same two events of the server's buffer,
     and asyncio wakes waiters in the order they began to wait: in a full room the teacher's frame
     went out anywhere in the burst (at 120 viewers a median 19 ms after the round, the event loop
     sending to everyone before it; benchmarks/bench_presenter.py). The teacher's goes first.
-    viser also sets these events from the render thread (`AsyncMessageBuffer.push`), as it does
-    with asyncio's own; `first` is asked only when more than one producer waits.
+    viser also sets these events from other threads (`AsyncMessageBuffer.push`, under its buffer
+    lock), as it does asyncio's own: `first` is a plain attribute (the render loop writes it), and
+    a waiter that went away meanwhile never stops the others being woken.
     """
 
-    def __init__(self, first: Callable[[], Collection[int]]) -> None:
+    def __init__(self) -> None:
         super().__init__()
-        self._first = first
+        self.first: frozenset[int] = frozenset()  #: the drivers' client ids (set each render round)
         self._waiting: dict[asyncio.Future[bool], int | None] = {}  #: what wait() parks, in order
 
     async def wait(self) -> Literal[True]:
@@ -168,7 +169,8 @@ class FirstServed(asyncio.Event):
         future: asyncio.Future[bool] = asyncio.get_running_loop().create_future()
         self._waiting[future] = _CLIENT.get()
         try:
-            await future
+            if not self.is_set():  # set by another thread before this one was parked: not woken
+                await future
             return True
         finally:
             del self._waiting[future]
@@ -178,30 +180,40 @@ class FirstServed(asyncio.Event):
         if self.is_set():
             return
         super().set()  # the flag (its own waiters: none, wait() parks here)
-        waiting = list(self._waiting.items())
-        first = self._first() if len(waiting) > 1 else ()
-        ahead = [f for f, client in waiting if client in first]
-        behind = [f for f, client in waiting if client not in first]
-        for future in ahead + behind:
-            if not future.done():
-                future.set_result(True)
+        waiting, first = list(self._waiting.items()), self.first
+        _wake([f for f, client in waiting if client in first] + [f for f, client in waiting if client not in first])
 
     def wake_first(self) -> None:
         """Wake only the first-served clients' waiters (the flag stays as it is): a flush for the teacher."""
-        first = self._first()
-        for future, client in list(self._waiting.items()):
-            if client in first and not future.done():
+        first = self.first
+        _wake([f for f, client in list(self._waiting.items()) if client in first])
+
+
+def _wake(futures: list[asyncio.Future[bool]]) -> None:
+    for future in futures:
+        with contextlib.suppress(asyncio.InvalidStateError):  # cancelled meanwhile (its client left)
+            if not future.done():
                 future.set_result(True)
 
 
-def serve_first(server: viser.ViserServer, first: Callable[[], Collection[int]]) -> None:
-    """Have the shared scene's frames reach `first()`'s clients (the teacher) before the rest of a room."""
+def serve_first(server: viser.ViserServer) -> None:
+    """Have the shared scene's frames reach the drivers (`set_first`) before the rest of a room."""
     buffer = server_buffer(server)
     old = (buffer.message_event, buffer.flush_event)
-    buffer.message_event, buffer.flush_event = FirstServed(first), FirstServed(first)
+    buffer.message_event, buffer.flush_event = FirstServed(), FirstServed()
     for event in old:  # a producer already parked on the old ones wakes and parks on the new
         with contextlib.suppress(RuntimeError):
             buffer.event_loop.call_soon_threadsafe(event.set)
+
+
+def set_first(server: viser.ViserServer, clients: frozenset[int]) -> bool:
+    """Who is served first from now on; False: this server's buffer serves in asyncio's order."""
+    buffer = server_buffer(server)
+    events = (buffer.message_event, buffer.flush_event)
+    for event in events:
+        if isinstance(event, FirstServed):
+            event.first = clients
+    return all(isinstance(event, FirstServed) for event in events)
 
 
 def server_buffer(server: viser.ViserServer) -> AsyncMessageBuffer:
