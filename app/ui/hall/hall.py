@@ -160,6 +160,9 @@ class Hall:
                 self._starting = process  # close() ends it while it starts
             try:
                 fresh = await_sibling(k, process, conn, time.monotonic() + START_SECONDS)
+            except BaseException:
+                conn.close()  # each failed attempt's pipe, not one left open per try
+                raise
             finally:
                 self._starting = None
         except Exception as exc:  # MMLabError, or the spawn itself (out of memory after a kill): later

@@ -164,15 +164,16 @@ class SimThread:
         self._speed = float(np.clip(value, *SPEED_RANGE))
 
     def drag(self, p_handle: np.ndarray | tuple[float, ...] | None, offset: np.ndarray | None = None) -> None:
-        """Anchor the drag spring at p_handle (world x, y[, z]); None releases it (force -> 0).
-
-        `offset`: where it was grabbed, from the end-effector (drawn only: the spring pulls the same).
-        """
+        """Anchor the drag spring at p_handle (world x, y[, z]); None releases it (force -> 0). `offset`:
+        where it was grabbed, from the end-effector (drawn only: the spring pulls the same)."""
         if offset is not None:
             self._drag_offset = (float(offset[0]), float(offset[1]))
         self._drag = None if p_handle is None else np.array(p_handle, dtype=float)[:2]
-        self._pulls += p_handle is not None
-        self.post(self._release) if p_handle is None else self._wake.set()  # a pull: a tick now, not TICK later
+        if p_handle is None:
+            self.post(self._release)
+        else:
+            self._pulls += 1  # announced once a snapshot holds it (on_pull)
+            self._wake.set()  # a tick now: the pull is in the next snapshot, not up to TICK later
 
     # -- commands (applied in the sim thread between two advances) -----------------------------
     def post(self, command: Callable[[], None]) -> None:

@@ -90,8 +90,7 @@ def encode_window(messages: Sequence[Any], zstd: zstandard.ZstdCompressor) -> by
 
 def server_windows(server: viser.ViserServer) -> SharedWindows | None:
     """The shared windows of a server's scene (what tests and benchmarks count), once a viewer was sent one."""
-    buffer = server._websock_server._broadcast_buffer
-    return getattr(buffer, "mm_lab_windows", None)
+    return getattr(server_buffer(server), "mm_lab_windows", None)
 
 
 def windows_of(buffer: AsyncMessageBuffer) -> SharedWindows | None:
