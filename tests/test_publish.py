@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import polling
 import pytest
-from chromium import launch_chromium, require_chromium
+from chromium import close_notices, launch_chromium, require_chromium
 
 from app.cli import main
 from app.sim.recorder import Recording
@@ -223,8 +223,7 @@ def _click_chart(page: Any, t: float, t_end: float) -> None:
 
 def _save_screenshot(page: Any, path: Path) -> None:
     """The README's picture at t ~ 2.5 s, half a second after a flip, without this machine's software-WebGL notice."""
-    for button in page.locator(".mantine-Notification-root button").all():
-        button.click()
+    close_notices(page)
     _click_chart(page, 2.5, 6.0)
     wait_for(lambda: abs(_time(page) - 2.5) < 0.1, what="the replay to jump to t = 2.5 s")
     time.sleep(1.0)  # SwiftShader: let the 3D view catch up

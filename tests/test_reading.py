@@ -117,13 +117,14 @@ def _metrics(page: Any, root: str) -> dict[str, Any]:
 def test_reading_view_is_wider_with_drawn_formulas_and_spaced_paragraphs(
     browser: tuple[AppServer, Any], size: tuple[int, int]
 ) -> None:
+    from chromium import close_notices
+
     lab, chromium = browser
     page = chromium.new_page(viewport={"width": size[0], "height": size[1]})
     try:
         page.goto(lab.urls()[0])
         page.get_by_role("tab", name="Lessons").click(timeout=TIMEOUT * 1000)
-        for button in page.locator(".mantine-Notification-root button").all():
-            button.click()  # this machine's software-WebGL notice sits where the panel opens
+        close_notices(page)  # this machine's software-WebGL notice sits where the panel opens
         seat = panel(lab)
         seat.lessons.choose("force_estimation")
         lesson: Lesson = seat.lessons.current  # type: ignore[assignment]
