@@ -57,15 +57,26 @@ def test_at_1024x768_no_panel_covers_the_robot(lab: AppServer) -> None:
             chart = page.locator(".uplot").first
             wait_for(lambda: chart.bounding_box()["width"] < PLOTS_NARROW, what="the narrower Plots panel")
             client = next(iter(lab.clients().values()))
+            seen: list[str] = []
+
+            def robot_in_view() -> bool:
+                """Both points on the 3D view now (a loaded page's follow camera may lag the robot a while)."""
+                row = session.runner.snapshot.row
+                seen.clear()
+                for name, p in (
+                    ("platform", (row[C["x_p"]], row[C["y_p"]], 0.1)),
+                    ("end-effector", (row[C["x_ee"]], row[C["y_ee"]], 0.3)),
+                ):
+                    x, y = project_to_page(page, client.camera, np.array(p))
+                    if not (0 < x < 1024 and 0 < y < 768 and page.evaluate(_TOP_IS_CANVAS, [x, y])):
+                        seen.append(f"the {name} at ({x:.0f}, {y:.0f})")
+                return not seen
+
             time.sleep(3.0)  # the follow camera settles on the narrower panels
-            row = session.runner.snapshot.row
-            for name, p in (
-                ("platform", (row[C["x_p"]], row[C["y_p"]], 0.1)),
-                ("end-effector", (row[C["x_ee"]], row[C["y_ee"]], 0.3)),
-            ):
-                x, y = project_to_page(page, client.camera, np.array(p))
-                assert 0 < x < 1024 and 0 < y < 768, (name, x, y)
-                assert page.evaluate(_TOP_IS_CANVAS, [x, y]), f"a panel covers the {name} at ({x:.0f}, {y:.0f})"
+            try:
+                wait_for(robot_in_view, what="the robot clear of every panel")
+            except AssertionError:
+                pytest.fail(f"a panel covers the robot for {TIMEOUT:.0f} s: {', '.join(seen)}")
         finally:
             browser.close()
 
