@@ -172,8 +172,9 @@ _CLOCK_LOG = """() => {
 def test_playback_follows_the_clock_at_1x(tmp_path: Path, chromium_browser: Any) -> None:
     """#18 item 7: at 1x the replay keeps to the wall clock (SwiftShader draws few frames: it drops the
     others) instead of showing every frame late; the wall clock is the page's performance.now(). A
-    20 s run: the player does not loop while it is watched."""
-    Simulation(Scenario(duration=20.0)).run().write_csv(tmp_path / "run.csv")
+    30 s run watched for 8 s (a loaded machine's polling from here once took 14 s, and a 20 s run
+    looped): the player does not loop while it is watched."""
+    Simulation(Scenario(duration=30.0)).run().write_csv(tmp_path / "run.csv")
     assert main(["publish", str(tmp_path / "run.csv"), "--out", str(tmp_path / "run.html"), "--quiet"]) == 0
     page_ = chromium_browser.new_page(viewport={"width": 1600, "height": 900})
     try:
@@ -189,7 +190,8 @@ def test_playback_follows_the_clock_at_1x(tmp_path: Path, chromium_browser: Any)
         page_.close()
     (w0, v0), (w1, v1) = log[0], log[-1]
     played, wall = v1 - v0, (w1 - w0) / 1000.0
-    assert all(b[1] >= a[1] for a, b in itertools.pairwise(log)), "the player looped or went back"
+    back = [(a, b) for a, b in itertools.pairwise(log) if b[1] < a[1]]
+    assert not back, f"the player looped or went back: {back[:3]} in {len(log)} readings from {log[0]} to {log[-1]}"
     assert wall > 5.0 and 0.7 < played / wall < 1.3, (played, wall, len(log))
 
 
